@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.16)
+project(vif VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VIF_BUILD_TESTS "Build the gtest suites and benchmarks" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d)
+find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings on, for our own targets only.
+function(vif_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
+                                           -Wnon-virtual-dtor -Wno-deprecated-declarations)
+endfunction()
+
+set(VIF_VERSION_STRING "${PROJECT_VERSION}")
+add_subdirectory(core)
+add_subdirectory(factors)
+add_subdirectory(frontend)
+add_subdirectory(tools)
+
+if(VIF_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  find_package(benchmark REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vif/config)
+install(EXPORT vifTargets NAMESPACE vif:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vif)
+configure_package_config_file(cmake/vifConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/vifConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vif)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vifConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vifConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/vifConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vif)

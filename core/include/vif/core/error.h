@@ -1,0 +1,62 @@
+#pragma once
+/// \file
+/// Typed errors. The library never exits or aborts on user input: it throws one
+/// of these, and the tool reports it (exit status 1 for bad input).
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace vif {
+
+/// Bad user input: a file, the line in it (0 when not line-specific) and what is wrong.
+class InputError : public std::runtime_error {
+ public:
+  InputError(std::string file, int line, const std::string& what)
+      : std::runtime_error(Format(file, line, what)), file_(std::move(file)), line_(line) {}
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+
+  static std::string Format(const std::string& file, int line, const std::string& what) {
+    std::string s = file;
+    if (line > 0) s += ":" + std::to_string(line);
+    return s.empty() ? what : s + ": " + what;
+  }
+
+ private:
+  std::string file_;
+  int line_;
+};
+
+/// One problem found while validating a config: file, key path and why.
+struct ConfigIssue {
+  std::string file;
+  std::string key;
+  std::string why;
+};
+
+/// A config that failed validation; carries every problem found, not just the first.
+class ConfigError : public std::runtime_error {
+ public:
+  explicit ConfigError(std::vector<ConfigIssue> issues)
+      : std::runtime_error(Format(issues)), issues_(std::move(issues)) {}
+  const std::vector<ConfigIssue>& issues() const { return issues_; }
+
+  static std::string Format(const std::vector<ConfigIssue>& issues) {
+    std::string s = "invalid configuration (" + std::to_string(issues.size()) + " problem" +
+                    (issues.size() == 1 ? "" : "s") + "):";
+    for (const auto& i : issues) s += "\n  " + i.file + ": " + i.key + ": " + i.why;
+    return s;
+  }
+
+ private:
+  std::vector<ConfigIssue> issues_;
+};
+
+/// An estimator could not go on (e.g. initialisation impossible); the message says why.
+class EstimatorError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace vif

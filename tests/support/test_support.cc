@@ -1,0 +1,123 @@
+#include "support/test_support.h"
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+namespace vif::test {
+namespace fs = std::filesystem;
+
+fs::path DataDir() {
+  if (const char* d = std::getenv("VIF_DATA_DIR"); d && *d) return d;
+  if (const char* d = std::getenv("VIF_DATA_DIR_DEFAULT"); d && *d) return d;
+  return SourceDir() / ".." / "shared" / "data";
+}
+
+bool DataRequired() {
+  const char* r = std::getenv("VIF_REQUIRE_DATA");
+  return r && *r && std::string(r) != "0";
+}
+
+std::string MissingDataReason(const std::string& relative) {
+  const fs::path p = DataDir() / relative;
+  if (fs::exists(p)) return "";
+  return "real data not found at " + p.string() +
+         " (set VIF_DATA_DIR to the folder holding euroc/ and eval/)";
+}
+
+fs::path SourceDir() {
+  if (const char* d = std::getenv("VIF_SOURCE_DIR"); d && *d) return d;
+  return fs::current_path();
+}
+
+TempDir::TempDir() {
+  std::random_device rd;
+  const fs::path base = fs::temp_directory_path();
+  for (int i = 0; i < 100; ++i) {
+    fs::path p = base / ("vif_test_" + std::to_string(rd()));
+    if (fs::create_directory(p)) {
+      path_ = p;
+      return;
+    }
+  }
+  throw std::runtime_error("cannot create a temporary folder");
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  fs::remove_all(path_, ec);
+}
+
+CommandResult RunVif(const std::string& args) {
+  const char* bin = std::getenv("VIF_BINARY");
+  CommandResult r;
+  if (!bin) {
+    r.output = "VIF_BINARY is not set";
+    return r;
+  }
+  const std::string cmd = std::string("'") + bin + "' " + args + " </dev/null 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void WriteFile(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream f(p, std::ios::binary);
+  f << text;
+}
+
+Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
+                                int n, double h) {
+  const Eigen::VectorXd f0 = f(Eigen::VectorXd::Zero(n));
+  Eigen::MatrixXd J(f0.size(), n);
+  for (int i = 0; i < n; ++i) {
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(n);
+    d[i] = h;
+    const Eigen::VectorXd fp = f(d);
+    d[i] = -h;
+    const Eigen::VectorXd fm = f(d);
+    J.col(i) = (fp - fm) / (2 * h);
+  }
+  return J;
+}
+
+void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric,
+                        double tol, const std::string& what) {
+  ASSERT_EQ(analytic.rows(), numeric.rows()) << what;
+  ASSERT_EQ(analytic.cols(), numeric.cols()) << what;
+  double worst = 0;
+  int wi = 0, wj = 0;
+  for (int i = 0; i < analytic.rows(); ++i)
+    for (int j = 0; j < analytic.cols(); ++j) {
+      const double e =
+          std::abs(analytic(i, j) - numeric(i, j)) / std::max(1.0, std::abs(numeric(i, j)));
+      if (!(e <= worst)) {
+        worst = e;
+        wi = i;
+        wj = j;
+      }
+    }
+  EXPECT_LE(worst, tol) << what << ": worst Jacobian entry (" << wi << "," << wj
+                        << ") analytic " << analytic(wi, wj) << " numeric " << numeric(wi, wj)
+                        << "\nanalytic:\n" << analytic << "\nnumeric:\n" << numeric;
+}
+
+}  // namespace vif::test

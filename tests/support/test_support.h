@@ -1,0 +1,66 @@
+#pragma once
+// Shared test helpers: real-data discovery, temporary folders, running the vif
+// binary, and central-difference Jacobians through ⊞.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+namespace vif::test {
+
+/// The real-data folder: $VIF_DATA_DIR, else ../shared/data beside the source tree.
+std::filesystem::path DataDir();
+
+/// Skips the test (or fails it when $VIF_REQUIRE_DATA is set, as in CI) if
+/// `relative` is missing under DataDir(). Use: VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+#define VIF_REQUIRE_DATA_PATH(relative)                                                  \
+  do {                                                                                   \
+    const std::string vif_why_ = ::vif::test::MissingDataReason(relative);               \
+    if (!vif_why_.empty()) {                                                             \
+      if (::vif::test::DataRequired()) FAIL() << vif_why_ << " (VIF_REQUIRE_DATA is set)"; \
+      GTEST_SKIP() << vif_why_;                                                          \
+    }                                                                                    \
+  } while (0)
+
+std::string MissingDataReason(const std::string& relative);
+bool DataRequired();
+
+/// A fresh, empty folder under the system temp dir, removed on destruction.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& s) const { return path_ / s; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+/// Result of running the built `vif` binary.
+struct CommandResult {
+  int exit_status = -1;
+  std::string output;  ///< stdout and stderr together
+};
+/// Runs `vif <args>` (path from $VIF_BINARY) with stdin closed.
+CommandResult RunVif(const std::string& args);
+
+std::string ReadFile(const std::filesystem::path& p);
+void WriteFile(const std::filesystem::path& p, const std::string& text);
+std::filesystem::path SourceDir();
+
+/// Central-difference Jacobian of f: R^n -> R^m at 0 (f takes a tangent step).
+Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
+                                int n, double h = 1e-6);
+
+/// Fails (EXPECT) when analytic and numeric Jacobians differ by more than
+/// tol * max(1, |numeric|) in any entry; prints the worst entry.
+void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric,
+                        double tol, const std::string& what);
+
+}  // namespace vif::test

@@ -1,0 +1,10 @@
+#pragma once
+// The vif subcommands. Each lives in its own cmd_*.cc and only parses flags,
+// calls the library and prints.
+#include "cli.h"
+
+namespace vif::cli {
+Command SimulateCommand();
+Command RunCommand();
+Command EvaluateCommand();
+}  // namespace vif::cli
