@@ -20,3 +20,29 @@ target_link_libraries(vif_test_support PUBLIC vif_core GTest::gtest)
 vif_test(test_so3 LIBS vif_core)
 vif_test(test_state LIBS vif_core)
 vif_test(test_camera LIBS vif_core)
+vif_test(test_process_model LIBS vif_core)
+vif_test(test_measurement_models LIBS vif_core)
+
+# --- trajectory I/O, JSON and evaluation: the RealData* suites run as separate ctest entries ---
+foreach(t test_trajectory_io test_evaluate)
+  vif_test(${t} LIBS vif_core)
+  set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
+  add_test(NAME ${t}_realdata COMMAND ${t})
+  set_tests_properties(${t}_realdata PROPERTIES LABELS realdata
+    ENVIRONMENT "GTEST_FILTER=RealData*;VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
+endforeach()
+# --- simulator: one binary, its real-data tests run as a separate ctest entry ---
+vif_test(test_simulator LIBS vif_core)
+set_property(TEST test_simulator APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
+add_test(NAME test_simulator_realdata COMMAND test_simulator)
+set_tests_properties(test_simulator_realdata PROPERTIES LABELS realdata
+  ENVIRONMENT "GTEST_FILTER=RealData*;VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
+
+# --- config and log I/O: the RealData* suites run as separate ctest entries ---
+foreach(t test_config test_euroc_io)
+  vif_test(${t} LIBS vif_core)
+  set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
+  add_test(NAME ${t}_realdata COMMAND ${t})
+  set_tests_properties(${t}_realdata PROPERTIES LABELS realdata
+    ENVIRONMENT "GTEST_FILTER=RealData*;VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
+endforeach()

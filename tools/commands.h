@@ -7,4 +7,5 @@ namespace vif::cli {
 Command SimulateCommand();
 Command RunCommand();
 Command EvaluateCommand();
+Command DemoCommand();
 }  // namespace vif::cli

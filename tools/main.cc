@@ -8,7 +8,8 @@
 namespace {
 
 std::vector<vif::cli::Command> AllCommands() {
-  return {vif::cli::SimulateCommand(), vif::cli::RunCommand(), vif::cli::EvaluateCommand()};
+  return {vif::cli::SimulateCommand(), vif::cli::RunCommand(), vif::cli::EvaluateCommand(),
+          vif::cli::DemoCommand()};
 }
 
 void PrintTopHelp(const std::vector<vif::cli::Command>& cmds) {

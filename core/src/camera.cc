@@ -12,7 +12,7 @@ bool Undistort(const CameraIntrinsics& cam, const Eigen::Vector2d& uv, Eigen::Ve
   bool converged = false;
   for (int it = 0; it < 20; ++it) {
     const Eigen::Vector2d r = Distort<double>(cam, x, &J) - d;
-    if (r.norm() < 1e-10) {
+    if (r.norm() < 1e-13) {
       converged = true;
       break;
     }

@@ -117,7 +117,7 @@ bool Project(const CameraIntrinsics& cam, const Vec3<T>& h_C, Eigen::Matrix<T, 2
 
 /// Undistorts a pixel to normalised coordinates \f$ n \f$ (so the bearing is
 /// \f$ [n_x, n_y, 1] \f$) by Gauss-Newton on Distort. Returns false when it does not
-/// converge to 1e-10 in 20 iterations. Optional Jacobian \f$ \partial n / \partial [u,v] \f$.
+/// converge to 1e-13 in 20 iterations. Optional Jacobian \f$ \partial n / \partial [u,v] \f$.
 bool Undistort(const CameraIntrinsics& cam, const Eigen::Vector2d& uv, Eigen::Vector2d* n,
                Eigen::Matrix2d* d_n_d_uv = nullptr);
 

@@ -1,0 +1,34 @@
+# vif: the EuRoC MAV rig (AscTec Firefly, VI-Sensor). Load with the log folder,
+# e.g. LoadConfig("config/euroc.yaml", "/data/V1_01_easy"); $LOG is that folder.
+# Noise densities, rate, intrinsics and the camera extrinsics come from the log's
+# sensor.yaml files; keys given here beside sensor_yaml override them.
+
+imu:
+  sensor_yaml: $LOG/mav0/imu0/sensor.yaml
+  # IMU frame I -> thrust-aligned body B (rows = B's axes in I). The VI-Sensor's x
+  # axis points roughly up. z_B is the mean specific force of the whole V1_01_easy
+  # flight, [9.1912, 0.0239, -3.3057] m/s^2 normalised (19.8 deg from x_I: the thrust
+  # axis). Yaw: x_B is the camera's optical axis (about z_I) made orthogonal to z_B,
+  # so that, as on the AR.Drone, the camera looks along body x; y_B = z_B x x_B.
+  R_B_I: [0.33843034922412962,   0.00087952052075453287,  0.94099103352140789,
+          0.0025988140623257614, -0.99999662307703296,    0,
+          0.94098785586717493,   0.0024454607304378864,  -0.33843149208120799]
+  max_gap_s: 0.02
+
+camera:
+  sensor_yaml: $LOG/mav0/cam0/sensor.yaml   # 752x480, radtan, 20 Hz, T_BS = T_I_C
+  pixel_sigma: 1.0
+
+model:
+  kind: drag
+  k1: 0.2                        # 1/s; a fit on this kind of flight gives 0.1 - 0.25
+
+features:
+  mean_depth_m: 3.0              # Vicon room 1 is larger than the AR.Drone's room
+  min_depth_m: 0.5
+
+init:
+  # on the ground with rotors spinning: V1_01's first second has gyro std up to
+  # 0.08 rad/s and accel std up to 1.1 m/s^2 (vibration)
+  static_max_gyro_std: 0.15
+  static_max_accel_std: 1.5

@@ -1,0 +1,209 @@
+#pragma once
+/// \file
+/// The run configuration: sensor rig, models, feature management, initialisation,
+/// estimator and simulator options, loaded from YAML.
+///
+/// `Config{}` is the simulated AR.Drone rig (config/ardrone_sim.yaml says the same
+/// in YAML): 320x240 front camera with a ~93° lens at 7 Hz, 200 Hz ADIS16448-like IMU
+/// with I = B. Every key missing from a file takes the default written here.
+///
+/// YAML layout: one map per struct (`imu`, `camera`, `model`, `features`, `init`,
+/// `ekf`, `smoother`, `sim`), keys named like the fields. Rotations are given either
+/// as `R_X_Y` (3x3, row-major, 9 numbers) or `q_X_Y` (`[w, x, y, z]`, Hamilton),
+/// never both. Vectors are YAML sequences. The intrinsics map is
+/// `{width, height, fx, fy, cx, cy, distortion: none|radtan|equidistant, coefficients: [4]}`.
+///
+/// EuRoC import: `imu.sensor_yaml` and `camera.sensor_yaml` name ASL sensor.yaml files;
+/// `$LOG` in them stands for the log folder given to LoadConfig, relative paths are
+/// relative to the config file's folder. Keys given beside `sensor_yaml` override it.
+/// EuRoC's body frame is its IMU frame: cam0's `T_BS` is taken as \f$ T_{I C} \f$
+/// (composed with imu0's `T_BS` when that is not the identity), then
+/// \f$ R_{BC} = R_{BI} R_{IC} \f$, \f$ p_{BC} = R_{BI}\, p_{IC} \f$ (origin of B = origin of I).
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vif/core/camera.h"
+#include "vif/core/error.h"
+
+namespace vif {
+
+/// Which process model the estimators use. YAML: `drag` | `strapdown` | `constvel`.
+enum class ProcessModelKind {
+  kDrag,       ///< the paper's rotor-drag model (eq. 1); accel x/y are measurements
+  kStrapdown,  ///< classic IMU strapdown: the full accelerometer is an input
+  kConstVel,   ///< vision-only constant-velocity model (the paper's failing baseline)
+};
+
+/// The IMU (defaults: ADIS16448 as in the EuRoC VI-Sensor, 200 Hz).
+struct ImuConfig {
+  double rate_hz = 200.0;                ///< nominal sample rate (Hz)
+  double gyro_noise_density = 2.0e-4;    ///< gyro white noise (rad/s/√Hz)
+  double gyro_random_walk = 2.0e-5;      ///< gyro bias random walk (rad/s²/√Hz)
+  double accel_noise_density = 2.0e-3;   ///< accelerometer white noise (m/s²/√Hz)
+  double accel_random_walk = 3.0e-3;     ///< accelerometer bias random walk (m/s³/√Hz)
+  /// Rotation from the IMU frame I to the thrust-aligned body frame B,
+  /// \f$ x_B = R(q_{BI})\, x_I \f$. YAML: `R_B_I` (row-major) or `q_B_I` (wxyz).
+  Eigen::Quaterniond q_B_I = Eigen::Quaterniond::Identity();
+  double max_gap_s = 0.02;  ///< a larger gap between consecutive samples is an IMU gap (s)
+};
+
+/// The camera: intrinsics and extrinsics relative to the body frame B.
+struct CameraConfig {
+  /// Defaults: 320x240, radtan (k1 = -0.03, k2 = 0.002) with fx = fy = 156.7 px, which gives a
+  /// horizontal field of view of 2·46.5° = 93° (tan 46.5° = 1.0538 distorts to 1.0213 = 160/156.7).
+  CameraIntrinsics intrinsics = DefaultIntrinsics();
+  double rate_hz = 7.0;  ///< nominal frame rate (Hz)
+  /// Rotation camera C -> body B. Default: front camera, z_C = x_B, x_C = -y_B, y_C = -z_B.
+  /// YAML: `R_B_C` (row-major) or `q_B_C` (wxyz).
+  Eigen::Quaterniond q_B_C = DefaultFrontCamera();
+  Eigen::Vector3d p_B_C{0.08, 0.0, 0.0};  ///< camera optical centre in B (m)
+  double pixel_sigma = 1.0;                ///< feature measurement σ per pixel axis (px)
+
+  /// The default intrinsics described above.
+  static CameraIntrinsics DefaultIntrinsics() {
+    CameraIntrinsics c;
+    c.width = 320;
+    c.height = 240;
+    c.fx = c.fy = 156.7;
+    c.cx = 159.5;
+    c.cy = 119.5;
+    c.distortion = Distortion::kRadTan;
+    c.k = {{-0.03, 0.002, 0.0, 0.0}};
+    return c;
+  }
+  /// The default front-camera rotation described above: the columns of R_B_C are
+  /// the camera axes in B, x_C = -y_B, y_C = -z_B, z_C = x_B.
+  static Eigen::Quaterniond DefaultFrontCamera() {
+    Eigen::Matrix3d R_B_C;
+    R_B_C << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    return Eigen::Quaterniond(R_B_C);
+  }
+};
+
+/// Process and inertial measurement models (models.md, eq. 1, 5, 6).
+struct ModelConfig {
+  ProcessModelKind kind = ProcessModelKind::kDrag;
+  double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
+  double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
+  double drag_accel_density = 0.3;            ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
+  double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
+  double position_integration_density = 1e-3;  ///< process noise on ṗ (m/√s)
+  double attitude_integration_density = 1e-4;  ///< process noise on q̇ (rad/√s)
+  double accel_xy_sigma = 0.1;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
+  double constvel_accel_density = 2.0;  ///< acceleration noise of the const-velocity model (m/s²/√Hz)
+};
+
+/// Feature management (paper §4) and inverse-depth initialisation.
+struct FeatureConfig {
+  int min_tracked = 10;              ///< detect new features when fewer are tracked
+  int max_in_state = 30;             ///< cap on features in the state (FIFO eviction)
+  int max_failed_associations = 5;   ///< delete a feature after this many failed matches
+  double mean_depth_m = 2.0;         ///< ρ0 = 1 / mean_depth_m at first sight (m)
+  double min_depth_m = 0.3;          ///< σ_ρ chosen so that [min depth, ∞) lies within 2σ (m)
+  double linearity_threshold = 0.1;  ///< convert ID -> Euclidean below this linearity index
+  bool convert_to_euclidean = true;  ///< allow ID -> Euclidean conversion at all
+};
+
+/// Initialisation of the state and its covariance (1σ values).
+struct InitConfig {
+  bool from_ground_truth = false;     ///< start from the log's ground truth (tests, debugging)
+  double static_window_s = 1.0;       ///< length of the static window for bias/attitude init (s)
+  double static_max_gyro_std = 0.05;  ///< largest gyro std per axis to call a window static (rad/s)
+  double static_max_accel_std = 0.5;  ///< largest accel std per axis to call a window static (m/s²)
+  double sigma_p = 0.01;              ///< position (m)
+  double sigma_v = 0.1;               ///< body velocity (m/s)
+  double sigma_roll_pitch_deg = 2.0;  ///< roll and pitch (deg)
+  double sigma_yaw_deg = 0.1;         ///< yaw (deg); E's heading is the start heading
+  double sigma_w = 0.05;              ///< angular velocity (rad/s)
+  double sigma_bg = 0.01;             ///< gyro bias (rad/s)
+  double sigma_ba = 0.1;              ///< accelerometer bias (m/s²)
+};
+
+/// EKF options.
+struct EkfConfig {
+  double chi2_probability = 0.999;  ///< Mahalanobis gate probability, in (0, 1)
+  bool ransac = true;               ///< 1-point RANSAC on feature updates
+  int ransac_iterations = 20;
+  double ransac_threshold_px = 2.0;  ///< inlier threshold (px)
+  uint64_t seed = 1;                 ///< RANSAC random seed
+  bool output_imu_rate = false;      ///< write a pose per IMU sample, not per image
+};
+
+/// Sliding-window smoother options.
+struct SmootherConfig {
+  int window_frames = 10;  ///< camera frames in the window (>= 1)
+  int state_stride = 1;    ///< keep every n-th IMU state between frames
+  std::string linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< | SPARSE_SCHUR | DENSE_SCHUR
+  int max_iterations = 10;
+  std::string loss = "huber";   ///< | cauchy | none
+  double loss_scale_px = 2.0;   ///< robust loss scale (px)
+};
+
+/// Simulator options (the truth side; model.* is what the estimators assume).
+struct SimConfig {
+  double duration_s = 60.0;
+  uint64_t seed = 1;
+  std::string trajectory = "aggressive";  ///< | replay
+  std::filesystem::path replay_file;      ///< ASL ground-truth csv or TUM file for `replay`
+  double integration_rate_hz = 1000.0;    ///< truth integration rate (Hz)
+  double k1 = 0.3;                        ///< true rotor-drag coefficient (1/s)
+  Eigen::Vector3d room_size_m{4.0, 4.0, 3.0};  ///< Vicon-room-sized box (m)
+  double landmark_density_per_m2 = 2.0;   ///< landmarks per m² of wall, floor and ceiling
+  double pixel_noise_px = 0.5;            ///< σ of simulated pixel noise (px)
+  double outlier_fraction = 0.0;          ///< fraction of observations replaced by outliers, [0, 1)
+  double vibration_accel_std = 0.0;       ///< extra white accel noise from rotor vibration (m/s²)
+  double vibration_gyro_std = 0.0;        ///< extra white gyro noise from rotor vibration (rad/s)
+  Eigen::Vector3d initial_gyro_bias{0.003, -0.002, 0.001};  ///< true b_g at t = 0 (rad/s)
+  Eigen::Vector3d initial_accel_bias{0.05, -0.03, 0.02};    ///< true b_a at t = 0 (m/s²)
+  double max_landmark_range_m = 8.0;      ///< landmarks farther than this are not observed (m)
+};
+
+/// The whole configuration of a run.
+struct Config {
+  ImuConfig imu;
+  CameraConfig camera;
+  ModelConfig model;
+  FeatureConfig features;
+  InitConfig init;
+  EkfConfig ekf;
+  SmootherConfig smoother;
+  SimConfig sim;
+  std::filesystem::path source_file;  ///< the file it was loaded from (empty for defaults)
+};
+
+/// Loads and validates a YAML config. `log_dir` is what `$LOG` expands to.
+/// \throws InputError on YAML syntax errors (file, line) or unreadable files,
+/// \throws ConfigError with every problem found (unknown keys, wrong types, bad values).
+Config LoadConfig(const std::filesystem::path& file,
+                  const std::optional<std::filesystem::path>& log_dir = std::nullopt);
+
+/// As LoadConfig, from text; `name_for_errors` names it in messages, relative paths
+/// are relative to the current directory.
+Config LoadConfigFromString(const std::string& yaml, const std::string& name_for_errors,
+                            const std::optional<std::filesystem::path>& log_dir = std::nullopt);
+
+/// Validates a config built in code; returns every problem (empty when valid).
+/// `file` names the source in the issues.
+std::vector<ConfigIssue> ValidateConfig(const Config& config, const std::string& file = "<config>");
+
+/// The effective config as YAML text (every key, full precision, no sensor_yaml
+/// indirection); LoadConfigFromString of it gives back the same numbers bit-exactly.
+std::string ConfigToYaml(const Config& config);
+
+/// Writes ConfigToYaml atomically (temp file + rename).
+/// \throws InputError when the file cannot be written.
+void WriteConfig(const Config& config, const std::filesystem::path& file);
+
+/// `drag`, `strapdown` or `constvel`.
+std::string ToString(ProcessModelKind kind);
+
+/// Inverse of ToString. \throws InputError (no file) naming the valid values.
+ProcessModelKind ParseProcessModelKind(const std::string& name);
+
+}  // namespace vif

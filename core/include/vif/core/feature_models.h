@@ -1,0 +1,146 @@
+#pragma once
+/// \file
+/// Feature models (models.md, paper eqs. 2-4, 7-9; Civera et al. inverse depth),
+/// written once for the EKF and the smoother's reprojection residuals.
+///
+/// Camera pose from the body pose and extrinsics \f$ (R_{BC}, p_{BC}) \f$:
+/// \f$ p_{WC} = p_{WB} + R_{WB}\, p_{BC} \f$, \f$ R_{WC} = R_{WB} R_{BC} \f$.
+/// - Euclidean feature \f$ X_W \f$ (m): \f$ h_C = R_{WC}^\top (X_W - p_{WC}) \f$.
+/// - Inverse-depth feature \f$ y = [x_0, y_0, z_0, \theta, \phi, \rho] \f$: the camera
+///   centre at first sight (W, m), azimuth and elevation (rad), inverse depth (1/m);
+///   \f$ m(\theta,\phi) = [\cos\phi \sin\theta,\ -\sin\phi,\ \cos\phi\cos\theta] \f$ and
+///   \f$ h_C = R_{WC}^\top (\rho\,(x_0 - p_{WC}) + m) \f$, the Euclidean form times ρ:
+///   the same pixel, finite as ρ → 0.
+/// The pixel is then Project(camera, h_C) from camera.h. Jacobians are with respect
+/// to the right-perturbed vehicle error state (18) and the feature parameters.
+
+#include <Eigen/Core>
+#include <cmath>
+#include <optional>
+
+#include "vif/core/camera.h"
+#include "vif/core/state.h"
+
+namespace vif {
+
+/// Camera-to-body extrinsics (rotation C -> B and the optical centre in B, m).
+struct CameraExtrinsics {
+  Eigen::Matrix3d R_B_C = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_B_C = Eigen::Vector3d::Zero();
+};
+
+template <typename T>
+using Vec6 = Eigen::Matrix<T, 6, 1>;
+
+/// Unit ray \f$ m(\theta, \phi) \f$ of an inverse-depth feature, optional
+/// \f$ \partial m / \partial [\theta, \phi] \f$ (3x2).
+template <typename T>
+Vec3<T> InverseDepthRay(const T& theta, const T& phi, Eigen::Matrix<T, 3, 2>* d_m_d_angles = nullptr) {
+  using std::cos;
+  using std::sin;
+  const T ct = cos(theta), st = sin(theta), cp = cos(phi), sp = sin(phi);
+  if (d_m_d_angles) {
+    *d_m_d_angles << cp * ct, -sp * st, T(0), -cp, -cp * st, -sp * ct;
+  }
+  return Vec3<T>(cp * st, -sp, cp * ct);
+}
+
+/// Euclidean feature in the camera frame, \f$ h_C = R_{BC}^\top R_{WB}^\top (X_W - p_{WB}) -
+/// R_{BC}^\top p_{BC} \f$ (m), with \f$ \partial h_C/\partial \delta x \f$ (3x18) and
+/// \f$ \partial h_C / \partial X_W \f$ (3x3).
+template <typename T>
+Vec3<T> EuclideanPointInCamera(const VehicleState<T>& x, const CameraExtrinsics& ext,
+                               const Vec3<T>& X_W, Eigen::Matrix<T, 3, 18>* d_hC_d_x = nullptr,
+                               Eigen::Matrix<T, 3, 3>* d_hC_d_X = nullptr) {
+  const Mat3<T> R_W_B = x.q_W_B.toRotationMatrix();
+  const Mat3<T> R_C_B = ext.R_B_C.transpose().cast<T>();
+  const Vec3<T> X_B = R_W_B.transpose() * (X_W - x.p_W_B);
+  if (d_hC_d_x) {
+    d_hC_d_x->setZero();
+    d_hC_d_x->template block<3, 3>(0, Tangent::kP) = -R_C_B * R_W_B.transpose();
+    d_hC_d_x->template block<3, 3>(0, Tangent::kTheta) = R_C_B * Hat<T>(X_B);
+  }
+  if (d_hC_d_X) *d_hC_d_X = R_C_B * R_W_B.transpose();
+  return R_C_B * (X_B - ext.p_B_C.cast<T>());
+}
+
+/// Inverse-depth feature in the camera frame (scaled by ρ),
+/// \f$ h_C = R_{BC}^\top (R_{WB}^\top(\rho (x_0 - p_{WB}) + m) - \rho\, p_{BC}) \f$,
+/// with \f$ \partial h_C/\partial \delta x \f$ (3x18) and \f$ \partial h_C/\partial y \f$ (3x6).
+template <typename T>
+Vec3<T> InverseDepthPointInCamera(const VehicleState<T>& x, const CameraExtrinsics& ext,
+                                  const Vec6<T>& y, Eigen::Matrix<T, 3, 18>* d_hC_d_x = nullptr,
+                                  Eigen::Matrix<T, 3, 6>* d_hC_d_y = nullptr) {
+  const Mat3<T> R_W_B = x.q_W_B.toRotationMatrix();
+  const Mat3<T> R_C_B = ext.R_B_C.transpose().cast<T>();
+  const Vec3<T> p_BC = ext.p_B_C.cast<T>();
+  const Vec3<T> x0 = y.template head<3>();
+  const T rho = y[5];
+  Eigen::Matrix<T, 3, 2> d_m_d_angles;
+  const Vec3<T> m = InverseDepthRay<T>(y[3], y[4], d_hC_d_y ? &d_m_d_angles : nullptr);
+  const Vec3<T> s_B = R_W_B.transpose() * (rho * (x0 - x.p_W_B) + m);
+  if (d_hC_d_x) {
+    d_hC_d_x->setZero();
+    d_hC_d_x->template block<3, 3>(0, Tangent::kP) = -rho * R_C_B * R_W_B.transpose();
+    d_hC_d_x->template block<3, 3>(0, Tangent::kTheta) = R_C_B * Hat<T>(s_B);
+  }
+  if (d_hC_d_y) {
+    const Mat3<T> R_C_W = R_C_B * R_W_B.transpose();
+    d_hC_d_y->template block<3, 3>(0, 0) = rho * R_C_W;
+    d_hC_d_y->template block<3, 2>(0, 3) = R_C_W * d_m_d_angles;
+    d_hC_d_y->template block<3, 1>(0, 5) = R_C_W * (x0 - x.p_W_B) - R_C_B * p_BC;
+  }
+  return R_C_B * (s_B - rho * p_BC);
+}
+
+/// Pixel of a camera-frame point with the chain rule applied to the point's Jacobians:
+/// returns false when the point is behind the camera. `d_hC_d_*` are inputs; `d_uv_d_*` outputs.
+template <typename T, int N>
+bool ProjectWithJacobians(const CameraIntrinsics& cam, const Vec3<T>& h_C,
+                          const Eigen::Matrix<T, 3, 18>* d_hC_d_x,
+                          const Eigen::Matrix<T, 3, N>* d_hC_d_f, Eigen::Matrix<T, 2, 1>* uv,
+                          Eigen::Matrix<T, 2, 18>* d_uv_d_x, Eigen::Matrix<T, 2, N>* d_uv_d_f) {
+  Eigen::Matrix<T, 2, 3> d_uv_d_hC;
+  const bool want = d_uv_d_x || d_uv_d_f;
+  if (!Project<T>(cam, h_C, uv, want ? &d_uv_d_hC : nullptr)) return false;
+  if (d_uv_d_x) *d_uv_d_x = d_uv_d_hC * *d_hC_d_x;
+  if (d_uv_d_f) *d_uv_d_f = d_uv_d_hC * *d_hC_d_f;
+  return true;
+}
+
+/// Undelayed initialisation of an inverse-depth feature from its first pixel:
+/// \f$ x_0 = p_{WC} \f$, ray \f$ d_W = R_{WC} [n_x, n_y, 1] \f$ from the undistorted pixel,
+/// \f$ \theta = \mathrm{atan2}(d_x, d_z) \f$, \f$ \phi = \mathrm{atan2}(-d_y, \sqrt{d_x^2 + d_z^2}) \f$,
+/// \f$ \rho = \rho_0 \f$. Jacobians with respect to the vehicle error state (6x18), the pixel
+/// (6x2) and \f$ \rho_0 \f$ (6x1) give the covariance of the new feature.
+struct InverseDepthInit {
+  Eigen::Matrix<double, 6, 1> y;
+  Eigen::Matrix<double, 6, 18> d_y_d_x;
+  Eigen::Matrix<double, 6, 2> d_y_d_uv;
+  Eigen::Matrix<double, 6, 1> d_y_d_rho;
+};
+/// Returns nullopt when the pixel cannot be undistorted.
+std::optional<InverseDepthInit> InitInverseDepth(const State& x, const CameraExtrinsics& ext,
+                                                 const CameraIntrinsics& cam,
+                                                 const Eigen::Vector2d& uv, double rho0);
+
+/// \f$ \sigma_\rho \f$ such that \f$ [d_{min}, \infty) \f$ lies within \f$ \rho_0 \pm 2\sigma_\rho \f$,
+/// i.e. \f$ \sigma_\rho = \max(1/d_{min} - \rho_0,\ \rho_0) / 2 \f$ (1/m).
+double InverseDepthSigma(double rho0, double min_depth_m);
+
+/// Civera-Davison-Montiel linearity index of an inverse-depth feature seen from the
+/// camera centre \f$ p_{WC} \f$: \f$ L = 4\sigma_\rho |\cos\alpha| / (\rho^2 d_1) \f$ with
+/// \f$ d_1 = |X_W - p_{WC}| \f$ and α the angle between the ray m and \f$ X_W - p_{WC} \f$.
+/// Small L (< 0.1) means the Euclidean form is linear enough to switch to.
+double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho,
+                      const Eigen::Vector3d& p_W_C);
+
+/// Euclidean point of an inverse-depth feature, \f$ X_W = x_0 + m(\theta, \phi)/\rho \f$,
+/// with \f$ \partial X_W / \partial y \f$ (3x6) for converting its covariance.
+Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
+                                        Eigen::Matrix<double, 3, 6>* d_X_d_y = nullptr);
+
+/// Camera centre \f$ p_{WC} = p_{WB} + R_{WB}\, p_{BC} \f$ and rotation \f$ R_{WC} = R_{WB} R_{BC} \f$.
+Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext);
+
+}  // namespace vif

@@ -1,0 +1,56 @@
+#pragma once
+/// \file
+/// Small text helpers shared by the csv and config readers/writers: strict number
+/// parsing, shortest round-trip number formatting, line splitting and atomic file writes.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace vif::io {
+
+/// `s` without leading and trailing blanks (space, tab, CR).
+std::string_view Trim(std::string_view s);
+
+/// Splits one line at `sep`; fields are trimmed. An empty line gives one empty field.
+std::vector<std::string_view> Split(std::string_view line, char sep = ',');
+
+/// Parses a whole (trimmed) field as a double: decimal or scientific notation, an
+/// optional leading '+', and `nan`/`inf`/`.nan`/`.inf` (any case, optional sign),
+/// which are returned as such so that the caller can report them as not finite.
+/// Correctly rounded. std::nullopt when the field is not entirely a number.
+std::optional<double> ParseDouble(std::string_view field);
+
+/// Parses a whole (trimmed) field as a decimal integer (optional sign); std::nullopt
+/// when it is not one or overflows.
+std::optional<int64_t> ParseInt64(std::string_view field);
+
+/// A timestamp field parsed to integer nanoseconds.
+struct ParsedStamp {
+  int64_t t_ns = 0;
+  /// False when the field was written as a decimal fraction or with an exponent
+  /// (e.g. `1.40363657975856E+018`): the value is exact but the writer's precision is lost.
+  bool plain_integer = true;
+  /// For non-plain stamps, the place value of the last written digit (ns), e.g. 10000.
+  int64_t resolution_ns = 1;
+};
+
+/// Parses a timestamp in nanoseconds exactly (no detour through double). Accepts a plain
+/// integer, or a decimal/scientific number that is a whole number of nanoseconds.
+/// On failure returns std::nullopt and sets `why`.
+std::optional<ParsedStamp> ParseStampNs(std::string_view field, std::string* why);
+
+/// Shortest decimal text that reads back to exactly `x` (std::to_chars).
+std::string FormatDouble(double x);
+
+/// Writes `text` to `file` atomically: a temporary file beside it, then rename.
+/// Creates the parent folder. \throws InputError when writing fails.
+void WriteFileAtomic(const std::filesystem::path& file, const std::string& text);
+
+/// Reads a whole text file. \throws InputError (file, 0, "cannot open ...").
+std::string ReadTextFile(const std::filesystem::path& file);
+
+}  // namespace vif::io

@@ -1,0 +1,74 @@
+#pragma once
+/// \file
+/// The offline runner: turns a flight log into one timeline of inputs, initialises
+/// an estimator (from ground truth or from a static start), feeds it, records its
+/// estimates, timing and every degraded condition, and writes the run folder.
+/// Estimators see only this timeline, so the EKF and the smoother consume exactly
+/// the same data.
+///
+/// Timeline: the IMU sample \f$ u_i \f$ (rotated into B by \f$ R_{BI} \f$) is held over
+/// \f$ [t_i, t_{i+1}) \f$; a camera stamp inside an interval splits it, so vision
+/// updates happen exactly at the image time. Gaps longer than `imu.max_gap_s` are
+/// reported and bridged in steps no longer than the nominal IMU period.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vif/core/config.h"
+#include "vif/io/json.h"
+#include "vif/io/log_types.h"
+#include "vif/pipeline/estimator.h"
+
+namespace vif {
+
+/// One thing the run noticed and went on from (also written to summary.json).
+struct RunEvent {
+  std::string kind;  ///< imu_gap | dropped_image | no_features | all_outliers | ...
+  int64_t t_ns = 0;
+  std::string detail;
+};
+
+struct RunOptions {
+  bool init_from_ground_truth = false;  ///< --init-from-gt
+  bool output_imu_rate = false;         ///< trajectory at every IMU sample, not every image
+  bool quiet = true;                    ///< no progress bar
+  std::optional<double> duration_s;     ///< stop after this much log time
+};
+
+/// Initial state and covariance for a log, from its ground truth or from a static start.
+/// \throws EstimatorError with a clear message when neither is possible (e.g. not static).
+StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool from_ground_truth);
+
+struct RunResult {
+  std::string estimator;
+  std::vector<StateEstimate> frames;    ///< estimate at every image
+  std::vector<StateEstimate> imu_rate;  ///< at every IMU stamp (only with output_imu_rate)
+  std::vector<FrameReport> reports;     ///< one per image
+  std::vector<double> frame_seconds;    ///< wall time per image cycle (IMU steps + update)
+  std::vector<double> imu_seconds;      ///< wall time per IMU step
+  std::vector<RunEvent> events;
+  std::vector<std::string> warnings;    ///< from the log reader and the run
+  double log_seconds = 0;               ///< log time covered
+  double wall_seconds = 0;
+};
+
+/// Runs `estimator` over `log`. Never emits NaN: a non-finite state stops the run
+/// with an EstimatorError naming the time.
+RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config& config,
+                       const RunOptions& options);
+
+/// IMU-frame trajectory of the estimates: \f$ T_{WI} = T_{WB} T_{BI} \f$ (poses only).
+Trajectory ToImuTrajectory(const std::vector<StateEstimate>& estimates, const Config& config);
+
+/// summary.json content: counts, timing percentiles, events and warnings.
+json::Value Summary(const RunResult& result, const FlightLog& log);
+
+/// Writes trajectory.tum, states.csv, timing.csv, summary.json and config.yaml into
+/// `out_dir`, all or nothing: a temporary sibling folder is filled, then swapped in.
+void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
+                    const std::filesystem::path& out_dir);
+
+}  // namespace vif

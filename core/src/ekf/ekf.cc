@@ -1,0 +1,210 @@
+#include "vif/ekf/ekf.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cassert>
+#include <cmath>
+
+#include "vif/core/chi2.h"
+#include "vif/core/imu_models.h"
+
+namespace vif {
+
+Ekf::Ekf(const Config& config, const EkfOptions& options)
+    : config_(config),
+      options_(options),
+      model_(ProcessModelParams::FromConfig(config)),
+      rng_(config.ekf.seed) {
+  extrinsics_.R_B_C = config.camera.q_B_C.normalized().toRotationMatrix();
+  extrinsics_.p_B_C = config.camera.p_B_C;
+  gyro_sigma_ = config.imu.gyro_noise_density * std::sqrt(config.imu.rate_hz);
+  gate_2dof_ = Chi2Quantile(config.ekf.chi2_probability, 2);
+  gate_imu_ = Chi2Quantile(config.ekf.chi2_probability,
+                           config.model.kind == ProcessModelKind::kDrag ? 5 : 3);
+}
+
+void Ekf::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
+  t_ns_ = t_ns;
+  x_ = x0;
+  features_.clear();
+  P_ = P0;
+  Phi_.setIdentity();
+  B_.setZero();
+  a_.setZero();
+  pending_ = false;
+}
+
+void Ekf::Propagate(const BodyImu<double>& u, double dt) {
+  assert(dt > 0);
+  ProcessJacobian F, G;
+  x_ = PropagateState<double>(model_, x_, u, dt, &F, &G);
+  const ProcessJacobian Q = ProcessNoiseCovariance(model_, dt, G);
+  auto Pvv = P_.topLeftCorner<18, 18>();
+  const TangentMatrix Pvv_new = F * Pvv * F.transpose() + Q;
+  Pvv = 0.5 * (Pvv_new + Pvv_new.transpose());
+  if (!features_.empty()) {
+    Phi_ = F * Phi_;
+    pending_ = true;
+  }
+  t_ns_ += static_cast<int64_t>(std::llround(dt * 1e9));
+}
+
+void Ekf::UpdateImu(const BodyImu<double>& u) {
+  if (model_.kind != ProcessModelKind::kDrag) return;  // strapdown: gyro is an input; constvel: no IMU
+  Eigen::Matrix<double, 5, 18> H;
+  Eigen::Matrix<double, 5, 1> nu;
+  Eigen::Matrix<double, 3, 18> Hg;
+  Eigen::Matrix<double, 2, 18> Ha;
+  nu.head<3>() = u.w_B - GyroMeasurement<double>(x_, &Hg);
+  nu.tail<2>() = u.a_B.head<2>() - AccelDragMeasurement<double>(x_, model_.k1, &Ha);
+  H << Hg, Ha;
+  Eigen::Matrix<double, 5, 1> r_var;
+  r_var << Eigen::Vector3d::Constant(gyro_sigma_ * gyro_sigma_),
+      Eigen::Vector2d::Constant(config_.model.accel_xy_sigma * config_.model.accel_xy_sigma);
+
+  const TangentMatrix Pvv = P_.topLeftCorner<18, 18>();
+  const Eigen::Matrix<double, 18, 5> PHt = Pvv * H.transpose();
+  Eigen::Matrix<double, 5, 5> S = H * PHt;
+  S.diagonal() += r_var;
+  const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(S);
+  if (llt.info() != Eigen::Success) return;
+  const Eigen::Matrix<double, 5, 1> Sinv_nu = llt.solve(nu);
+  if (nu.dot(Sinv_nu) > gate_imu_) return;  // χ² gate (5 dof)
+
+  const Eigen::Matrix<double, 18, 5> K = llt.solve(PHt.transpose()).transpose();
+  if (!features_.empty()) {
+    const Eigen::Matrix<double, 18, 5> PhiTHt = Phi_.transpose() * H.transpose();
+    a_ += PhiTHt * Sinv_nu;
+    B_ += PhiTHt * llt.solve(PhiTHt.transpose());
+    Phi_ = (TangentMatrix::Identity() - K * H) * Phi_;
+    pending_ = true;
+  }
+  x_ = x_.Plus(K * nu);
+  const Eigen::Matrix<double, 18, 5> L = PHt * llt.matrixU().solve(Eigen::Matrix<double, 5, 5>::Identity());
+  const TangentMatrix Pnew = Pvv - L * L.transpose();
+  P_.topLeftCorner<18, 18>() = 0.5 * (Pnew + Pnew.transpose());
+}
+
+void Ekf::FlushCrossTerms() {
+  if (!pending_) return;
+  const int n = static_cast<int>(P_.rows()) - 18;
+  if (n > 0) {
+    const Eigen::MatrixXd Pvf0 = P_.topRightCorner(18, n);
+    // Feature means take the inertial updates' share: y_f += P⁰_fv a.
+    const Eigen::VectorXd dy = Pvf0.transpose() * a_;
+    for (auto& f : features_) f.param.head(f.dim()) += dy.segment(f.offset - 18, f.dim());
+    Eigen::MatrixXd Pff = P_.bottomRightCorner(n, n);
+    Pff.noalias() -= Pvf0.transpose() * (B_ * Pvf0);
+    P_.bottomRightCorner(n, n) = 0.5 * (Pff + Pff.transpose());
+    const Eigen::MatrixXd Pvf = Phi_ * Pvf0;
+    P_.topRightCorner(18, n) = Pvf;
+    P_.bottomLeftCorner(n, 18) = Pvf.transpose();
+  }
+  Phi_.setIdentity();
+  B_.setZero();
+  a_.setZero();
+  pending_ = false;
+}
+
+StateEstimate Ekf::Current() const {
+  StateEstimate e;
+  e.t_ns = t_ns_;
+  e.x = x_;
+  e.P = P_.topLeftCorner<18, 18>();
+  return e;
+}
+
+Eigen::MatrixXd Ekf::FullCovariance() {
+  FlushCrossTerms();
+  return P_;
+}
+
+double Ekf::MinEigenvalue() {
+  FlushCrossTerms();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(P_, Eigen::EigenvaluesOnly);
+  return es.eigenvalues().minCoeff();
+}
+
+void Ekf::ApplyCorrection(const Eigen::VectorXd& dx) {
+  x_ = x_.Plus(dx.head<18>());
+  for (auto& f : features_) f.param.head(f.dim()) += dx.segment(f.offset, f.dim());
+}
+
+void Ekf::RecomputeOffsets() {
+  int offset = 18;
+  for (auto& f : features_) {
+    f.offset = offset;
+    offset += f.dim();
+  }
+}
+
+void Ekf::RemoveFeatures(const std::vector<int>& indices) {
+  if (indices.empty()) return;
+  FlushCrossTerms();
+  std::vector<bool> remove(features_.size(), false);
+  for (int i : indices) remove[i] = true;
+  std::vector<int> keep_rows;
+  for (int r = 0; r < 18; ++r) keep_rows.push_back(r);
+  std::vector<MapFeature> kept;
+  for (size_t i = 0; i < features_.size(); ++i) {
+    if (remove[i]) continue;
+    for (int r = 0; r < features_[i].dim(); ++r) keep_rows.push_back(features_[i].offset + r);
+    kept.push_back(features_[i]);
+  }
+  const int n = static_cast<int>(keep_rows.size());
+  Eigen::MatrixXd P(n, n);
+  for (int c = 0; c < n; ++c)
+    for (int r = 0; r < n; ++r) P(r, c) = P_(keep_rows[r], keep_rows[c]);
+  P_ = std::move(P);
+  features_ = std::move(kept);
+  RecomputeOffsets();
+}
+
+void Ekf::AddEuclideanFeature(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X) {
+  FlushCrossTerms();
+  MapFeature f;
+  f.id = id;
+  f.kind = FeatureKind::kEuclidean;
+  f.param.head<3>() = X_W;
+  f.added_ns = t_ns_;
+  const int n = static_cast<int>(P_.rows());
+  f.offset = n;
+  P_.conservativeResize(n + 3, n + 3);
+  P_.bottomRows(3).setZero();
+  P_.rightCols(3).setZero();
+  P_.bottomRightCorner<3, 3>() = P_X;
+  features_.push_back(f);
+}
+
+void Ekf::ConvertToEuclidean(int index) {
+  FlushCrossTerms();
+  MapFeature& f = features_[index];
+  assert(f.kind == FeatureKind::kInverseDepth);
+  Eigen::Matrix<double, 3, 6> J;
+  const Eigen::Vector3d X = InverseDepthToEuclidean(f.param, &J);
+  const int n = static_cast<int>(P_.rows());
+  const int o = f.offset;
+  // New covariance: rows of the feature become J · (its 6 rows); the rest is kept.
+  const int m = n - 3;
+  Eigen::MatrixXd T = Eigen::MatrixXd::Zero(m, n);
+  T.topLeftCorner(o, o).setIdentity();
+  T.block(o, o, 3, 6) = J;
+  T.bottomRightCorner(m - o - 3, n - o - 6).setIdentity();
+  Eigen::MatrixXd P = T * P_ * T.transpose();
+  P_ = 0.5 * (P + P.transpose());
+  f.kind = FeatureKind::kEuclidean;
+  f.param.setZero();
+  f.param.head<3>() = X;
+  RecomputeOffsets();
+}
+
+void Ekf::CheckCovarianceHealth() {
+  for (int i = 0; i < P_.rows(); ++i) {
+    if (!(P_(i, i) > 0.0) || !std::isfinite(P_(i, i))) {
+      P_(i, i) = std::max(std::abs(P_(i, i)), 1e-12);
+      ++covariance_repairs_;
+    }
+  }
+}
+
+}  // namespace vif

@@ -1,0 +1,112 @@
+#include "vif/eval/alignment.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <cmath>
+#include <stdexcept>
+
+namespace vif::eval {
+namespace {
+
+void CheckSizes(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G, size_t minimum,
+                const char* what) {
+  if (p_E.cols() != p_G.cols())
+    throw std::invalid_argument(std::string(what) + ": estimate and ground truth have " +
+                                std::to_string(p_E.cols()) + " and " +
+                                std::to_string(p_G.cols()) + " points");
+  if (static_cast<size_t>(p_E.cols()) < minimum)
+    throw std::invalid_argument(std::string(what) + " alignment needs at least " +
+                                std::to_string(minimum) + " associated positions, got " +
+                                std::to_string(p_E.cols()));
+}
+
+}  // namespace
+
+std::string ToString(AlignmentMode mode) {
+  switch (mode) {
+    case AlignmentMode::kNone: return "none";
+    case AlignmentMode::kSe3: return "se3";
+    case AlignmentMode::kSim3: return "sim3";
+    case AlignmentMode::kPosYaw: return "posyaw";
+  }
+  return "unknown";
+}
+
+std::optional<AlignmentMode> ParseAlignmentMode(const std::string& text) {
+  for (AlignmentMode m :
+       {AlignmentMode::kNone, AlignmentMode::kSe3, AlignmentMode::kSim3, AlignmentMode::kPosYaw})
+    if (text == ToString(m)) return m;
+  return std::nullopt;
+}
+
+size_t MinimumPoints(AlignmentMode mode) {
+  switch (mode) {
+    case AlignmentMode::kNone: return 0;
+    case AlignmentMode::kSe3:
+    case AlignmentMode::kSim3: return 3;
+    case AlignmentMode::kPosYaw: return 2;
+  }
+  return 0;
+}
+
+TrajectoryPose Similarity3::Apply(const TrajectoryPose& pose_E) const {
+  TrajectoryPose out = pose_E;
+  out.p = Apply(pose_E.p);
+  out.q = (Eigen::Quaterniond(R_G_E) * pose_E.q).normalized();
+  return out;
+}
+
+Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G,
+                         bool with_scale) {
+  CheckSizes(p_E, p_G, 3, with_scale ? "sim3" : "se3");
+  const double n = static_cast<double>(p_E.cols());
+  const Eigen::Vector3d mu_E = p_E.rowwise().mean();
+  const Eigen::Vector3d mu_G = p_G.rowwise().mean();
+  const Eigen::Matrix3Xd a_E = p_E.colwise() - mu_E;
+  const Eigen::Matrix3Xd a_G = p_G.colwise() - mu_G;
+  const Eigen::Matrix3d sigma = a_G * a_E.transpose() / n;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d s_diag(1, 1, 1);
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) s_diag.z() = -1;
+  Similarity3 T;
+  T.R_G_E = svd.matrixU() * s_diag.asDiagonal() * svd.matrixV().transpose();
+  if (with_scale) {
+    const double var_E = a_E.squaredNorm() / n;
+    if (!(var_E > 0))
+      throw std::invalid_argument("sim3 alignment: all estimate positions coincide, scale is undefined");
+    T.scale = svd.singularValues().dot(s_diag) / var_E;
+  }
+  T.t_G_E = mu_G - T.scale * T.R_G_E * mu_E;
+  return T;
+}
+
+Similarity3 AlignPositionYaw(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G) {
+  CheckSizes(p_E, p_G, 2, "posyaw");
+  const Eigen::Vector3d mu_E = p_E.rowwise().mean();
+  const Eigen::Vector3d mu_G = p_G.rowwise().mean();
+  double c = 0, s = 0;
+  for (Eigen::Index i = 0; i < p_E.cols(); ++i) {
+    const Eigen::Vector3d b = p_E.col(i) - mu_E;
+    const Eigen::Vector3d a = p_G.col(i) - mu_G;
+    c += a.x() * b.x() + a.y() * b.y();
+    s += a.y() * b.x() - a.x() * b.y();
+  }
+  const double yaw = std::atan2(s, c);
+  Similarity3 T;
+  T.R_G_E = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.t_G_E = mu_G - T.R_G_E * mu_E;
+  return T;
+}
+
+Similarity3 Align(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G, AlignmentMode mode) {
+  switch (mode) {
+    case AlignmentMode::kSe3: return AlignUmeyama(p_E, p_G, false);
+    case AlignmentMode::kSim3: return AlignUmeyama(p_E, p_G, true);
+    case AlignmentMode::kPosYaw: return AlignPositionYaw(p_E, p_G);
+    case AlignmentMode::kNone: break;
+  }
+  CheckSizes(p_E, p_G, 0, "none");
+  return Similarity3();
+}
+
+}  // namespace vif::eval

@@ -1,0 +1,78 @@
+#include "vif/core/feature_models.h"
+
+#include <algorithm>
+
+namespace vif {
+
+Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext) {
+  return x.p_W_B + x.q_W_B * ext.p_B_C;
+}
+
+std::optional<InverseDepthInit> InitInverseDepth(const State& x, const CameraExtrinsics& ext,
+                                                 const CameraIntrinsics& cam,
+                                                 const Eigen::Vector2d& uv, double rho0) {
+  Eigen::Vector2d n;
+  Eigen::Matrix2d d_n_d_uv;
+  if (!Undistort(cam, uv, &n, &d_n_d_uv)) return std::nullopt;
+  const Eigen::Matrix3d R_W_B = x.q_W_B.toRotationMatrix();
+  const Eigen::Vector3d b_C(n.x(), n.y(), 1.0);
+  const Eigen::Vector3d b_B = ext.R_B_C * b_C;
+  const Eigen::Vector3d d = R_W_B * b_B;  // ray in W
+
+  InverseDepthInit out;
+  out.y.head<3>() = CameraCentre(x, ext);
+  const double rxz2 = d.x() * d.x() + d.z() * d.z();
+  const double rxz = std::sqrt(rxz2);
+  const double n2 = d.squaredNorm();
+  out.y[3] = std::atan2(d.x(), d.z());
+  out.y[4] = std::atan2(-d.y(), rxz);
+  out.y[5] = rho0;
+
+  Eigen::Matrix<double, 2, 3> d_angles_d_ray;
+  d_angles_d_ray << d.z() / rxz2, 0.0, -d.x() / rxz2,  //
+      d.y() * d.x() / (rxz * n2), -rxz / n2, d.y() * d.z() / (rxz * n2);
+
+  out.d_y_d_x.setZero();
+  out.d_y_d_x.block<3, 3>(0, Tangent::kP).setIdentity();
+  out.d_y_d_x.block<3, 3>(0, Tangent::kTheta) = -R_W_B * Hat<double>(ext.p_B_C);
+  out.d_y_d_x.block<2, 3>(3, Tangent::kTheta) = d_angles_d_ray * (-R_W_B * Hat<double>(b_B));
+
+  Eigen::Matrix<double, 3, 2> d_bC_d_uv = Eigen::Matrix<double, 3, 2>::Zero();
+  d_bC_d_uv.topRows<2>() = d_n_d_uv;
+  out.d_y_d_uv.setZero();
+  out.d_y_d_uv.block<2, 2>(3, 0) = d_angles_d_ray * R_W_B * ext.R_B_C * d_bC_d_uv;
+
+  out.d_y_d_rho.setZero();
+  out.d_y_d_rho[5] = 1.0;
+  return out;
+}
+
+double InverseDepthSigma(double rho0, double min_depth_m) {
+  return 0.5 * std::max(1.0 / min_depth_m - rho0, rho0);
+}
+
+double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho,
+                      const Eigen::Vector3d& p_W_C) {
+  const double rho = y[5];
+  const Eigen::Vector3d m = InverseDepthRay<double>(y[3], y[4]);
+  const Eigen::Vector3d X = y.head<3>() + m / rho;
+  const Eigen::Vector3d h = X - p_W_C;
+  const double d1 = h.norm();
+  const double cos_alpha = m.dot(h) / d1;
+  return 4.0 * sigma_rho * std::abs(cos_alpha) / (rho * rho * d1);
+}
+
+Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
+                                        Eigen::Matrix<double, 3, 6>* d_X_d_y) {
+  Eigen::Matrix<double, 3, 2> d_m;
+  const Eigen::Vector3d m = InverseDepthRay<double>(y[3], y[4], &d_m);
+  const double rho = y[5];
+  if (d_X_d_y) {
+    d_X_d_y->block<3, 3>(0, 0).setIdentity();
+    d_X_d_y->block<3, 2>(0, 3) = d_m / rho;
+    d_X_d_y->col(5) = -m / (rho * rho);
+  }
+  return y.head<3>() + m / rho;
+}
+
+}  // namespace vif

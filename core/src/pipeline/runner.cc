@@ -1,0 +1,419 @@
+#include "vif/pipeline/runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "vif/core/error.h"
+#include "vif/io/csv.h"
+#include "vif/io/trajectory_io.h"
+
+namespace vif {
+namespace {
+
+constexpr double kNsToS = 1e-9;
+
+BodyImu<double> ToBody(const ImuSample& s, const Eigen::Matrix3d& R_B_I) {
+  BodyImu<double> u;
+  u.w_B = R_B_I * s.w_I;
+  u.a_B = R_B_I * s.a_I;
+  return u;
+}
+
+std::string Seconds(int64_t t_ns) {
+  std::ostringstream ss;
+  ss.precision(3);
+  ss << std::fixed << t_ns * kNsToS << " s";
+  return ss.str();
+}
+
+TangentMatrix InitialCovariance(const InitConfig& c, const Eigen::Matrix3d& R_W_B) {
+  const auto sq = [](double v) { return v * v; };
+  constexpr double kDeg = M_PI / 180.0;
+  TangentMatrix P = TangentMatrix::Zero();
+  P.block<3, 3>(Tangent::kP, Tangent::kP) = sq(c.sigma_p) * Eigen::Matrix3d::Identity();
+  P.block<3, 3>(Tangent::kV, Tangent::kV) = sq(c.sigma_v) * Eigen::Matrix3d::Identity();
+  // Tilt and yaw are world-frame ideas; the error state is body-side: δθ_B = R_WBᵀ δθ_W.
+  const Eigen::Vector3d att_W(sq(c.sigma_roll_pitch_deg * kDeg), sq(c.sigma_roll_pitch_deg * kDeg),
+                              sq(c.sigma_yaw_deg * kDeg));
+  P.block<3, 3>(Tangent::kTheta, Tangent::kTheta) = R_W_B.transpose() * att_W.asDiagonal() * R_W_B;
+  P.block<3, 3>(Tangent::kW, Tangent::kW) = sq(c.sigma_w) * Eigen::Matrix3d::Identity();
+  P.block<3, 3>(Tangent::kBg, Tangent::kBg) = sq(c.sigma_bg) * Eigen::Matrix3d::Identity();
+  P.block<3, 3>(Tangent::kBa, Tangent::kBa) = sq(c.sigma_ba) * Eigen::Matrix3d::Identity();
+  return P;
+}
+
+/// Ground truth interpolated at t (linear in p, v, biases; slerp in q). `t` inside the span.
+GroundTruthState InterpolateGroundTruth(const std::vector<GroundTruthState>& gt, int64_t t) {
+  const auto it = std::lower_bound(gt.begin(), gt.end(), t,
+                                   [](const GroundTruthState& g, int64_t s) { return g.t_ns < s; });
+  if (it == gt.begin()) return gt.front();
+  if (it == gt.end()) return gt.back();
+  const GroundTruthState& b = *it;
+  const GroundTruthState& a = *(it - 1);
+  const double s = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  GroundTruthState g;
+  g.t_ns = t;
+  g.p_W_I = (1 - s) * a.p_W_I + s * b.p_W_I;
+  g.q_W_I = a.q_W_I.slerp(s, b.q_W_I);
+  g.v_W = (1 - s) * a.v_W + s * b.v_W;
+  g.b_g = (1 - s) * a.b_g + s * b.b_g;
+  g.b_a = (1 - s) * a.b_a + s * b.b_a;
+  return g;
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = p * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+/// A camera frame of the timeline: its stamp and its feature observations.
+struct TimelineFrame {
+  int64_t t_ns;
+  const std::vector<FeatureObservation>* obs;
+};
+
+}  // namespace
+
+StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool from_ground_truth) {
+  if (log.imu.size() < 2) throw EstimatorError("the log has fewer than two IMU samples");
+  const Eigen::Matrix3d R_B_I = config.imu.q_B_I.normalized().toRotationMatrix();
+  StateEstimate e;
+  if (from_ground_truth) {
+    if (log.ground_truth.empty())
+      throw EstimatorError("--init-from-gt: the log has no ground truth (mav0/state_groundtruth_estimate0)");
+    const int64_t gt0 = log.ground_truth.front().t_ns;
+    const auto it = std::find_if(log.imu.begin(), log.imu.end(),
+                                 [&](const ImuSample& s) { return s.t_ns >= gt0; });
+    if (it == log.imu.end() || it->t_ns > log.ground_truth.back().t_ns)
+      throw EstimatorError("--init-from-gt: ground truth and IMU do not overlap in time");
+    const GroundTruthState g = InterpolateGroundTruth(log.ground_truth, it->t_ns);
+    const Eigen::Quaterniond q_B_I = config.imu.q_B_I.normalized();
+    e.t_ns = it->t_ns;
+    e.x.p_W_B = g.p_W_I;
+    e.x.q_W_B = (g.q_W_I * q_B_I.conjugate()).normalized();
+    e.x.v_B = e.x.q_W_B.conjugate() * g.v_W;
+    e.x.b_g = R_B_I * g.b_g;
+    e.x.b_a = R_B_I * g.b_a;
+    e.x.w_B = R_B_I * it->w_I - e.x.b_g;
+  } else {
+    const int64_t t0 = log.imu.front().t_ns;
+    const int64_t t1 = t0 + static_cast<int64_t>(config.init.static_window_s * 1e9);
+    std::vector<Eigen::Vector3d> w, a;
+    for (const auto& s : log.imu) {
+      if (s.t_ns > t1) break;
+      w.push_back(R_B_I * s.w_I);
+      a.push_back(R_B_I * s.a_I);
+    }
+    if (w.size() < 10)
+      throw EstimatorError("static initialisation: fewer than 10 IMU samples in the first " +
+                           std::to_string(config.init.static_window_s) + " s");
+    const auto mean_std = [](const std::vector<Eigen::Vector3d>& v, Eigen::Vector3d* std_out) {
+      Eigen::Vector3d m = Eigen::Vector3d::Zero();
+      for (const auto& x : v) m += x;
+      m /= static_cast<double>(v.size());
+      Eigen::Vector3d var = Eigen::Vector3d::Zero();
+      for (const auto& x : v) var += (x - m).cwiseAbs2();
+      *std_out = (var / static_cast<double>(v.size())).cwiseSqrt();
+      return m;
+    };
+    Eigen::Vector3d w_std, a_std;
+    const Eigen::Vector3d w_mean = mean_std(w, &w_std);
+    const Eigen::Vector3d a_mean = mean_std(a, &a_std);
+    if (w_std.maxCoeff() > config.init.static_max_gyro_std ||
+        a_std.maxCoeff() > config.init.static_max_accel_std) {
+      std::ostringstream ss;
+      ss << "static initialisation: the first " << config.init.static_window_s
+         << " s of IMU are not static (gyro std " << w_std.maxCoeff() << " rad/s, limit "
+         << config.init.static_max_gyro_std << "; accel std " << a_std.maxCoeff() << " m/s², limit "
+         << config.init.static_max_accel_std
+         << "). Start the log at rest, raise init.static_max_*_std, or use --init-from-gt.";
+      throw EstimatorError(ss.str());
+    }
+    // Roll and pitch from gravity: the specific force at rest is R_WBᵀ [0, 0, g]; yaw = 0.
+    Eigen::Quaterniond q = Eigen::Quaterniond::FromTwoVectors(a_mean.normalized(), Eigen::Vector3d::UnitZ());
+    const Eigen::Matrix3d R = q.toRotationMatrix();
+    const double yaw = std::atan2(R(1, 0), R(0, 0));
+    q = Eigen::Quaterniond(Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitZ())) * q;
+    e.t_ns = t0;
+    e.x.q_W_B = q.normalized();
+    e.x.b_g = w_mean;
+    e.x.w_B.setZero();
+  }
+  e.P = InitialCovariance(config.init, e.x.q_W_B.toRotationMatrix());
+  return e;
+}
+
+RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config& config,
+                       const RunOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto wall0 = Clock::now();
+  RunResult result;
+  result.estimator = estimator.Name();
+  result.warnings = log.warnings;
+
+  const StateEstimate init = InitialEstimate(log, config, options.init_from_ground_truth);
+  const Eigen::Matrix3d R_B_I = config.imu.q_B_I.normalized().toRotationMatrix();
+  const int64_t t_end =
+      options.duration_s ? init.t_ns + static_cast<int64_t>(*options.duration_s * 1e9) : INT64_MAX;
+
+  // Frames: image stamps (with their features when the log has them), else feature stamps.
+  static const std::vector<FeatureObservation> kNoObservations;
+  std::map<int64_t, const std::vector<FeatureObservation>*> obs_at;
+  for (const auto& f : log.features) obs_at[f.t_ns] = &f.observations;
+  std::vector<TimelineFrame> frames;
+  if (!log.images.empty()) {
+    for (const auto& im : log.images) {
+      const auto it = obs_at.find(im.t_ns);
+      frames.push_back({im.t_ns, it == obs_at.end() ? &kNoObservations : it->second});
+    }
+  } else {
+    for (const auto& f : log.features) frames.push_back({f.t_ns, &f.observations});
+  }
+
+  estimator.Initialize(init.t_ns, init.x, init.P);
+  const double nominal_dt = 1.0 / config.imu.rate_hz;
+  const double camera_period_s = 1.0 / config.camera.rate_hz;
+
+  // Coalesces consecutive frames of one degraded condition into one event.
+  std::map<std::string, std::pair<int64_t, int>> open_condition;
+  const auto condition = [&](const std::string& kind, bool active, int64_t t) {
+    auto it = open_condition.find(kind);
+    if (active) {
+      if (it == open_condition.end()) open_condition[kind] = {t, 1};
+      else ++it->second.second;
+    } else if (it != open_condition.end()) {
+      result.events.push_back({kind, it->second.first,
+                               std::to_string(it->second.second) + " frame(s) from " +
+                                   Seconds(it->second.first - init.t_ns) + ", recovered at " +
+                                   Seconds(t - init.t_ns)});
+      open_condition.erase(it);
+    }
+  };
+
+  size_t i0 = 0;
+  while (i0 < log.imu.size() && log.imu[i0].t_ns < init.t_ns) ++i0;
+  size_t fi = 0;
+  while (fi < frames.size() && frames[fi].t_ns <= init.t_ns) ++fi;
+  int64_t cur = init.t_ns;
+  int64_t last_frame_t = -1;
+  double cycle_seconds = 0;
+
+  const auto check_finite = [&](int64_t t) {
+    const StateEstimate c = estimator.Current();
+    if (!c.x.ToAmbient().allFinite() || !c.P.allFinite())
+      throw EstimatorError(estimator.Name() + " produced a non-finite state at " +
+                           Seconds(t - init.t_ns) + " into the log; stopping rather than emitting NaN");
+  };
+  const auto propagate_to = [&](const BodyImu<double>& u, int64_t target) {
+    const int64_t span = target - cur;
+    if (span <= 0) return;
+    const double dt = span * kNsToS;
+    const int steps = std::max(1, static_cast<int>(std::ceil(dt / nominal_dt - 1e-6)));
+    for (int s = 0; s < steps; ++s) estimator.Propagate(u, dt / steps);
+    cur = target;
+  };
+
+  for (size_t i = i0; i + 1 < log.imu.size(); ++i) {
+    const int64_t t_b = log.imu[i + 1].t_ns;
+    if (t_b > t_end) break;
+    const auto step0 = Clock::now();
+    const BodyImu<double> u = ToBody(log.imu[i], R_B_I);
+    const BodyImu<double> u_next = ToBody(log.imu[i + 1], R_B_I);
+    const double gap = (t_b - log.imu[i].t_ns) * kNsToS;
+    if (gap > config.imu.max_gap_s) {
+      result.events.push_back({"imu_gap", log.imu[i].t_ns,
+                               "no IMU for " + std::to_string(gap) + " s from " +
+                                   Seconds(log.imu[i].t_ns - init.t_ns) + "; bridged with the last sample"});
+    }
+    bool imu_updated = false;
+    while (fi < frames.size() && frames[fi].t_ns <= t_b) {
+      const TimelineFrame& fr = frames[fi++];
+      propagate_to(u, fr.t_ns);
+      if (fr.t_ns == t_b) {
+        estimator.UpdateImu(u_next);
+        imu_updated = true;
+      }
+      const auto f0 = Clock::now();
+      if (last_frame_t >= 0 && (fr.t_ns - last_frame_t) * kNsToS > 1.5 * camera_period_s) {
+        result.events.push_back({"dropped_image", fr.t_ns,
+                                 "no image for " + std::to_string((fr.t_ns - last_frame_t) * kNsToS) +
+                                     " s before " + Seconds(fr.t_ns - init.t_ns)});
+      }
+      last_frame_t = fr.t_ns;
+      const FrameReport rep = estimator.UpdateFrame(fr.t_ns, *fr.obs);
+      check_finite(fr.t_ns);
+      condition("no_features", fr.obs->empty(), fr.t_ns);
+      condition("all_outliers", rep.all_outliers, fr.t_ns);
+      cycle_seconds += std::chrono::duration<double>(Clock::now() - f0).count();
+      result.frame_seconds.push_back(cycle_seconds);
+      cycle_seconds = 0;
+      result.reports.push_back(rep);
+      result.frames.push_back(estimator.Current());
+    }
+    propagate_to(u, t_b);
+    if (!imu_updated) estimator.UpdateImu(u_next);
+    check_finite(t_b);
+    const double step_s = std::chrono::duration<double>(Clock::now() - step0).count();
+    result.imu_seconds.push_back(step_s);
+    cycle_seconds += step_s;
+    if (options.output_imu_rate) result.imu_rate.push_back(estimator.Current());
+  }
+  for (const auto& [kind, open] : open_condition)
+    result.events.push_back({kind, open.first,
+                             std::to_string(open.second) + " frame(s) from " +
+                                 Seconds(open.first - init.t_ns) + " until the end of the log"});
+  estimator.Finish();
+  const std::vector<StateEstimate> smoothed = estimator.Smoothed();
+  if (!smoothed.empty()) result.frames = smoothed;
+  result.log_seconds = (cur - init.t_ns) * kNsToS;
+  result.wall_seconds = std::chrono::duration<double>(Clock::now() - wall0).count();
+  return result;
+}
+
+Trajectory ToImuTrajectory(const std::vector<StateEstimate>& estimates, const Config& config) {
+  Trajectory traj;
+  const Eigen::Quaterniond q_B_I = config.imu.q_B_I.normalized();
+  for (const auto& e : estimates) {
+    const PoseWI pose = ImuPose(e.x, q_B_I);
+    TrajectoryPose p;
+    p.t_s = e.t_ns * kNsToS;
+    p.p = pose.p_W_I;
+    p.q = pose.q_W_I;
+    traj.poses.push_back(p);
+  }
+  return traj;
+}
+
+json::Value Summary(const RunResult& r, const FlightLog& log) {
+  json::Value s = json::Value::Object();
+  s.Set("estimator", r.estimator);
+  s.Set("log", log.root.string());
+  json::Value counts = json::Value::Object();
+  counts.Set("imu_samples", static_cast<int64_t>(log.imu.size()));
+  counts.Set("frames", static_cast<int64_t>(r.frames.size()));
+  FrameReport tot;
+  int vision_updates = 0;
+  for (const auto& rep : r.reports) {
+    tot.matched += rep.matched;
+    tot.inliers += rep.inliers;
+    tot.rejected_gate += rep.rejected_gate;
+    tot.rejected_ransac += rep.rejected_ransac;
+    tot.behind_camera += rep.behind_camera;
+    tot.initialised += rep.initialised;
+    tot.deleted += rep.deleted;
+    tot.evicted += rep.evicted;
+    tot.converted += rep.converted;
+    vision_updates += rep.vision_update ? 1 : 0;
+  }
+  counts.Set("frames_with_vision_update", static_cast<int64_t>(vision_updates));
+  counts.Set("observations_matched", static_cast<int64_t>(tot.matched));
+  counts.Set("observations_used", static_cast<int64_t>(tot.inliers));
+  counts.Set("rejected_chi2_gate", static_cast<int64_t>(tot.rejected_gate));
+  counts.Set("rejected_ransac", static_cast<int64_t>(tot.rejected_ransac));
+  counts.Set("not_projectable", static_cast<int64_t>(tot.behind_camera));
+  counts.Set("features_initialised", static_cast<int64_t>(tot.initialised));
+  counts.Set("features_deleted", static_cast<int64_t>(tot.deleted));
+  counts.Set("features_evicted", static_cast<int64_t>(tot.evicted));
+  counts.Set("features_converted_to_euclidean", static_cast<int64_t>(tot.converted));
+  s.Set("counts", counts);
+
+  json::Value events_by_kind = json::Value::Object();
+  std::map<std::string, int64_t> n_by_kind;
+  for (const auto& e : r.events) ++n_by_kind[e.kind];
+  for (const char* k : {"imu_gap", "dropped_image", "no_features", "all_outliers"})
+    events_by_kind.Set(k, n_by_kind.count(k) ? n_by_kind[k] : int64_t{0});
+  s.Set("degraded", events_by_kind);
+  json::Value events = json::Value::Array();
+  for (const auto& e : r.events) {
+    json::Value ev = json::Value::Object();
+    ev.Set("kind", e.kind);
+    ev.Set("t_ns", e.t_ns);
+    ev.Set("detail", e.detail);
+    events.Push(ev);
+  }
+  s.Set("events", events);
+
+  const auto timing = [](const std::vector<double>& v) {
+    json::Value t = json::Value::Object();
+    t.Set("count", static_cast<int64_t>(v.size()));
+    t.Set("median_ms", 1e3 * Percentile(v, 0.5));
+    t.Set("p90_ms", 1e3 * Percentile(v, 0.9));
+    t.Set("p99_ms", 1e3 * Percentile(v, 0.99));
+    t.Set("max_ms", 1e3 * Percentile(v, 1.0));
+    return t;
+  };
+  json::Value t = json::Value::Object();
+  t.Set("per_image", timing(r.frame_seconds));
+  t.Set("per_imu_sample", timing(r.imu_seconds));
+  t.Set("log_seconds", r.log_seconds);
+  t.Set("wall_seconds", r.wall_seconds);
+  t.Set("realtime_factor", r.wall_seconds > 0 ? r.log_seconds / r.wall_seconds : 0.0);
+  s.Set("timing", t);
+  json::Value w = json::Value::Array();
+  for (const auto& x : r.warnings) w.Push(x);
+  s.Set("warnings", w);
+  return s;
+}
+
+void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
+                    const std::filesystem::path& out_dir) {
+  namespace fs = std::filesystem;
+  const fs::path parent = out_dir.has_parent_path() ? out_dir.parent_path() : fs::path(".");
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (!fs::is_directory(parent)) throw InputError(parent.string(), 0, "cannot create the output folder");
+  std::random_device entropy;
+  std::mt19937_64 name_rng(entropy());
+  const fs::path tmp = parent / (out_dir.filename().string() + ".tmp-" + std::to_string(name_rng() % 1000000));
+  fs::create_directories(tmp, ec);
+  if (ec) throw InputError(tmp.string(), 0, "cannot create a folder: " + ec.message());
+  try {
+    const std::vector<StateEstimate>& est =
+        result.imu_rate.empty() ? result.frames : result.imu_rate;
+    WriteTrajectoryTum(ToImuTrajectory(est, config), tmp / "trajectory.tum");
+
+    std::ostringstream st;
+    st << "#t_ns,p_W_B_x,p_W_B_y,p_W_B_z,v_B_x,v_B_y,v_B_z,q_W_B_w,q_W_B_x,q_W_B_y,q_W_B_z,"
+          "w_B_x,w_B_y,w_B_z,b_g_x,b_g_y,b_g_z,b_a_x,b_a_y,b_a_z";
+    for (const char* b : {"p", "v", "theta", "w", "bg", "ba"})
+      for (const char* a : {"x", "y", "z"}) st << ",var_" << b << "_" << a;
+    st << "\n";
+    for (const auto& e : result.frames) {
+      st << e.t_ns;
+      const AmbientVector<double> a = e.x.ToAmbient();
+      for (int k = 0; k < Ambient::kDim; ++k) st << "," << io::FormatDouble(a[k]);
+      for (int k = 0; k < Tangent::kDim; ++k) st << "," << io::FormatDouble(e.P(k, k));
+      st << "\n";
+    }
+    WriteFileAtomically(tmp / "states.csv", st.str());
+
+    std::ostringstream tm;
+    tm << "#kind,index,seconds\n";
+    for (size_t k = 0; k < result.frame_seconds.size(); ++k)
+      tm << "image," << k << "," << io::FormatDouble(result.frame_seconds[k]) << "\n";
+    for (size_t k = 0; k < result.imu_seconds.size(); ++k)
+      tm << "imu," << k << "," << io::FormatDouble(result.imu_seconds[k]) << "\n";
+    WriteFileAtomically(tmp / "timing.csv", tm.str());
+    json::WriteFile(Summary(result, log), tmp / "summary.json");
+    WriteConfig(config, tmp / "config.yaml");
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  // Swap: the old result (if any) is removed only once the new one is complete.
+  const fs::path old = parent / (out_dir.filename().string() + ".old-" + std::to_string(name_rng() % 1000000));
+  if (fs::exists(out_dir)) fs::rename(out_dir, old, ec);
+  fs::rename(tmp, out_dir, ec);
+  if (ec) throw InputError(out_dir.string(), 0, "cannot move the result into place: " + ec.message());
+  fs::remove_all(old, ec);
+}
+
+}  // namespace vif

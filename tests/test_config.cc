@@ -1,0 +1,307 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "support/test_support.h"
+#include "vif/core/config.h"
+#include "vif/core/error.h"
+#include "vif/io/euroc.h"
+
+namespace vif {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<ConfigIssue> IssuesOf(const std::string& yaml) {
+  try {
+    LoadConfigFromString(yaml, "test.yaml");
+  } catch (const ConfigError& e) {
+    return e.issues();
+  }
+  ADD_FAILURE() << "no ConfigError for:\n" << yaml;
+  return {};
+}
+
+bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+const ConfigIssue* Find(const std::vector<ConfigIssue>& issues, const std::string& key) {
+  for (const auto& i : issues) {
+    if (i.key == key) return &i;
+  }
+  return nullptr;
+}
+
+fs::path V1() { return test::DataDir() / "euroc" / "V1_01_easy"; }
+
+TEST(Config, DefaultsAreValidAndTheArDroneRig) {
+  const Config c;
+  EXPECT_TRUE(ValidateConfig(c).empty());
+  EXPECT_EQ(c.camera.intrinsics.width, 320);
+  EXPECT_EQ(c.camera.intrinsics.height, 240);
+  EXPECT_EQ(c.imu.rate_hz, 200.0);
+  EXPECT_EQ(c.camera.rate_hz, 7.0);
+  // Horizontal field of view through the lens model: the image edge is at 46.5 deg.
+  const CameraIntrinsics& k = c.camera.intrinsics;
+  Eigen::Vector2d n;
+  ASSERT_TRUE(Undistort(k, Eigen::Vector2d(k.cx - 160.0, k.cy), &n));
+  EXPECT_NEAR(std::atan(-n.x()) * 180 / M_PI, 46.5, 0.1);
+  // Camera looks along body x, its x axis is -y_B, its y axis is -z_B.
+  const Eigen::Matrix3d R_B_C = c.camera.q_B_C.toRotationMatrix();
+  EXPECT_TRUE(R_B_C.col(2).isApprox(Eigen::Vector3d::UnitX()));
+  EXPECT_TRUE(R_B_C.col(0).isApprox(-Eigen::Vector3d::UnitY()));
+  EXPECT_TRUE(R_B_C.col(1).isApprox(-Eigen::Vector3d::UnitZ()));
+}
+
+TEST(Config, EmptyFileGivesTheDefaults) {
+  EXPECT_EQ(ConfigToYaml(LoadConfigFromString("", "empty.yaml")), ConfigToYaml(Config{}));
+  EXPECT_EQ(ConfigToYaml(LoadConfigFromString("imu:\n", "empty.yaml")), ConfigToYaml(Config{}));
+}
+
+TEST(Config, ShippedArDroneFileIsExactlyTheDefaults) {
+  const Config c = LoadConfig(test::SourceDir() / "config" / "ardrone_sim.yaml");
+  EXPECT_EQ(ConfigToYaml(c), ConfigToYaml(Config{}));
+  EXPECT_EQ(c.source_file, test::SourceDir() / "config" / "ardrone_sim.yaml");
+}
+
+TEST(Config, WriteAndReloadIsBitExact) {
+  Config c;
+  c.imu.gyro_noise_density = 0.1 + 0.2;
+  c.imu.q_B_I = Eigen::Quaterniond(Eigen::AngleAxisd(1.0 / 3.0, Eigen::Vector3d(1, 2, 3).normalized()));
+  c.camera.p_B_C = Eigen::Vector3d(1.0 / 7.0, -2e-17, 3.0e5);
+  c.camera.intrinsics.distortion = Distortion::kEquidistant;
+  c.camera.intrinsics.k = {{0.01, -1.0 / 3.0, 1e-300, 0}};
+  c.model.kind = ProcessModelKind::kStrapdown;
+  c.ekf.seed = 18446744073709551615ull;
+  c.features.convert_to_euclidean = false;
+  c.smoother.loss = "cauchy";
+  c.sim.trajectory = "replay";
+  c.sim.replay_file = "/tmp/some dir/with \"quotes\".csv";
+  test::TempDir dir;
+  WriteConfig(c, dir / "effective.yaml");
+  const Config back = LoadConfig(dir / "effective.yaml");
+  EXPECT_EQ(ConfigToYaml(back), ConfigToYaml(c));
+  EXPECT_EQ(back.imu.gyro_noise_density, 0.1 + 0.2);
+  EXPECT_EQ(back.imu.q_B_I.coeffs(), c.imu.q_B_I.coeffs());
+  EXPECT_EQ(back.camera.p_B_C, c.camera.p_B_C);
+  EXPECT_EQ(back.camera.intrinsics.k, c.camera.intrinsics.k);
+  EXPECT_EQ(back.ekf.seed, c.ekf.seed);
+  EXPECT_EQ(back.model.kind, ProcessModelKind::kStrapdown);
+  EXPECT_EQ(back.sim.replay_file, c.sim.replay_file);
+  EXPECT_FALSE(fs::exists(dir.path() / "effective.yaml.tmp"));
+}
+
+TEST(Config, ValidationCollectsEveryProblemAtOnce) {
+  const std::vector<ConfigIssue> issues = IssuesOf(
+      "imu:\n"
+      "  gyro_noise_density: -1e-4\n"            // 2: non-positive noise
+      "  R_B_I: [1, 0, 0, 0, 1, 0, 0, 0, 2]\n"   // 3: not orthonormal
+      "  colour: blue\n"                         // 4: unknown key
+      "camera:\n"
+      "  intrinsics:\n"
+      "    fx: fast\n"                           // 7: wrong type
+      "model:\n"
+      "  kind: magic\n"                          // 9: unknown enum value
+      "features:\n"
+      "  mean_depth_m: 1.0\n"
+      "  min_depth_m: 1.5\n"                     // 12: min depth >= mean depth
+      "smoother:\n"
+      "  loss: tukey\n");                        // 14: unknown loss
+  ASSERT_EQ(issues.size(), 7u) << ConfigError::Format(issues);
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"imu.gyro_noise_density", "must be a finite number > 0 (got -1e-04) (line 2)"},
+      {"imu.R_B_I", "not a rotation matrix"},
+      {"imu.colour", "unknown key (valid here: sensor_yaml, rate_hz"},
+      {"camera.intrinsics.fx", "expected a number, got 'fast' (line 7)"},
+      {"model.kind", "unknown process model 'magic' (valid: drag, strapdown, constvel) (line 9)"},
+      {"features.min_depth_m", "must be smaller than features.mean_depth_m = 1 (got 1.5) (line 12)"},
+      {"smoother.loss", "unknown value 'tukey' (valid: huber, cauchy, none) (line 14)"},
+  };
+  for (const auto& [key, why] : expected) {
+    const ConfigIssue* i = Find(issues, key);
+    ASSERT_NE(i, nullptr) << key << " missing in\n" << ConfigError::Format(issues);
+    EXPECT_EQ(i->file, "test.yaml");
+    EXPECT_TRUE(Contains(i->why, why)) << key << ": " << i->why;
+  }
+  EXPECT_TRUE(Contains(Find(issues, "imu.R_B_I")->why, "(line 3)"));
+  EXPECT_TRUE(Contains(Find(issues, "imu.colour")->why, "(line 4)"));
+}
+
+TEST(Config, MoreBadValues) {
+  const auto issues = IssuesOf(
+      "imu:\n  q_B_I: [0.9, 0, 0, 0]\n  max_gap_s: 0.001\n"
+      "camera:\n  R_B_C: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n  q_B_C: [1, 0, 0, 0]\n  p_B_C: [1, 2]\n"
+      "  intrinsics: {cx: 400, distortion: fisheye}\n"
+      "ekf:\n  chi2_probability: 1.5\n  seed: -3\n  ransac: maybe\n"
+      "sim:\n  trajectory: replay\n  pixel_noise_px: .nan\n"
+      "bogus: 1\n");
+  const std::vector<std::string> keys = {"imu.q_B_I",
+                                         "imu.max_gap_s",
+                                         "camera.q_B_C",
+                                         "camera.p_B_C",
+                                         "camera.intrinsics.cx",
+                                         "camera.intrinsics.distortion",
+                                         "ekf.chi2_probability",
+                                         "ekf.seed",
+                                         "ekf.ransac",
+                                         "sim.replay_file",
+                                         "sim.pixel_noise_px",
+                                         "bogus"};
+  EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
+  for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
+  EXPECT_TRUE(Contains(Find(issues, "imu.q_B_I")->why, "not a unit quaternion (|q| = 0.9)"));
+  EXPECT_TRUE(Contains(Find(issues, "camera.q_B_C")->why, "give either R_B_C or q_B_C, not both"));
+  EXPECT_TRUE(Contains(Find(issues, "imu.max_gap_s")->why, "larger than the sample period"));
+  EXPECT_TRUE(Contains(Find(issues, "sim.pixel_noise_px")->why, "not a finite number"));
+}
+
+TEST(Config, DuplicateKeysAreReported) {
+  const auto issues = IssuesOf("model:\n  k1: 0.3\n  k1: 0.4\n");
+  ASSERT_EQ(issues.size(), 1u);
+  EXPECT_EQ(issues[0].key, "model.k1");
+  EXPECT_TRUE(Contains(issues[0].why, "duplicate key (first given on line 2) (line 3)")) << issues[0].why;
+}
+
+TEST(Config, YamlSyntaxErrorNamesFileAndLine) {
+  try {
+    LoadConfigFromString("imu:\n  rate_hz: 200\n  bad: [1, 2\n", "broken.yaml");
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "broken.yaml");
+    EXPECT_GE(e.line(), 3);
+    EXPECT_TRUE(Contains(e.what(), "YAML syntax error")) << e.what();
+  }
+  try {
+    LoadConfig("/nonexistent/vif.yaml");
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_TRUE(Contains(e.what(), "/nonexistent/vif.yaml: file not found")) << e.what();
+  }
+}
+
+TEST(Config, ProcessModelNames) {
+  for (const auto k : {ProcessModelKind::kDrag, ProcessModelKind::kStrapdown, ProcessModelKind::kConstVel}) {
+    EXPECT_EQ(ParseProcessModelKind(ToString(k)), k);
+  }
+  EXPECT_THROW(ParseProcessModelKind("Drag"), InputError);
+}
+
+TEST(Config, LogVariableWithoutLogFolderIsAnError) {
+  const auto issues = IssuesOf("camera:\n  sensor_yaml: $LOG/mav0/cam0/sensor.yaml\n");
+  ASSERT_EQ(issues.size(), 1u);
+  EXPECT_EQ(issues[0].key, "camera.sensor_yaml");
+  EXPECT_TRUE(Contains(issues[0].why, "uses $LOG but no log folder was given")) << issues[0].why;
+}
+
+const char* kCamYaml =
+    "%YAML:1.0\n"
+    "sensor_type: camera\n"
+    "T_BS:\n  cols: 4\n  rows: 4\n"
+    "  data: [0, 0, 1, 0.1,  1, 0, 0, 0.2,  0, 1, 0, 0.3,  0, 0, 0, 1]\n"
+    "rate_hz: 20\nresolution: [640, 480]\ncamera_model: pinhole\n"
+    "intrinsics: [400, 401, 320, 240]\n"
+    "distortion_model: equidistant\ndistortion_coefficients: [0.1, 0.01, 0.001, 0.0001]\n";
+
+TEST(Config, RelativeSensorYamlAndOverrides) {
+  test::TempDir dir;
+  test::WriteFile(dir / "cam.yaml", kCamYaml);
+  test::WriteFile(dir / "rig.yaml",
+                  "imu:\n  q_B_I: [0, 0, 0, 1]\n"  // 180 deg about z
+                  "camera:\n  sensor_yaml: cam.yaml\n  intrinsics: {fx: 390}\n");
+  const Config c = LoadConfig(dir / "rig.yaml");
+  const CameraIntrinsics& k = c.camera.intrinsics;
+  EXPECT_EQ(k.width, 640);
+  EXPECT_EQ(k.fx, 390.0);  // overridden
+  EXPECT_EQ(k.fy, 401.0);  // from the sensor file
+  EXPECT_EQ(k.distortion, Distortion::kEquidistant);
+  EXPECT_EQ(k.k[3], 0.0001);
+  EXPECT_EQ(c.camera.rate_hz, 20.0);
+  // R_B_C = R_B_I R_I_C, p_B_C = R_B_I p_I_C with R_B_I = Rz(180 deg).
+  Eigen::Matrix3d R_I_C;
+  R_I_C << 0, 0, 1, 1, 0, 0, 0, 1, 0;
+  const Eigen::Matrix3d R_B_I = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+  EXPECT_LT((c.camera.q_B_C.toRotationMatrix() - R_B_I * R_I_C).norm(), 1e-12);
+  EXPECT_LT((c.camera.p_B_C - Eigen::Vector3d(-0.1, -0.2, 0.3)).norm(), 1e-15);
+}
+
+TEST(Config, BadSensorYamlIsReportedWithItsFileAndLine) {
+  test::TempDir dir;
+  std::string bad = kCamYaml;
+  bad.replace(bad.find("rate_hz: 20"), 11, "rate_hz: fast");
+  test::WriteFile(dir / "cam.yaml", bad);
+  test::WriteFile(dir / "rig.yaml", "camera:\n  sensor_yaml: cam.yaml\n");
+  try {
+    LoadConfig(dir / "rig.yaml");
+    FAIL() << "no ConfigError";
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.issues().size(), 1u);
+    EXPECT_EQ(e.issues()[0].key, "camera.sensor_yaml");
+    EXPECT_TRUE(Contains(e.issues()[0].why, (dir / "cam.yaml").string() +
+                                                ":7: key 'rate_hz': expected a number, got 'fast'"))
+        << e.issues()[0].why;
+  }
+}
+
+TEST(RealDataConfig, EurocSensorYamlsAreImported) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy/mav0/cam0/sensor.yaml");
+  const CameraSensorInfo cam = ReadCameraSensorYaml(V1() / "mav0" / "cam0" / "sensor.yaml");
+  EXPECT_EQ(cam.intrinsics.fx, 458.654);
+  EXPECT_EQ(cam.intrinsics.fy, 457.296);
+  EXPECT_EQ(cam.intrinsics.cx, 367.215);
+  EXPECT_EQ(cam.intrinsics.cy, 248.375);
+  EXPECT_EQ(cam.intrinsics.k[0], -0.28340811);
+  EXPECT_EQ(cam.intrinsics.k[3], 1.76187114e-05);
+  EXPECT_EQ(cam.intrinsics.distortion, Distortion::kRadTan);
+  EXPECT_EQ(cam.T_B_S.translation().x(), -0.0216401454975);
+  const ImuSensorInfo imu = ReadImuSensorYaml(V1() / "mav0" / "imu0" / "sensor.yaml");
+  EXPECT_EQ(imu.gyro_noise_density, 1.6968e-04);
+  EXPECT_EQ(imu.accel_random_walk, 3.0e-3);
+  EXPECT_TRUE(imu.T_B_S.isApprox(Eigen::Isometry3d::Identity()));
+}
+
+TEST(RealDataConfig, ShippedEurocConfigLoadsWithTheLogFolder) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+  const Config c = LoadConfig(test::SourceDir() / "config" / "euroc.yaml", V1());
+  const CameraIntrinsics& k = c.camera.intrinsics;
+  EXPECT_EQ(k.width, 752);
+  EXPECT_EQ(k.height, 480);
+  EXPECT_EQ(k.fx, 458.654);
+  EXPECT_EQ(k.fy, 457.296);
+  EXPECT_EQ(k.cx, 367.215);
+  EXPECT_EQ(k.cy, 248.375);
+  EXPECT_EQ(c.camera.rate_hz, 20.0);
+  EXPECT_EQ(c.imu.gyro_noise_density, 1.6968e-04);
+  EXPECT_EQ(c.imu.accel_noise_density, 2.0e-3);
+  EXPECT_EQ(c.model.k1, 0.2);
+
+  // The hover specific force (mean over the flight) is along +z_B.
+  const FlightLog log = ReadFlightLog(V1());
+  Eigen::Vector3d a_I = Eigen::Vector3d::Zero();
+  for (const auto& m : log.imu) a_I += m.a_I;
+  a_I /= static_cast<double>(log.imu.size());
+  const Eigen::Vector3d a_B = c.imu.q_B_I * a_I;
+  EXPECT_NEAR(a_B.normalized().z(), 1.0, 1e-9);
+  // The thrust axis is about 20 deg from the IMU's x axis.
+  const Eigen::Vector3d z_B_in_I = c.imu.q_B_I.conjugate() * Eigen::Vector3d::UnitZ();
+  EXPECT_NEAR(std::acos(z_B_in_I.x()) * 180 / M_PI, 19.8, 0.1);
+
+  // Camera extrinsics: R_B_C = R_B_I R_I_C with cam0's T_BS = T_I_C; the camera looks
+  // along body x, tilted down by about 20 deg.
+  Eigen::Matrix3d R_I_C;
+  R_I_C << 0.0148655429818, -0.999880929698, 0.00414029679422, 0.999557249008, 0.0149672133247,
+      0.025715529948, -0.0257744366974, 0.00375618835797, 0.999660727178;
+  const Eigen::Vector3d p_I_C(-0.0216401454975, -0.064676986768, 0.00981073058949);
+  EXPECT_LT((c.camera.q_B_C.toRotationMatrix() - c.imu.q_B_I.toRotationMatrix() * R_I_C).norm(), 1e-9);
+  EXPECT_LT((c.camera.p_B_C - c.imu.q_B_I * p_I_C).norm(), 1e-12);
+  const Eigen::Vector3d axis_B = c.camera.q_B_C * Eigen::Vector3d::UnitZ();
+  EXPECT_GT(axis_B.x(), 0.9);
+  EXPECT_NEAR(std::asin(-axis_B.z()) * 180 / M_PI, 19.5, 1.0);
+
+  // The effective config stands alone (no $LOG) and reloads to the same text.
+  test::TempDir dir;
+  WriteConfig(c, dir / "effective.yaml");
+  EXPECT_EQ(ConfigToYaml(LoadConfig(dir / "effective.yaml")), ConfigToYaml(c));
+}
+
+}  // namespace
+}  // namespace vif

@@ -1,0 +1,193 @@
+#include <gtest/gtest-spi.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "model_test_util.h"
+#include "support/test_support.h"
+#include "vif/core/feature_models.h"
+#include "vif/core/imu_models.h"
+
+namespace vif {
+namespace {
+
+CameraIntrinsics TestCamera() {
+  CameraIntrinsics c;
+  c.width = 320;
+  c.height = 240;
+  c.fx = c.fy = 156.7;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  c.distortion = Distortion::kRadTan;
+  c.k = {-0.03, 0.002, 1e-4, -2e-4};
+  return c;
+}
+
+CameraExtrinsics FrontCamera() {
+  CameraExtrinsics e;
+  e.R_B_C << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  e.p_B_C = {0.08, 0.01, -0.02};
+  return e;
+}
+
+TEST(ImuModels, GyroAndAccelDragJacobians) {
+  std::mt19937 rng(21);
+  for (int i = 0; i < 10; ++i) {
+    const State x = test::RandomState(rng);
+    Eigen::Matrix<double, 3, 18> Jg;
+    const Eigen::Vector3d hg = GyroMeasurement<double>(x, &Jg);
+    EXPECT_LT((hg - (x.w_B + x.b_g)).norm(), 1e-15);
+    const auto fg = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      return GyroMeasurement<double>(x.Plus(d.head<18>())) - hg;
+    };
+    test::ExpectJacobianNear(Jg, test::NumericJacobian(fg, 18), 1e-8, "h_g");
+    Eigen::Matrix<double, 2, 18> Ja;
+    const Eigen::Vector2d ha = AccelDragMeasurement<double>(x, 0.3, &Ja);
+    EXPECT_NEAR(ha.x(), -0.3 * x.v_B.x() + x.b_a.x(), 1e-15);
+    const auto fa = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      return AccelDragMeasurement<double>(x.Plus(d.head<18>()), 0.3) - ha;
+    };
+    test::ExpectJacobianNear(Ja, test::NumericJacobian(fa, 18), 1e-8, "h_a");
+  }
+}
+
+// A world point in front of the (front-facing) camera of state x.
+Eigen::Vector3d PointInFront(const State& x, const CameraExtrinsics& ext, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  const Eigen::Vector3d h_C(u(rng), u(rng), 2.0 + u(rng));
+  return x.p_W_B + x.q_W_B * (ext.R_B_C * h_C + ext.p_B_C);
+}
+
+TEST(FeatureModels, EuclideanProjectionJacobians) {
+  std::mt19937 rng(22);
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  for (int i = 0; i < 20; ++i) {
+    const State x = test::RandomState(rng);
+    const Eigen::Vector3d X = PointInFront(x, ext, rng);
+    Eigen::Matrix<double, 3, 18> dh_dx;
+    Eigen::Matrix3d dh_dX;
+    const Eigen::Vector3d h = EuclideanPointInCamera<double>(x, ext, X, &dh_dx, &dh_dX);
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 18> J_x;
+    Eigen::Matrix<double, 2, 3> J_X;
+    ASSERT_TRUE((ProjectWithJacobians<double, 3>(cam, h, &dh_dx, &dh_dX, &uv, &J_x, &J_X)));
+    const auto fx = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      Eigen::Vector2d p;
+      Project<double>(cam, EuclideanPointInCamera<double>(x.Plus(d.head<18>()), ext, X), &p);
+      return p;
+    };
+    const auto fX = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      Eigen::Vector2d p;
+      Project<double>(cam, EuclideanPointInCamera<double>(x, ext, (X + d.head<3>()).eval()), &p);
+      return p;
+    };
+    test::ExpectJacobianNear(J_x, test::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x (Euclidean)");
+    test::ExpectJacobianNear(J_X, test::NumericJacobian(fX, 3), 1e-6, "d_uv_d_X");
+  }
+}
+
+TEST(FeatureModels, InverseDepthProjectionJacobiansAndAgreementWithEuclidean) {
+  std::mt19937 rng(23);
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  for (int i = 0; i < 20; ++i) {
+    const State x0 = test::RandomState(rng);
+    const Eigen::Vector3d X = PointInFront(x0, ext, rng);
+    // Anchor at x0's camera, observe from a nearby state x.
+    const Eigen::Vector3d c0 = CameraCentre(x0, ext);
+    const Eigen::Vector3d ray = X - c0;
+    Eigen::Matrix<double, 6, 1> y;
+    y << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())),
+        1.0 / ray.norm();
+    EXPECT_LT((InverseDepthToEuclidean(y) - X).norm(), 1e-12);
+    TangentVector<double> step = 0.05 * TangentVector<double>::Random();
+    const State x = x0.Plus(step);
+
+    Eigen::Matrix<double, 3, 18> dh_dx;
+    Eigen::Matrix<double, 3, 6> dh_dy;
+    const Eigen::Vector3d h = InverseDepthPointInCamera<double>(x, ext, y, &dh_dx, &dh_dy);
+    Eigen::Vector2d uv, uv_e;
+    Eigen::Matrix<double, 2, 18> J_x;
+    Eigen::Matrix<double, 2, 6> J_y;
+    ASSERT_TRUE((ProjectWithJacobians<double, 6>(cam, h, &dh_dx, &dh_dy, &uv, &J_x, &J_y)));
+    ASSERT_TRUE(Project<double>(cam, EuclideanPointInCamera<double>(x, ext, X), &uv_e));
+    EXPECT_LT((uv - uv_e).norm(), 1e-9) << "ID and Euclidean forms must give the same pixel";
+    const auto fx = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      Eigen::Vector2d p;
+      Project<double>(cam, InverseDepthPointInCamera<double>(x.Plus(d.head<18>()), ext, y), &p);
+      return p;
+    };
+    const auto fy = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      Eigen::Vector2d p;
+      const Eigen::Matrix<double, 6, 1> yy = y + d.head<6>();
+      Project<double>(cam, InverseDepthPointInCamera<double>(x, ext, yy), &p);
+      return p;
+    };
+    test::ExpectJacobianNear(J_x, test::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x (ID)");
+    test::ExpectJacobianNear(J_y, test::NumericJacobian(fy, 6), 1e-6, "d_uv_d_y (ID)");
+  }
+}
+
+TEST(FeatureModels, InverseDepthAtInfinityStaysFinite) {
+  std::mt19937 rng(24);
+  const State x = test::RandomState(rng);
+  Eigen::Matrix<double, 6, 1> y;
+  y << x.p_W_B, 0.1, 0.05, 0.0;
+  const Eigen::Vector3d h = InverseDepthPointInCamera<double>(x, FrontCamera(), y);
+  EXPECT_TRUE(h.allFinite());
+  EXPECT_NEAR(h.norm(), 1.0, 1e-12);
+}
+
+TEST(FeatureModels, UndelayedInitialisationReprojectsAndHasCorrectJacobians) {
+  std::mt19937 rng(25);
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  for (int i = 0; i < 10; ++i) {
+    const State x = test::RandomState(rng);
+    const Eigen::Vector2d uv(40 + 240 * (i / 10.0), 200 - 15 * i);
+    const auto init = InitInverseDepth(x, ext, cam, uv, 0.5);
+    ASSERT_TRUE(init.has_value());
+    Eigen::Vector2d back;
+    ASSERT_TRUE(Project<double>(cam, InverseDepthPointInCamera<double>(x, ext, init->y), &back));
+    EXPECT_LT((back - uv).norm(), 1e-8);
+    const auto fx = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      return InitInverseDepth(x.Plus(d.head<18>()), ext, cam, uv, 0.5)->y - init->y;
+    };
+    const auto fuv = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      return InitInverseDepth(x, ext, cam, (uv + d.head<2>()).eval(), 0.5)->y - init->y;
+    };
+    test::ExpectJacobianNear(init->d_y_d_x, test::NumericJacobian(fx, 18), 1e-7, "d_y_d_x");
+    test::ExpectJacobianNear(init->d_y_d_uv, test::NumericJacobian(fuv, 2, 1e-4), 1e-7, "d_y_d_uv");
+  }
+}
+
+TEST(FeatureModels, InverseDepthSigmaCoversMinDepthToInfinity) {
+  for (const double mean : {1.0, 2.0, 5.0}) {
+    const double rho0 = 1.0 / mean;
+    const double s = InverseDepthSigma(rho0, 0.3);
+    EXPECT_LE(rho0 - 2 * s, 1e-15);           // infinity (ρ = 0) inside 2σ
+    EXPECT_GE(rho0 + 2 * s, 1 / 0.3 - 1e-12);  // min depth inside 2σ
+  }
+}
+
+TEST(FeatureModels, ConversionJacobianAndLinearityIndex) {
+  Eigen::Matrix<double, 6, 1> y;
+  y << 0.1, -0.2, 1.0, 0.3, -0.1, 0.4;
+  Eigen::Matrix<double, 3, 6> J;
+  const Eigen::Vector3d X = InverseDepthToEuclidean(y, &J);
+  const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+    return InverseDepthToEuclidean((y + d.head<6>()).eval()) - X;
+  };
+  test::ExpectJacobianNear(J, test::NumericJacobian(f, 6), 1e-7, "d_X_d_y");
+  // Seen along its own ray from the anchor the index is large; with parallax and a small σ_ρ
+  // it falls below the usual 0.1 threshold.
+  const double L_anchor = LinearityIndex(y, 0.2, y.head<3>());
+  const Eigen::Vector3d side = y.head<3>() + Eigen::Vector3d(1.5, 0.0, 0.0);
+  const double L_side = LinearityIndex(y, 0.01, side);
+  EXPECT_GT(L_anchor, 1.0);
+  EXPECT_LT(L_side, 0.1);
+}
+
+}  // namespace
+}  // namespace vif
