@@ -39,11 +39,15 @@ if(VIF_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vif/config)
+# Installed package: headers and libraries (per subdirectory), the vif binary, the rig
+# configs under share/vif/config (vifConfig.cmake sets vif_CONFIG_DIR to them).
+set(VIF_INSTALL_CONFIG_DIR ${CMAKE_INSTALL_DATADIR}/vif/config)
+install(DIRECTORY config/ DESTINATION ${VIF_INSTALL_CONFIG_DIR})
 install(EXPORT vifTargets NAMESPACE vif:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vif)
 configure_package_config_file(cmake/vifConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/vifConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vif)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vif
+  PATH_VARS VIF_INSTALL_CONFIG_DIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vifConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vifConfig.cmake

@@ -27,16 +27,16 @@ camera:                           # front camera, 320x240 at 7 Hz, ~93 deg horiz
           -1,  0, 0,
            0, -1, 0]
   p_B_C: [0.08, 0, 0]             # optical centre 8 cm ahead of the IMU (m)
-  pixel_sigma: 1.0                # px
+  pixel_sigma: 0.5                # px
 
 model:
   kind: drag                      # drag | strapdown | constvel
   k1: 0.3                         # rotor drag (1/s)
   gravity: 9.81                   # m/s^2
-  drag_accel_density: 0.3         # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
+  drag_accel_density: 0.15         # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
   angular_accel_density: 1.0      # rad/s^2/sqrt(Hz), random walk of the angular velocity state
   position_integration_density: 1.0e-3   # m/sqrt(s)
-  attitude_integration_density: 1.0e-4   # rad/sqrt(s)
+  attitude_integration_density: 6.0e-3
   accel_xy_sigma: 0.1             # m/s^2 per sample, accel-x/y drag measurement
   constvel_accel_density: 2.0     # m/s^2/sqrt(Hz), constant-velocity model only
 
@@ -85,7 +85,7 @@ sim:                              # a Vicon-room flight like the paper's
   integration_rate_hz: 1000
   k1: 0.3                         # true rotor drag (1/s)
   room_size_m: [4, 4, 3]
-  landmark_density_per_m2: 2.0
+  landmark_density_per_m2: 3.0
   pixel_noise_px: 0.5
   outlier_fraction: 0.0
   vibration_accel_std: 0.0        # m/s^2

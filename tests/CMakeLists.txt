@@ -12,6 +12,18 @@ function(vif_test name)
   endif()
 endfunction()
 
+# A vif_test whose RealData* suites run as a separate ctest entry `<name>_realdata`
+# (label realdata, same environment plus the filter); `<name>` runs all the others.
+function(vif_test_split_realdata name)
+  cmake_parse_arguments(T "" "" "LIBS;LABELS" ${ARGN})
+  vif_test(${name} LIBS ${T_LIBS} LABELS ${T_LABELS})
+  get_test_property(${name} ENVIRONMENT environment)
+  set_property(TEST ${name} APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
+  add_test(NAME ${name}_realdata COMMAND ${name})
+  set_tests_properties(${name}_realdata PROPERTIES LABELS realdata
+    ENVIRONMENT "GTEST_FILTER=RealData*;${environment}")
+endfunction()
+
 add_library(vif_test_support STATIC support/test_support.cc)
 target_include_directories(vif_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vif_test_support PUBLIC vif_core GTest::gtest)
@@ -23,26 +35,29 @@ vif_test(test_camera LIBS vif_core)
 vif_test(test_process_model LIBS vif_core)
 vif_test(test_measurement_models LIBS vif_core)
 
-# --- trajectory I/O, JSON and evaluation: the RealData* suites run as separate ctest entries ---
-foreach(t test_trajectory_io test_evaluate)
-  vif_test(${t} LIBS vif_core)
-  set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
-  add_test(NAME ${t}_realdata COMMAND ${t})
-  set_tests_properties(${t}_realdata PROPERTIES LABELS realdata
-    ENVIRONMENT "GTEST_FILTER=RealData*;VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
-endforeach()
-# --- simulator: one binary, its real-data tests run as a separate ctest entry ---
-vif_test(test_simulator LIBS vif_core)
-set_property(TEST test_simulator APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
-add_test(NAME test_simulator_realdata COMMAND test_simulator)
-set_tests_properties(test_simulator_realdata PROPERTIES LABELS realdata
-  ENVIRONMENT "GTEST_FILTER=RealData*;VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
+# --- trajectory I/O, evaluation, simulator, config and log I/O: RealData* suites split off ---
+vif_test_split_realdata(test_trajectory_io LIBS vif_core)
+vif_test_split_realdata(test_evaluate LIBS vif_core)
+vif_test_split_realdata(test_simulator LIBS vif_core)
+vif_test_split_realdata(test_config LIBS vif_core)
+vif_test_split_realdata(test_euroc_io LIBS vif_core)
+vif_test(test_ekf LIBS vif_core)
 
-# --- config and log I/O: the RealData* suites run as separate ctest entries ---
-foreach(t test_config test_euroc_io)
-  vif_test(${t} LIBS vif_core)
-  set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
-  add_test(NAME ${t}_realdata COMMAND ${t})
-  set_tests_properties(${t}_realdata PROPERTIES LABELS realdata
-    ENVIRONMENT "GTEST_FILTER=RealData*;VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
-endforeach()
+# --- install + consume: installs this build into a temporary prefix, then configures,
+# builds (-j2) and runs tests/downstream, a stand-alone project using find_package(vif) ---
+add_test(NAME test_downstream_consumer
+  COMMAND ${CMAKE_COMMAND} -DVIF_BUILD_DIR=${PROJECT_BINARY_DIR}
+          -DDOWNSTREAM_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/downstream
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream_work
+          -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE} -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+          "-DCMAKE_GENERATOR=${CMAKE_GENERATOR}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/downstream/run_downstream.cmake)
+set_tests_properties(test_downstream_consumer PROPERTIES LABELS install PROCESSORS 2 TIMEOUT 900)
+
+# --- EKF image-cycle benchmark (Google Benchmark); ctest only smoke-runs it ---
+add_executable(bench_ekf bench_ekf.cc)
+target_link_libraries(bench_ekf PRIVATE vif_core benchmark::benchmark)
+target_compile_definitions(bench_ekf PRIVATE VIF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+vif_warnings(bench_ekf)
+add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benchmark_repetitions=1)
+set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)

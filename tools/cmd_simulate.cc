@@ -15,8 +15,8 @@ namespace {
 namespace fs = std::filesystem;
 
 const char* const kUsage =
-    "Usage: vif simulate --out DIR [--config FILE] [--seed N] [--duration S]\n"
-    "                    [--replay FILE | --from-log DIR]\n"
+    "Usage: vif simulate --out DIR [--config FILE [--log-dir DIR]] [--seed N]\n"
+    "                    [--duration S] [--replay FILE | --from-log DIR]\n"
     "\n"
     "Simulates a quadrotor flight with rotor drag and writes an ASL/EuRoC folder:\n"
     "mav0/{imu0,cam0,features0,state_groundtruth_estimate0,landmarks0}/data.csv,\n"
@@ -34,21 +34,26 @@ const char* const kUsage =
     "\n"
     "Without --config: " VIF_CONFIG_DIR "/ardrone_sim.yaml (AR.Drone rig), or\n"
     VIF_CONFIG_DIR "/euroc.yaml with --from-log; built-in defaults when absent.\n"
+    "$LOG in a config (e.g. euroc.yaml's sensor_yaml) stands for --log-dir, else --from-log.\n"
     "Same config and seed give byte-identical output.\n"
     "\n"
     "Examples:\n"
     "  vif simulate --out sim/aggressive --seed 3 --duration 30\n"
-    "  vif simulate --config config/euroc.yaml --replay ground_truth/V2_01_easy.csv --out sim/v201\n"
+    "  vif simulate --config config/euroc.yaml --log-dir data/V1_01_easy \\\n"
+    "               --replay data/ground_truth/V2_01_easy.csv --out sim/v201\n"
     "  vif simulate --config config/euroc.yaml --from-log data/V1_01_easy --out sim/v101_vision\n"
     "\n"
     "Exit status: 0 ok, 1 bad input (config, files), 2 usage.";
 
 /// The config named by --config, else the default for the mode (see kUsage).
+/// `$LOG` in the config stands for --log-dir, else for --from-log.
 Config ChooseConfig(const Args& args, const std::optional<fs::path>& from_log) {
-  if (args.Has("config")) return LoadConfig(args.Get("config"), from_log);
+  std::optional<fs::path> log_dir = from_log;
+  if (args.Has("log-dir")) log_dir = fs::path(args.Get("log-dir"));
+  if (args.Has("config")) return LoadConfig(args.Get("config"), log_dir);
   const fs::path fallback =
       fs::path(VIF_CONFIG_DIR) / (from_log ? "euroc.yaml" : "ardrone_sim.yaml");
-  if (fs::exists(fallback)) return LoadConfig(fallback, from_log);
+  if (fs::exists(fallback)) return LoadConfig(fallback, log_dir);
   return Config{};
 }
 
@@ -118,6 +123,7 @@ Command SimulateCommand() {
           kUsage,
           {{"out", true, "output folder (required)"},
            {"config", true, "YAML config (default: see above)"},
+           {"log-dir", true, "the folder $LOG in the config stands for"},
            {"seed", true, "random seed, overrides sim.seed"},
            {"duration", true, "flight length in seconds, overrides sim.duration_s"},
            {"replay", true, "fly this recorded trajectory (TUM or ASL)"},

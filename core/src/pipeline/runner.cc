@@ -159,7 +159,8 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   result.estimator = estimator.Name();
   result.warnings = log.warnings;
 
-  const StateEstimate init = InitialEstimate(log, config, options.init_from_ground_truth);
+  const StateEstimate init =
+      options.initial ? *options.initial : InitialEstimate(log, config, options.init_from_ground_truth);
   const Eigen::Matrix3d R_B_I = config.imu.q_B_I.normalized().toRotationMatrix();
   const int64_t t_end =
       options.duration_s ? init.t_ns + static_cast<int64_t>(*options.duration_s * 1e9) : INT64_MAX;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <memory>
 #include <sstream>
 
 #include "vif/core/camera.h"
@@ -312,7 +311,7 @@ void WriteSimulation(const Simulation& sim, const fs::path& out_dir) {
       const fs::path source_imu_yaml =
           sim.source_log ? *sim.source_log / "mav0/imu0/sensor.yaml" : fs::path();
       if (!source_imu_yaml.empty() && fs::exists(source_imu_yaml))
-        fs::copy_file(source_imu_yaml, imu_yaml, fs::copy_options::overwrite_existing);
+        io::WriteFileAtomic(imu_yaml, io::ReadTextFile(source_imu_yaml));
       else
         io::WriteFileAtomic(imu_yaml, ImuSensorYaml(sim.config.imu));
       io::WriteFileAtomic(tmp / "mav0/cam0/sensor.yaml", CameraSensorYaml(sim.config.camera, sim.config.imu));

@@ -63,7 +63,7 @@ struct CameraConfig {
   /// YAML: `R_B_C` (row-major) or `q_B_C` (wxyz).
   Eigen::Quaterniond q_B_C = DefaultFrontCamera();
   Eigen::Vector3d p_B_C{0.08, 0.0, 0.0};  ///< camera optical centre in B (m)
-  double pixel_sigma = 1.0;                ///< feature measurement σ per pixel axis (px)
+  double pixel_sigma = 0.5;                ///< feature measurement σ per pixel axis (px)
 
   /// The default intrinsics described above.
   static CameraIntrinsics DefaultIntrinsics() {
@@ -91,10 +91,10 @@ struct ModelConfig {
   ProcessModelKind kind = ProcessModelKind::kDrag;
   double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
   double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
-  double drag_accel_density = 0.3;            ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
+  double drag_accel_density = 0.15;           ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
   double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
   double position_integration_density = 1e-3;  ///< process noise on ṗ (m/√s)
-  double attitude_integration_density = 1e-4;  ///< process noise on q̇ (rad/√s)
+  double attitude_integration_density = 6e-3;  ///< process noise on q̇ (rad/√s)
   double accel_xy_sigma = 0.1;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
   double constvel_accel_density = 2.0;  ///< acceleration noise of the const-velocity model (m/s²/√Hz)
 };
@@ -154,7 +154,7 @@ struct SimConfig {
   double integration_rate_hz = 1000.0;    ///< truth integration rate (Hz)
   double k1 = 0.3;                        ///< true rotor-drag coefficient (1/s)
   Eigen::Vector3d room_size_m{4.0, 4.0, 3.0};  ///< Vicon-room-sized box (m)
-  double landmark_density_per_m2 = 2.0;   ///< landmarks per m² of wall, floor and ceiling
+  double landmark_density_per_m2 = 3.0;   ///< landmarks per m² of wall, floor and ceiling
   double pixel_noise_px = 0.5;            ///< σ of simulated pixel noise (px)
   double outlier_fraction = 0.0;          ///< fraction of observations replaced by outliers, [0, 1)
   double vibration_accel_std = 0.0;       ///< extra white accel noise from rotor vibration (m/s²)

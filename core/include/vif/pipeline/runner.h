@@ -36,6 +36,9 @@ struct RunOptions {
   bool output_imu_rate = false;         ///< trajectory at every IMU sample, not every image
   bool quiet = true;                    ///< no progress bar
   std::optional<double> duration_s;     ///< stop after this much log time
+  /// Start from this estimate instead of InitialEstimate (e.g. a Monte-Carlo draw
+  /// from the prior around the truth).
+  std::optional<StateEstimate> initial;
 };
 
 /// Initial state and covariance for a log, from its ground truth or from a static start.

@@ -87,6 +87,7 @@ AttitudeReference FlatAttitude(const Reference& ref, double t_s);
 /// \f$ \alpha = -K_R e_R - K_\omega (\omega - R^T R_d \omega_d) + R^T R_d \dot\omega_d \f$.
 class GeometricController {
  public:
+  /// `ref` must outlive the controller; `k1` is the drag coefficient it compensates (1/s).
   GeometricController(const Reference& ref, double k1, const ControllerGains& gains = {});
   /// The input for state `x` at time `t_s`.
   ControlInput Compute(const RigidBodyState& x, double t_s) const;

@@ -34,7 +34,7 @@ struct FlatOutput {
 };
 
 /// A reference curve, defined on [0, duration()] seconds since the start of the flight
-/// (evaluation outside holds the end values' shape of the underlying functions).
+/// (outside that interval the underlying functions are extrapolated).
 class Reference {
  public:
   virtual ~Reference() = default;
@@ -100,8 +100,8 @@ class SplineReference : public Reference {
   /// differences of the control points against the data. Throws InputError (naming
   /// `source`) when there are too few poses or the times do not increase.
   SplineReference(const std::vector<TrajectoryPose>& poses, const Eigen::Quaterniond& q_B_I,
-                  const std::string& source, double knot_spacing_s = 0.1,
-                  double smoothing = 1e-3);
+                  const std::string& source, double knot_spacing_s = 0.2,
+                  double smoothing = 1e-2);
   FlatOutput Evaluate(double t_s) const override;
   double duration() const override { return duration_s_; }
   /// RMS distance of the fit from the recorded positions (m).
