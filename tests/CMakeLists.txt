@@ -61,3 +61,4 @@ target_compile_definitions(bench_ekf PRIVATE VIF_SOURCE_DIR="${PROJECT_SOURCE_DI
 vif_warnings(bench_ekf)
 add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benchmark_repetitions=1)
 set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
+vif_test(test_cli_run LIBS vif_core)

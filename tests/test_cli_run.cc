@@ -1,0 +1,103 @@
+// `vif run` and `vif demo` on the command line: exit statuses and messages for bad
+// input, and a good run's folder.
+#include <gtest/gtest.h>
+
+#include "support/test_support.h"
+#include "vif/core/config.h"
+#include "vif/sim/simulator.h"
+
+namespace vif {
+namespace {
+
+using test::RunVif;
+
+std::string ConfigPath() { return (test::SourceDir() / "config" / "ardrone_sim.yaml").string(); }
+
+class CliRun : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    Config c = LoadConfig(ConfigPath());
+    c.sim.duration_s = 6.0;
+    sim::WriteSimulation(sim::Simulate(c), dir_ / "flight");
+  }
+  test::TempDir dir_;
+};
+
+TEST_F(CliRun, GoodRunWritesTheRunFolder) {
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
+                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
+                        " --init-from-gt");
+  ASSERT_EQ(r.exit_status, 0) << r.output;
+  for (const char* f : {"trajectory.tum", "states.csv", "timing.csv", "summary.json", "config.yaml"})
+    EXPECT_TRUE(std::filesystem::exists(dir_ / "run" / f)) << f;
+  EXPECT_EQ(test::ReadFile(dir_ / "run" / "trajectory.tum").find("nan"), std::string::npos);
+}
+
+TEST_F(CliRun, UsageErrorsExitTwo) {
+  auto r = RunVif("run --config " + ConfigPath());
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.output.find("missing required flag '--estimator'"), std::string::npos) << r.output;
+  r = RunVif("run --estimator kalman --config x --log y --out z");
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.output.find("ekf, smoother or batch"), std::string::npos) << r.output;
+  r = RunVif("run --bogus");
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.output.find("unknown flag '--bogus'"), std::string::npos) << r.output;
+}
+
+TEST_F(CliRun, MissingLogExitsOneAndNamesIt) {
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
+                        (dir_ / "nope").string() + " --out " + (dir_ / "run").string());
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find((dir_ / "nope").string()), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "run"));
+}
+
+TEST_F(CliRun, BadImuRowExitsOneWithFileAndLineAndKeepsAGoodResult) {
+  const auto good = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
+                           (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
+                           " --init-from-gt");
+  ASSERT_EQ(good.exit_status, 0) << good.output;
+  const std::string before = test::ReadFile(dir_ / "run" / "trajectory.tum");
+  const auto imu = dir_ / "flight" / "mav0" / "imu0" / "data.csv";
+  std::string text = test::ReadFile(imu);
+  size_t line_start = 0;
+  for (int i = 0; i < 9; ++i) line_start = text.find('\n', line_start) + 1;  // line 10
+  const size_t comma = text.find(',', line_start);
+  text.replace(comma + 1, text.find(',', comma + 1) - comma - 1, "nan");
+  test::WriteFile(imu, text);
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
+                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
+                        " --init-from-gt");
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("data.csv:10"), std::string::npos) << r.output;
+  EXPECT_EQ(test::ReadFile(dir_ / "run" / "trajectory.tum"), before) << "a good result was overwritten";
+}
+
+TEST_F(CliRun, BadConfigExitsOneListingEveryProblem) {
+  test::WriteFile(dir_ / "bad.yaml", "camera:\n  pixel_sigma: -1\nmodel:\n  k1: oops\n  nonsense: 3\n");
+  const auto r = RunVif("run --estimator ekf --config " + (dir_ / "bad.yaml").string() + " --log " +
+                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string());
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("camera.pixel_sigma"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("model.k1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("model.nonsense"), std::string::npos) << r.output;
+}
+
+TEST_F(CliRun, NonStaticStartWithoutGroundTruthInitExitsOneWithAClearMessage) {
+  Config c = LoadConfig(ConfigPath());
+  c.sim.duration_s = 4.0;
+  sim::Simulation s = sim::Simulate(c);
+  // Drop the first 3 s (the still hover) so the log starts in flight.
+  const int64_t cut = s.log.imu.front().t_ns + 3'000'000'000;
+  s.log.imu.erase(s.log.imu.begin(), std::find_if(s.log.imu.begin(), s.log.imu.end(),
+                                                  [&](const ImuSample& x) { return x.t_ns >= cut; }));
+  sim::WriteSimulation(s, dir_ / "moving");
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
+                        (dir_ / "moving").string() + " --out " + (dir_ / "run2").string());
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("not static"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace vif
