@@ -53,6 +53,8 @@ struct CycleScenario {
   int64_t t_frame_ns = 0;                       ///< stamp of frame k+1
   std::vector<vif::FeatureObservation> obs;     ///< observations of frame k+1
   vif::FrameReport report;                      ///< what the cycle's vision update did
+  /// RunEstimator's own wall time per image cycle, frames in flight with 30 features.
+  std::vector<double> runner_cycle_s;
 };
 
 /// u in the body frame: \f$ \omega_B = R_{BI}\omega_I \f$, \f$ a_B = R_{BI} a_I \f$.
@@ -95,6 +97,9 @@ std::string BuildScenario(CycleScenario* sc) {
       break;
   }
   if (k + 1 >= full.reports.size()) return "no frame in flight with 30 features and 30 inliers";
+  for (size_t j = 1; j < full.reports.size(); ++j)
+    if ((full.frames[j].t_ns - t0) * 1e-9 >= 2.0 && full.reports[j - 1].in_state == kFeatures)
+      sc->runner_cycle_s.push_back(full.frame_seconds[j]);
   const int64_t t_k = full.frames[k].t_ns;
   sc->t_frame_ns = full.frames[k + 1].t_ns;
 
@@ -133,12 +138,17 @@ std::string BuildScenario(CycleScenario* sc) {
 }
 
 /// Runs the cycle-like `body` on a fresh copy of `start` per iteration; times only `body`.
+/// The copy is assigned into one long-lived filter, so that its storage is reused as in a
+/// real run: a new filter per iteration would allocate and free the 300 kB covariance each
+/// time, and glibc's heap trimming then makes the cycle page-fault (a benchmark artefact
+/// that doubled the measured time in some runs).
 template <typename Body>
 void TimeOnCopies(benchmark::State& state, const vif::Ekf& start, std::vector<double>* samples_s,
                   Body body) {
   using Clock = std::chrono::steady_clock;
+  vif::Ekf ekf = start;
   for (auto _ : state) {
-    vif::Ekf ekf = start;
+    ekf = start;
     const auto t0 = Clock::now();
     body(ekf);
     const double s = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -246,10 +256,14 @@ int main(int argc, char** argv) {
   })->UseManualTime());
 
   common(benchmark::RegisterBenchmark("BM_EkfSnapshotCopy", [&](benchmark::State& st) {
+    vif::Ekf copy = *sc.after_imu;
     for (auto _ : st) {
-      vif::Ekf copy = *sc.snapshot;
+      copy = *sc.snapshot;
+      benchmark::DoNotOptimize(copy);
+      copy = *sc.after_imu;
       benchmark::DoNotOptimize(copy);
     }
+    st.SetItemsProcessed(2 * st.iterations());
   }));
 
   const int n = 18 + 6 * kFeatures;
@@ -276,6 +290,10 @@ int main(int argc, char** argv) {
                 1e6 * Percentile(cycle_samples_s, 0.5), 1e6 * Percentile(cycle_samples_s, 0.9),
                 1e6 * Percentile(cycle_samples_s, 0.99));
   }
+  std::printf("RunEstimator's own timing, %zu image cycles in flight with 30 features: "
+              "p10 %.1f us, p50 %.1f us, p90 %.1f us\n",
+              sc.runner_cycle_s.size(), 1e6 * Percentile(sc.runner_cycle_s, 0.1),
+              1e6 * Percentile(sc.runner_cycle_s, 0.5), 1e6 * Percentile(sc.runner_cycle_s, 0.9));
   if (cycle) {
     std::printf("median image cycle: %.1f us (target < 1000 us: %s)\n", *cycle / 1e3,
                 *cycle < 1e6 ? "met" : "NOT met");

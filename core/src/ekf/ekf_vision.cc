@@ -62,6 +62,24 @@ Eigen::MatrixXd HTimes(const Pred& p, const Mat& X) {
 
 }  // namespace
 
+std::vector<FeaturePrediction> Ekf::PredictFeatures() {
+  FlushCrossTerms();
+  std::vector<FeaturePrediction> out;
+  const double r = config_.camera.pixel_sigma * config_.camera.pixel_sigma;
+  for (const auto& f : features_) {
+    Prediction p;
+    if (!Predict(f, &p) || !config_.camera.intrinsics.InImage(p.uv.x(), p.uv.y())) continue;
+    FeaturePrediction fp;
+    fp.id = f.id;
+    fp.uv = p.uv;
+    fp.S = HTimes(p, PHt(P_, p));
+    fp.S = 0.5 * (fp.S + fp.S.transpose());
+    fp.S.diagonal().array() += r;
+    out.push_back(fp);
+  }
+  return out;
+}
+
 bool Ekf::VisionUpdate(const std::vector<Prediction>& preds, const std::vector<Eigen::Vector2d>& z) {
   const int m = 2 * static_cast<int>(preds.size());
   const int n = static_cast<int>(P_.rows());

@@ -78,6 +78,7 @@ double Percentile(std::vector<double> v, double p) {
 struct TimelineFrame {
   int64_t t_ns;
   const std::vector<FeatureObservation>* obs;
+  const ImageStamp* image;  ///< null when the frame comes from features0 alone
 };
 
 }  // namespace
@@ -173,10 +174,10 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   if (!log.images.empty()) {
     for (const auto& im : log.images) {
       const auto it = obs_at.find(im.t_ns);
-      frames.push_back({im.t_ns, it == obs_at.end() ? &kNoObservations : it->second});
+      frames.push_back({im.t_ns, it == obs_at.end() ? &kNoObservations : it->second, &im});
     }
   } else {
-    for (const auto& f : log.features) frames.push_back({f.t_ns, &f.observations});
+    for (const auto& f : log.features) frames.push_back({f.t_ns, &f.observations, nullptr});
   }
 
   estimator.Initialize(init.t_ns, init.x, init.P);
@@ -249,15 +250,28 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
                                      " s before " + Seconds(fr.t_ns - init.t_ns)});
       }
       last_frame_t = fr.t_ns;
-      const FrameReport rep = estimator.UpdateFrame(fr.t_ns, *fr.obs);
+      const std::vector<FeatureObservation>* obs = fr.obs;
+      std::vector<FeatureObservation> tracked;
+      if (options.observations && fr.image) {
+        const std::vector<FeaturePrediction> predictions = estimator.PredictFeatures();
+        const int wanted =
+            std::max(0, config.features.min_tracked - static_cast<int>(predictions.size()));
+        tracked = options.observations->Observe(fr.t_ns, *fr.image, predictions, wanted);
+        obs = &tracked;
+      }
+      const FrameReport rep = estimator.UpdateFrame(fr.t_ns, *obs);
       check_finite(fr.t_ns);
-      condition("no_features", fr.obs->empty(), fr.t_ns);
+      condition("no_features", obs->empty(), fr.t_ns);
       condition("all_outliers", rep.all_outliers, fr.t_ns);
       cycle_seconds += std::chrono::duration<double>(Clock::now() - f0).count();
       result.frame_seconds.push_back(cycle_seconds);
       cycle_seconds = 0;
       result.reports.push_back(rep);
       result.frames.push_back(estimator.Current());
+      if (options.progress) {
+        const double span = static_cast<double>(log.imu.back().t_ns - init.t_ns);
+        options.progress(span > 0 ? (fr.t_ns - init.t_ns) / span : 1.0, (fr.t_ns - init.t_ns) * kNsToS);
+      }
     }
     propagate_to(u, t_b);
     if (!imu_updated) estimator.UpdateImu(u_next);

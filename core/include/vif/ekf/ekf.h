@@ -65,6 +65,8 @@ class Ekf : public Estimator {
   void UpdateImu(const BodyImu<double>& u) override;
   FrameReport UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) override;
   StateEstimate Current() const override;
+  /// Features in the state that project into the image, with pixel and S = H P Hᵀ + R.
+  std::vector<FeaturePrediction> PredictFeatures() override;
 
   /// The whole covariance (vehicle + features), with pending cross terms applied.
   Eigen::MatrixXd FullCovariance();

@@ -34,6 +34,15 @@ struct FrameReport {
   bool all_outliers = false;   ///< observations present, but none consistent
 };
 
+/// The estimator's prediction of one feature in the next image: where it should be
+/// (distorted pixel) and the innovation covariance S (px²) of that pixel. The front end
+/// searches only inside the 3σ ellipse of S ("active search").
+struct FeaturePrediction {
+  int64_t id = 0;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d S = Eigen::Matrix2d::Identity();
+};
+
 /// One estimate at a stamp: the state and the 18x18 marginal covariance.
 struct StateEstimate {
   int64_t t_ns = 0;
@@ -54,6 +63,9 @@ class Estimator {
   virtual FrameReport UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) = 0;
   /// The newest estimate.
   virtual StateEstimate Current() const = 0;
+  /// Predicted pixels and innovation covariances of the features in the state, at the
+  /// current time (the runner has propagated to the image stamp before asking).
+  virtual std::vector<FeaturePrediction> PredictFeatures() { return {}; }
   /// Called once after the last input; a batch smoother solves here.
   virtual void Finish() {}
   /// Smoothed estimates at the frame stamps, when the estimator smooths (batch);

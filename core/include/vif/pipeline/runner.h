@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,6 +32,20 @@ struct RunEvent {
   std::string detail;
 };
 
+/// Where a run's feature observations come from when the log's images are to be
+/// tracked (the front end implements it; core knows nothing about images).
+class ObservationSource {
+ public:
+  virtual ~ObservationSource() = default;
+  /// Observations in image `image` at `t_ns`. `predictions`: the estimator's features
+  /// with their predicted pixels and S; `new_wanted`: how many new features the estimator
+  /// would like (0 = none). Returned observations of predicted ids are matches; other ids
+  /// are new features, and must never repeat an id used before.
+  virtual std::vector<FeatureObservation> Observe(int64_t t_ns, const ImageStamp& image,
+                                                  const std::vector<FeaturePrediction>& predictions,
+                                                  int new_wanted) = 0;
+};
+
 struct RunOptions {
   bool init_from_ground_truth = false;  ///< --init-from-gt
   bool output_imu_rate = false;         ///< trajectory at every IMU sample, not every image
@@ -39,6 +54,11 @@ struct RunOptions {
   /// Start from this estimate instead of InitialEstimate (e.g. a Monte-Carlo draw
   /// from the prior around the truth).
   std::optional<StateEstimate> initial;
+  /// When set, observations come from this source (image tracking) instead of features0.
+  ObservationSource* observations = nullptr;
+  /// Called after every image with the fraction of the log done and the log time (s);
+  /// the tool draws its progress bar from it.
+  std::function<void(double fraction, double log_seconds)> progress;
 };
 
 /// Initial state and covariance for a log, from its ground truth or from a static start.
