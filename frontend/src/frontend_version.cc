@@ -1,4 +1,6 @@
-// The front-end library's translation unit until its sources land (issue: image front end).
+// The front-end library identity.
+#include "vif/frontend/library.h"
+
 namespace vif::frontend {
 const char* LibraryName() { return "vif_frontend"; }
 }  // namespace vif::frontend
