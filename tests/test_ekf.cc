@@ -54,6 +54,10 @@ struct DenseReferenceEkf {
     x = x.Plus(dx.head<18>());
     for (size_t i = 0; i < X.size(); ++i) X[i] += dx.segment<3>(18 + 3 * i);
     P = P - K * S * K.transpose();
+    Eigen::MatrixXd Gamma = Eigen::MatrixXd::Identity(n, n);
+    Gamma.block<3, 3>(Tangent::kTheta, Tangent::kTheta) =
+        RightJacobian<double>(Eigen::Vector3d(dx.segment<3>(Tangent::kTheta)));
+    P = Gamma * P * Gamma.transpose();
   }
 };
 
@@ -170,6 +174,7 @@ TEST(Ekf, NeesOverSeededMonteCarloRunsRegressionGuard) {
   // Mean NEES over 20 seeds of a 12 s flight, averaged over the frames after 2 s.
   constexpr int kRuns = 20;
   double nees_p = 0, nees_att = 0, nees_vehicle = 0;
+  Eigen::Matrix<double, 6, 1> nees_block = Eigen::Matrix<double, 6, 1>::Zero();  // p v θ ω bg ba
   int n = 0;
   for (int seed = 1; seed <= kRuns; ++seed) {
     // A proper Monte-Carlo run: the true biases and the initial estimate's error are
@@ -209,12 +214,18 @@ TEST(Ekf, NeesOverSeededMonteCarloRunsRegressionGuard) {
       nees_p += e.segment<3>(0).dot(f.P.block<3, 3>(0, 0).ldlt().solve(e.segment<3>(0).eval()));
       nees_att += e.segment<3>(6).dot(f.P.block<3, 3>(6, 6).ldlt().solve(e.segment<3>(6).eval()));
       nees_vehicle += e15.dot(P15.ldlt().solve(e15));
+      for (int b = 0; b < 6; ++b) {
+        const Eigen::Vector3d eb = e.segment<3>(3 * b);
+        nees_block[b] += eb.dot(f.P.block<3, 3>(3 * b, 3 * b).ldlt().solve(eb));
+      }
       ++n;
     }
   }
   nees_p /= n;
   nees_att /= n;
   nees_vehicle /= n;
+  nees_block /= n;
+  std::cout << "mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << nees_block.transpose() << "\n";
   // The 95% band of the Monte-Carlo mean of kRuns NEES values with d dof is
   // χ²(kRuns·d)/kRuns; the filter is not yet inside it (position and attitude are
   // overconfident, see the EKF issue's note). Until the tuning is fixed this guards

@@ -72,17 +72,30 @@ void Ekf::UpdateImu(const BodyImu<double>& u) {
   if (nu.dot(Sinv_nu) > gate_imu_) return;  // χ² gate (5 dof)
 
   const Eigen::Matrix<double, 18, 5> K = llt.solve(PHt.transpose()).transpose();
+  const TangentVector<double> dx = K * nu;
+  // Error-state reset (see ResetJacobian): the new error is Γ times the old one.
+  const Eigen::Matrix3d Gamma = RightJacobian<double>(Eigen::Vector3d(dx.segment<3>(Tangent::kTheta)));
   if (!features_.empty()) {
     const Eigen::Matrix<double, 18, 5> PhiTHt = Phi_.transpose() * H.transpose();
     a_ += PhiTHt * Sinv_nu;
     B_ += PhiTHt * llt.solve(PhiTHt.transpose());
     Phi_ = (TangentMatrix::Identity() - K * H) * Phi_;
+    Phi_.middleRows<3>(Tangent::kTheta) = Gamma * Phi_.middleRows<3>(Tangent::kTheta);
     pending_ = true;
   }
-  x_ = x_.Plus(K * nu);
+  x_ = x_.Plus(dx);
   const Eigen::Matrix<double, 18, 5> L = PHt * llt.matrixU().solve(Eigen::Matrix<double, 5, 5>::Identity());
-  const TangentMatrix Pnew = Pvv - L * L.transpose();
+  TangentMatrix Pnew = Pvv - L * L.transpose();
+  Pnew.middleRows<3>(Tangent::kTheta) = Gamma * Pnew.middleRows<3>(Tangent::kTheta);
+  Pnew.middleCols<3>(Tangent::kTheta) = Pnew.middleCols<3>(Tangent::kTheta) * Gamma.transpose();
   P_.topLeftCorner<18, 18>() = 0.5 * (Pnew + Pnew.transpose());
+}
+
+void Ekf::ResetRotationCovariance(const Eigen::Vector3d& dtheta) {
+  const Eigen::Matrix3d Gamma = RightJacobian<double>(dtheta);
+  P_.middleRows<3>(Tangent::kTheta) = Gamma * P_.middleRows<3>(Tangent::kTheta);
+  P_.middleCols<3>(Tangent::kTheta) = P_.middleCols<3>(Tangent::kTheta) * Gamma.transpose();
+  P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
 }
 
 void Ekf::FlushCrossTerms() {

@@ -99,9 +99,11 @@ bool Ekf::VisionUpdate(const std::vector<Prediction>& preds, const std::vector<E
   if (llt.info() != Eigen::Success) return false;
   const Eigen::MatrixXd L = llt.matrixU().solve<Eigen::OnTheRight>(PHt_all);  // PHt U⁻¹
   const Eigen::VectorXd w = llt.matrixL().solve(nu);                          // U⁻ᵀ ν
-  ApplyCorrection(L * w);
+  const Eigen::VectorXd dx = L * w;
+  ApplyCorrection(dx);
   P_.selfadjointView<Eigen::Lower>().rankUpdate(L, -1.0);
   P_.triangularView<Eigen::StrictlyUpper>() = P_.transpose();
+  ResetRotationCovariance(dx.segment<3>(Tangent::kTheta));
   CheckCovarianceHealth();
   return true;
 }

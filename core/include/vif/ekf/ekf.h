@@ -19,6 +19,11 @@
 /// once: \f$ P_{vf} = \Phi P^0_{vf} \f$, \f$ y_f \mathrel{+}= P^0_{fv} a \f$,
 /// \f$ P_{ff} \mathrel{-}= P^0_{fv} B P^0_{vf} \f$. This is algebraically the full-state EKF; no
 /// dense F over the whole state is ever formed.
+/// Error-state reset: after a correction δ the state is \f$ \hat x \boxplus \delta \f$ and the
+/// error is re-expressed about it, \f$ e' \approx \Gamma e \f$ with \f$ \Gamma = J_r(\delta\theta) \f$ on the
+/// rotation block (identity elsewhere), so \f$ P \leftarrow \Gamma P \Gamma^\top \f$. The smoother's
+/// marginalisation prior, re-evaluated at the corrected state, does exactly the same, which
+/// is what makes the two estimators agree to round-off in the filter-equivalent setting.
 /// Updates use \f$ P \leftarrow P - L L^\top \f$, \f$ L = P H^\top \mathrm{chol}(S)^{-\top} \f$, symmetric
 /// by construction and equal to the Joseph form for the optimal gain; a health check
 /// reports any non-positive diagonal.
@@ -86,6 +91,8 @@ class Ekf : public Estimator {
   /// is not positive definite (nothing applied).
   bool VisionUpdate(const std::vector<Prediction>& preds, const std::vector<Eigen::Vector2d>& z);
   void ApplyCorrection(const Eigen::VectorXd& dx);
+  /// \f$ P \leftarrow \Gamma P \Gamma^\top \f$, \f$ \Gamma = J_r(\delta\theta) \f$ on the rotation rows (cross terms flushed).
+  void ResetRotationCovariance(const Eigen::Vector3d& dtheta);
   void ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs,
                       const std::vector<bool>& tracked, FrameReport* report);
   void AddInverseDepthFeature(int64_t t_ns, const FeatureObservation& ob);
