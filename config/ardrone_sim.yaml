@@ -72,11 +72,23 @@ ekf:
 
 smoother:
   window_frames: 10
-  state_stride: 1
+  state_stride: 5
   linear_solver: SPARSE_NORMAL_CHOLESKY   # | SPARSE_SCHUR | DENSE_SCHUR
   max_iterations: 10
   loss: huber                     # | cauchy | none
   loss_scale_px: 2.0
+
+frontend:                         # image front end (paper section 4)
+  matcher: patch                  # patch (active search in the 3-sigma ellipse of S) | orb (no motion prior)
+  patch_size: 11                  # px, odd
+  fast_threshold: 20              # gray levels
+  grid_cols: 8                    # detection buckets: new features only in cells without a tracked one
+  grid_rows: 6
+  search_sigma: 3.0               # search the 3-sigma ellipse of the innovation covariance S
+  max_search_radius_px: 40        # cap on the search half-size (px)
+  min_ncc: 0.8                    # smallest normalised cross-correlation of a match
+  warp_patch: true                # warp the first-sight patch by the predicted image motion
+  orb_features: 500               # ORB keypoints per image (orb matcher)
 
 sim:                              # a Vicon-room flight like the paper's
   duration_s: 60

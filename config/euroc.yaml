@@ -27,6 +27,9 @@ features:
   mean_depth_m: 3.0              # Vicon room 1 is larger than the AR.Drone's room
   min_depth_m: 0.5
 
+frontend:
+  max_search_radius_px: 60       # 752x480 at 20 Hz
+
 init:
   # on the ground with rotors spinning: V1_01's first second has gyro std up to
   # 0.08 rad/s and accel std up to 1.1 m/s^2 (vibration)

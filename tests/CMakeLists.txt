@@ -42,6 +42,8 @@ vif_test_split_realdata(test_simulator LIBS vif_core)
 vif_test_split_realdata(test_config LIBS vif_core)
 vif_test_split_realdata(test_euroc_io LIBS vif_core)
 vif_test(test_ekf LIBS vif_core)
+# --- smoother factors (Ceres) ---
+vif_test(test_factors LIBS vif_factors)
 
 # --- install + consume: installs this build into a temporary prefix, then configures,
 # builds (-j2) and runs tests/downstream, a stand-alone project using find_package(vif) ---
@@ -62,3 +64,11 @@ vif_warnings(bench_ekf)
 add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benchmark_repetitions=1)
 set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
 vif_test(test_cli_run LIBS vif_core)
+# --- tools (issue 6): drag calibration, comparison library, progress bar, CLI ---
+vif_test_split_realdata(test_tools_calibrate_drag LIBS vif_core)
+vif_test(test_tools_compare LIBS vif_core)
+vif_test(test_smoother LIBS vif_factors)
+vif_test(test_tools_progress LIBS vif_core)
+target_sources(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools/progress.cc ${PROJECT_SOURCE_DIR}/tools/cli.cc)
+target_include_directories(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+vif_test(test_tools_cli LIBS vif_core)

@@ -250,10 +250,19 @@ int main(int argc, char** argv) {
   }
   const Cycle& target = sc.segment[sc.target];
   const int dim = static_cast<int>(vif::Ekf(*sc.target_start).FullCovariance().rows());
+  vif::FrameReport total;
+  for (const Cycle& c : sc.segment) {
+    total.initialised += c.runner_report.initialised;
+    total.evicted += c.runner_report.evicted;
+    total.converted += c.runner_report.converted;
+  }
   std::printf("target cycle: %d IMU samples + UpdateFrame(%zu observations), %d features in "
-              "state (covariance %dx%d), %d matched, %d used; flight segment: %zu cycles\n",
+              "state (covariance %dx%d), %d matched, %d used\n"
+              "flight segment: %zu cycles, %d features initialised, %d evicted, %d converted to "
+              "Euclidean\n",
               kImuPerFrame, target.obs.size(), kFeatures, dim, dim, target.runner_report.matched,
-              target.runner_report.inliers, sc.segment.size());
+              target.runner_report.inliers, sc.segment.size(), total.initialised, total.evicted,
+              total.converted);
   std::fflush(stdout);
 
   std::vector<double> cycle_samples_s, segment_samples_s;

@@ -80,3 +80,35 @@ TEST(State, PlusAndMinusJacobiansMatchCentralDifferences) {
 
 }  // namespace
 }  // namespace vif
+
+namespace vif {
+namespace {
+
+TEST(State, MinusWithJacobiansMatchesCentralDifferencesThroughBoxPlus) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n(0, 0.8);
+  for (int i = 0; i < 20; ++i) {
+    const State x = RandomState(rng);
+    TangentVector<double> step;
+    for (int k = 0; k < 18; ++k) step[k] = n(rng);  // rotation steps up to ~2.5 rad
+    const State y = x.Plus(step);
+    TangentMatrix d_d_dy, d_d_dx;
+    const TangentVector<double> d = MinusWithJacobians(y, x, &d_d_dy, &d_d_dx);
+    EXPECT_LT((d - y.Minus(x)).norm(), 1e-15);
+    const auto fy = [&](const Eigen::VectorXd& dy) -> Eigen::VectorXd {
+      return y.Plus(dy.head<18>()).Minus(x);
+    };
+    const auto fx = [&](const Eigen::VectorXd& dx) -> Eigen::VectorXd {
+      return y.Minus(x.Plus(dx.head<18>()));
+    };
+    test::ExpectJacobianNear(d_d_dy, test::NumericJacobian(fy, 18), 1e-8, "d(y-x)/d dy");
+    test::ExpectJacobianNear(d_d_dx, test::NumericJacobian(fx, 18), 1e-8, "d(y-x)/d dx");
+    // Off the identity, the rotation blocks are not ±I: the test can tell them apart.
+    EXPECT_GT((d_d_dy.block<3, 3>(Tangent::kTheta, Tangent::kTheta) - Eigen::Matrix3d::Identity())
+                  .norm(),
+              1e-3);
+  }
+}
+
+}  // namespace
+}  // namespace vif

@@ -1,4 +1,5 @@
 // vif demo: simulate the built-in aggressive flight, compare the estimators on it.
+#include <cstdlib>
 #include <iostream>
 
 #include "commands.h"
@@ -13,26 +14,46 @@ Command DemoCommand() {
   c.name = "demo";
   c.summary = "simulate the built-in flight and compare the estimators on it";
   c.usage =
-      "Usage: vif demo [--out DIR]\n\n"
+      "Usage: vif demo [--out DIR] [--duration S] [--no-plots] [--quiet]\n\n"
       "Simulates the built-in 60 s aggressive indoor flight with the AR.Drone rig\n"
-      "(config/ardrone_sim.yaml), runs the estimators on it, evaluates them against\n"
-      "the simulator's ground truth and prints the table. Default DIR: ./vif-demo.\n\n"
-      "Example:\n  vif demo && cat vif-demo/report.md";
-  c.flags = {{"out", true, "output folder (default ./vif-demo)"}};
+      "(config/ardrone_sim.yaml, seed 1), runs every estimator variant on it from the\n"
+      "simulator's ground truth, evaluates them without alignment and writes the\n"
+      "comparison (report.md, metrics.json, plots/, one run folder per variant) and the\n"
+      "simulated log (flight/) into DIR (default ./vif-demo). Prints the table and where\n"
+      "the report is. An existing DIR is replaced only if it is a previous demo or\n"
+      "comparison (or empty).\n\n"
+      "Examples:\n"
+      "  vif demo && less vif-demo/report.md\n"
+      "  vif demo --out /tmp/demo --duration 20 --quiet\n\n"
+      "Exit status: 0 ok, 1 the output folder cannot be written, 2 usage.";
+  c.flags = {{"out", true, "output folder (default ./vif-demo)"},
+             {"duration", true, "flight length in seconds (default 60)"},
+             {"no-plots", false, "skip the plots"},
+             {"quiet", false, "no progress bar"}};
   c.run = [](const Args& a) -> int {
     const std::filesystem::path out = a.Get("out", "vif-demo");
-    const Config config = LoadConfig(std::filesystem::path(VIF_CONFIG_DIR) / "ardrone_sim.yaml");
-    std::cout << "vif demo: simulating " << config.sim.duration_s << " s aggressive flight...\n";
-    const sim::Simulation s = sim::Simulate(config);
-    sim::WriteSimulation(s, out / "flight");
+    const std::filesystem::path config_path = std::filesystem::path(VIF_CONFIG_DIR) / "ardrone_sim.yaml";
+    Config config = std::filesystem::exists(config_path) ? LoadConfig(config_path) : Config{};
+    if (a.Has("duration")) {
+      const double d = a.GetDouble("duration", 0);
+      if (!(d > 2)) throw UsageError("flag '--duration' wants more than 2 seconds (the flight hovers for 1.5 s first)");
+      config.sim.duration_s = d;
+    }
+    std::cout << "vif demo: simulating the " << config.sim.duration_s << " s aggressive flight...\n";
+    sim::Simulation s = sim::Simulate(config);
+    s.log.root = out / "flight";  // where the log is written once the comparison is in place
     CompareOptions options;
     options.variants = DefaultVariants();
     options.run.init_from_ground_truth = true;
     options.alignment = eval::AlignmentMode::kNone;
-    const auto results = Compare(s.config, s.log, options, out);
-    std::cout << "\n" << ReportTable(results) << "\nreport: " << (out / "report.md").string()
-              << "\nmetrics: " << (out / "metrics.json").string() << "\n";
-    return kExitOk;
+    options.plots.enabled = !a.Has("no-plots");
+    if (const char* gp = std::getenv("VIF_GNUPLOT")) options.plots.gnuplot = gp;
+    options.config_name = std::filesystem::exists(config_path) ? config_path.string() : "(built in)";
+    options.generated_at = UtcTimestamp();
+    const int status = RunComparison(s.config, s.log, options, out, a.Has("quiet"), "vif demo");
+    sim::WriteSimulation(s, out / "flight");
+    std::cout << "flight:  " << (out / "flight").string() << " (the simulated log)\n";
+    return status;
   };
   return c;
 }

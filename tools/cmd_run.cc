@@ -6,6 +6,7 @@
 #include "vif/ekf/ekf.h"
 #include "vif/io/euroc.h"
 #include "vif/pipeline/runner.h"
+#include "vif/smoother/smoother.h"
 
 namespace vif::cli {
 
@@ -51,12 +52,18 @@ Command RunCommand() {
       options.duration_s = d;
     }
     const FlightLog log = ReadFlightLog(log_dir);
-    if (estimator != "ekf")
-      throw UsageError("--estimator " + estimator + " is not part of this build yet; use ekf");
-    EkfOptions ekf_options;
-    ekf_options.vision = !a.Has("no-vision");
-    Ekf ekf(config, ekf_options);
-    const RunResult result = RunEstimator(ekf, log, config, options);
+    std::unique_ptr<Estimator> est;
+    if (estimator == "ekf") {
+      EkfOptions ekf_options;
+      ekf_options.vision = !a.Has("no-vision");
+      est = std::make_unique<Ekf>(config, ekf_options);
+    } else {
+      SmootherOptions so;
+      so.vision = !a.Has("no-vision");
+      so.batch = estimator == "batch";
+      est = std::make_unique<Smoother>(config, so);
+    }
+    const RunResult result = RunEstimator(*est, log, config, options);
     WriteRunFolder(result, log, config, out);
     for (const auto& w : result.warnings) std::cerr << "warning: " << w << "\n";
     for (const auto& e : result.events) std::cerr << "degraded: " << e.kind << ": " << e.detail << "\n";

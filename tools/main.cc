@@ -9,7 +9,8 @@ namespace {
 
 std::vector<vif::cli::Command> AllCommands() {
   return {vif::cli::SimulateCommand(), vif::cli::RunCommand(), vif::cli::EvaluateCommand(),
-          vif::cli::DemoCommand()};
+          vif::cli::CompareCommand(), vif::cli::CalibrateDragCommand(), vif::cli::DemoCommand(),
+          vif::cli::BenchCommand()};
 }
 
 void PrintTopHelp(const std::vector<vif::cli::Command>& cmds) {

@@ -466,6 +466,26 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   r.Double(m, p, "loss_scale_px", &s->loss_scale_px);
 }
 
+void ReadFrontend(Reader& r, const YAML::Node& root, FrontendConfig* f) {
+  const std::string p = "frontend";
+  const YAML::Node m = r.Value(root, "", p);
+  if (!r.Map(m, p,
+             {"matcher", "patch_size", "fast_threshold", "grid_cols", "grid_rows", "search_sigma",
+              "max_search_radius_px", "min_ncc", "warp_patch", "orb_features"})) {
+    return;
+  }
+  r.String(m, p, "matcher", &f->matcher);
+  r.Int(m, p, "patch_size", &f->patch_size);
+  r.Int(m, p, "fast_threshold", &f->fast_threshold);
+  r.Int(m, p, "grid_cols", &f->grid_cols);
+  r.Int(m, p, "grid_rows", &f->grid_rows);
+  r.Double(m, p, "search_sigma", &f->search_sigma);
+  r.Double(m, p, "max_search_radius_px", &f->max_search_radius_px);
+  r.Double(m, p, "min_ncc", &f->min_ncc);
+  r.Bool(m, p, "warp_patch", &f->warp_patch);
+  r.Int(m, p, "orb_features", &f->orb_features);
+}
+
 void ReadSim(Reader& r, const YAML::Node& root, SimConfig* s) {
   const std::string p = "sim";
   const YAML::Node m = r.Value(root, "", p);
@@ -502,7 +522,7 @@ Config Load(const std::string& yaml, const std::string& name, const fs::path& ba
   }
   Reader r(name, base_dir, log_dir);
   Config c;
-  if (r.Map(root, "", {"imu", "camera", "model", "features", "init", "ekf", "smoother", "sim"})) {
+  if (r.Map(root, "", {"imu", "camera", "model", "features", "init", "ekf", "smoother", "frontend", "sim"})) {
     Eigen::Isometry3d T_Beuroc_I = Eigen::Isometry3d::Identity();
     ReadImu(r, root, &c.imu, &T_Beuroc_I);
     ReadCamera(r, root, c.imu.q_B_I, T_Beuroc_I, &c.camera);
@@ -511,6 +531,7 @@ Config Load(const std::string& yaml, const std::string& name, const fs::path& ba
     ReadInit(r, root, &c.init);
     ReadEkf(r, root, &c.ekf);
     ReadSmoother(r, root, &c.smoother);
+    ReadFrontend(r, root, &c.frontend);
     ReadSim(r, root, &c.sim);
   }
   for (ConfigIssue issue : ValidateConfig(c, name)) {
@@ -685,6 +706,20 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.OneOf(s.loss, {"huber", "cauchy", "none"}, "smoother.loss");
   v.Positive(s.loss_scale_px, "smoother.loss_scale_px");
 
+  const FrontendConfig& fe = c.frontend;
+  v.OneOf(fe.matcher, {"patch", "orb"}, "frontend.matcher");
+  v.Check(fe.patch_size >= 5 && fe.patch_size % 2 == 1, "frontend.patch_size",
+          "must be an odd number >= 5 (got " + std::to_string(fe.patch_size) + ")");
+  v.AtLeast(fe.fast_threshold, 1, "frontend.fast_threshold");
+  v.AtLeast(fe.grid_cols, 1, "frontend.grid_cols");
+  v.AtLeast(fe.grid_rows, 1, "frontend.grid_rows");
+  v.Positive(fe.search_sigma, "frontend.search_sigma");
+  v.Check(std::isfinite(fe.max_search_radius_px) && fe.max_search_radius_px >= 1, "frontend.max_search_radius_px",
+          "must be a finite number >= 1 (got " + Num(fe.max_search_radius_px) + ")");
+  v.Check(std::isfinite(fe.min_ncc) && fe.min_ncc > 0 && fe.min_ncc < 1, "frontend.min_ncc",
+          "must lie in (0, 1) (got " + Num(fe.min_ncc) + ")");
+  v.AtLeast(fe.orb_features, 1, "frontend.orb_features");
+
   const SimConfig& sim = c.sim;
   v.Positive(sim.duration_s, "sim.duration_s");
   v.OneOf(sim.trajectory, {"aggressive", "replay"}, "sim.trajectory");
@@ -794,6 +829,18 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "max_iterations", std::to_string(s.max_iterations));
   Line(os, 2, "loss", Quoted(s.loss));
   Line(os, 2, "loss_scale_px", Num(s.loss_scale_px));
+  const FrontendConfig& fe = c.frontend;
+  os << "frontend:\n";
+  Line(os, 2, "matcher", Quoted(fe.matcher));
+  Line(os, 2, "patch_size", std::to_string(fe.patch_size));
+  Line(os, 2, "fast_threshold", std::to_string(fe.fast_threshold));
+  Line(os, 2, "grid_cols", std::to_string(fe.grid_cols));
+  Line(os, 2, "grid_rows", std::to_string(fe.grid_rows));
+  Line(os, 2, "search_sigma", Num(fe.search_sigma));
+  Line(os, 2, "max_search_radius_px", Num(fe.max_search_radius_px));
+  Line(os, 2, "min_ncc", Num(fe.min_ncc));
+  Line(os, 2, "warp_patch", Bool(fe.warp_patch));
+  Line(os, 2, "orb_features", std::to_string(fe.orb_features));
   const SimConfig& sim = c.sim;
   os << "sim:\n";
   Line(os, 2, "duration_s", Num(sim.duration_s));

@@ -112,5 +112,5 @@ TEST(Downstream, SimulateAndRunEkf) {
   const vif::StateEstimate& last = result.frames.back();
   const auto gt = vif::sim::InterpolateGroundTruth(sim.log.ground_truth, last.t_ns);
   ASSERT_TRUE(gt.has_value());
-  EXPECT_LT((last.x.p_W_B - gt->p_W_I).norm(), 0.2);
+  EXPECT_LT((last.x.p_W_B - gt->p_W_I).norm(), 0.1);
 }

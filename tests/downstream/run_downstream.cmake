@@ -1,5 +1,6 @@
 # The ctest entry test_downstream_consumer, run with `cmake -P`:
-#   1. cmake --install VIF_BUILD_DIR --prefix WORK_DIR/prefix
+#   1. cmake --install VIF_BUILD_DIR --prefix WORK_DIR/prefix; check its layout and that
+#      the installed `vif --version` runs
 #   2. configure tests/downstream with CMAKE_PREFIX_PATH=WORK_DIR/prefix into WORK_DIR/build
 #   3. build it (-j2)
 #   4. run its gtest binary
@@ -41,6 +42,11 @@ foreach(installed include/vif/core/state.h include/vif/factors/state_manifold.h
     message(FATAL_ERROR "downstream: the install lacks ${installed}")
   endif()
 endforeach()
+
+run_step("installed vif --version" "${prefix}/bin/vif" --version)
+if(NOT step_output MATCHES "[0-9]+\\.[0-9]+\\.[0-9]+")
+  message(FATAL_ERROR "downstream: 'vif --version' printed no version: ${step_output}")
+endif()
 
 set(configure_args -S "${DOWNSTREAM_SOURCE_DIR}" -B "${build}"
     "-DCMAKE_PREFIX_PATH=${prefix}" "-DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}")

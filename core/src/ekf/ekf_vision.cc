@@ -6,6 +6,7 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "vif/core/feature_selection.h"
 #include "vif/ekf/ekf.h"
 
 namespace vif {
@@ -291,26 +292,11 @@ void Ekf::ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& ob
   if (n_tracked >= fc.min_tracked) return;
   std::unordered_map<int64_t, bool> in_state;
   for (const auto& f : features_) in_state[f.id] = true;
-  // Candidates: observations of unknown ids, picked greedily far from tracked pixels.
-  std::vector<Eigen::Vector2d> taken;
-  for (size_t i = 0; i < obs.size(); ++i)
-    if (tracked[i]) taken.push_back(obs[i].uv);
-  std::vector<size_t> pool;
-  for (size_t i = 0; i < obs.size(); ++i)
-    if (!in_state.count(obs[i].id)) pool.push_back(i);
-  while (n_tracked < fc.min_tracked && !pool.empty()) {
-    size_t best = 0;
-    double best_d = -1;
-    for (size_t k = 0; k < pool.size(); ++k) {
-      double d = 1e18;
-      for (const auto& t : taken) d = std::min(d, (obs[pool[k]].uv - t).squaredNorm());
-      if (d > best_d) {
-        best_d = d;
-        best = k;
-      }
-    }
-    const FeatureObservation& ob = obs[pool[best]];
-    pool.erase(pool.begin() + best);
+  std::vector<bool> candidate(obs.size());
+  for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !in_state.count(obs[i].id);
+  for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
+    if (n_tracked >= fc.min_tracked) break;
+    const FeatureObservation& ob = obs[pick];
     if (static_cast<int>(features_.size()) >= fc.max_in_state) {
       // FIFO: evict the oldest feature not tracked in this image.
       int victim = -1;
@@ -330,7 +316,6 @@ void Ekf::ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& ob
     if (features_.size() > before) {
       ++report->initialised;
       ++n_tracked;
-      taken.push_back(ob.uv);
     }
   }
 }

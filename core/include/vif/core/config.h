@@ -8,7 +8,7 @@
 /// with I = B. Every key missing from a file takes the default written here.
 ///
 /// YAML layout: one map per struct (`imu`, `camera`, `model`, `features`, `init`,
-/// `ekf`, `smoother`, `sim`), keys named like the fields. Rotations are given either
+/// `ekf`, `smoother`, `frontend`, `sim`), keys named like the fields. Rotations are given either
 /// as `R_X_Y` (3x3, row-major, 9 numbers) or `q_X_Y` (`[w, x, y, z]`, Hamilton),
 /// never both. Vectors are YAML sequences. The intrinsics map is
 /// `{width, height, fx, fy, cx, cy, distortion: none|radtan|equidistant, coefficients: [4]}`.
@@ -138,11 +138,28 @@ struct EkfConfig {
 /// Sliding-window smoother options.
 struct SmootherConfig {
   int window_frames = 10;  ///< camera frames in the window (>= 1)
-  int state_stride = 1;    ///< keep every n-th IMU state between frames
+  int state_stride = 5;    ///< keep every n-th IMU state between frames (5: measured, see the smoother issue)
   std::string linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< | SPARSE_SCHUR | DENSE_SCHUR
   int max_iterations = 10;
   std::string loss = "huber";   ///< | cauchy | none
   double loss_scale_px = 2.0;   ///< robust loss scale (px)
+};
+
+/// The image front end (frontend/, paper §4): FAST detection spread over a grid, a
+/// patch descriptor kept from first sight, active search by NCC inside the
+/// `search_sigma` ellipse of the predicted innovation covariance S; or, as the
+/// paper's "SbID" comparison, ORB descriptors matched without a motion prior.
+struct FrontendConfig {
+  std::string matcher = "patch";      ///< patch (active search) | orb (no motion prior)
+  int patch_size = 11;                ///< side of the square patch descriptor (px, odd, >= 5)
+  int fast_threshold = 20;            ///< FAST intensity threshold (gray levels)
+  int grid_cols = 8;                  ///< detection buckets across the image
+  int grid_rows = 6;                  ///< detection buckets down the image
+  double search_sigma = 3.0;          ///< search inside the search_sigma-σ ellipse of S
+  double max_search_radius_px = 40;   ///< cap on the half-size of the search region (px)
+  double min_ncc = 0.8;               ///< smallest normalised cross-correlation of a match, (0, 1)
+  bool warp_patch = true;             ///< warp the patch by the predicted image motion
+  int orb_features = 500;             ///< ORB keypoints detected per image (orb matcher)
 };
 
 /// Simulator options (the truth side; model.* is what the estimators assume).
@@ -173,6 +190,7 @@ struct Config {
   InitConfig init;
   EkfConfig ekf;
   SmootherConfig smoother;
+  FrontendConfig frontend;
   SimConfig sim;
   std::filesystem::path source_file;  ///< the file it was loaded from (empty for defaults)
 };

@@ -153,6 +153,30 @@ Eigen::Matrix<double, Ambient::kDim, Tangent::kDim> PlusJacobian(const State& x)
 /// so that Ceres' \f$ J_{amb}\,\f$PlusJacobian gives \f$ J_t \f$ back exactly.
 Eigen::Matrix<double, Tangent::kDim, Ambient::kDim> MinusJacobian(const State& x);
 
+/// \f$ d = y \boxminus x \f$ with its tangent Jacobians (18x18 each, either may be null):
+/// - \f$ \partial d/\partial \delta y \f$ for \f$ y \boxplus \delta y \f$: identity, except
+///   \f$ J_r^{-1}(e) \f$ on the rotation block, \f$ e = \mathrm{Log}(q_x^{-1} q_y) \f$, because
+///   \f$ \mathrm{Log}(\mathrm{Exp}(e)\,\mathrm{Exp}(\delta)) \approx e + J_r^{-1}(e)\,\delta \f$;
+/// - \f$ \partial d/\partial \delta x \f$ for \f$ x \boxplus \delta x \f$: minus identity, except
+///   \f$ -J_l^{-1}(e) = -J_r^{-1}(-e) \f$ on the rotation block, because
+///   \f$ \mathrm{Log}(\mathrm{Exp}(-\delta)\,\mathrm{Exp}(e)) \approx e - J_l^{-1}(e)\,\delta \f$.
+/// Used by every residual of the form \f$ y \boxminus x \f$ (process, priors).
+inline TangentVector<double> MinusWithJacobians(const State& y, const State& x,
+                                                TangentMatrix* d_d_dy, TangentMatrix* d_d_dx) {
+  const TangentVector<double> d = y.Minus(x);
+  const Eigen::Vector3d e = d.segment<3>(Tangent::kTheta);
+  if (d_d_dy) {
+    d_d_dy->setIdentity();
+    d_d_dy->block<3, 3>(Tangent::kTheta, Tangent::kTheta) = RightJacobianInverse<double>(e);
+  }
+  if (d_d_dx) {
+    *d_d_dx = -TangentMatrix::Identity();
+    d_d_dx->block<3, 3>(Tangent::kTheta, Tangent::kTheta) =
+        -RightJacobianInverse<double>(Eigen::Vector3d(-e));
+  }
+  return d;
+}
+
 /// Pose of the IMU frame I in the world: \f$ q_{WI} = q_{WB} q_{BI} \f$, \f$ p_{WI} = p_{WB} \f$
 /// (the IMU is at the body origin; the frames differ by rotation only).
 struct PoseWI {

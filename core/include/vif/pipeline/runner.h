@@ -59,6 +59,8 @@ struct RunOptions {
   /// Called after every image with the fraction of the log done and the log time (s);
   /// the tool draws its progress bar from it.
   std::function<void(double fraction, double log_seconds)> progress;
+  /// Called once right after Initialize (e.g. to give the estimator a known map).
+  std::function<void(Estimator&)> after_initialize;
 };
 
 /// Initial state and covariance for a log, from its ground truth or from a static start.

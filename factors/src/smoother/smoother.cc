@@ -1,0 +1,486 @@
+#include "vif/smoother/smoother.h"
+
+#include <ceres/covariance.h>
+#include <ceres/solver.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "vif/core/error.h"
+#include "vif/core/feature_selection.h"
+#include "vif/factors/accel_drag_factor.h"
+#include "vif/factors/gyro_factor.h"
+#include "vif/factors/inverse_depth_anchor_factor.h"
+#include "vif/factors/marginalization_prior_factor.h"
+#include "vif/factors/reprojection_euclidean_factor.h"
+#include "vif/factors/reprojection_inverse_depth_factor.h"
+#include "vif/factors/robust_loss.h"
+#include "vif/factors/state_prior_factor.h"
+
+namespace vif {
+
+struct Smoother::Node {
+  int64_t serial = 0;
+  int64_t t_ns = 0;
+  AmbientVector<double> x;
+  bool is_frame = false;
+  bool constant = false;  ///< batch: held constant online
+};
+
+struct Smoother::Feature {
+  int64_t id = 0;
+  int dim = 6;  ///< 6 inverse depth, 3 Euclidean
+  Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
+  std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
+};
+
+struct Smoother::Residual {
+  ceres::ResidualBlockId id = nullptr;
+  std::unique_ptr<ceres::CostFunction> cost;
+  std::unique_ptr<ceres::LossFunction> loss;
+  std::vector<BlockRef> blocks;
+};
+
+Smoother::Smoother(const Config& config, const SmootherOptions& options)
+    : config_(config), options_(options), model_(ProcessModelParams::FromConfig(config)) {
+  extrinsics_.R_B_C = config.camera.q_B_C.normalized().toRotationMatrix();
+  extrinsics_.p_B_C = config.camera.p_B_C;
+  gyro_sigma_ = config.imu.gyro_noise_density * std::sqrt(config.imu.rate_hz);
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.enable_fast_removal = true;
+  problem_ = std::make_unique<ceres::Problem>(po);
+}
+
+Smoother::~Smoother() = default;
+
+std::string Smoother::Name() const {
+  if (options_.batch) return "batch";
+  return options_.filter_equivalent ? "smoother-filter-equivalent" : "smoother";
+}
+
+Smoother::Node& Smoother::AddNode(int64_t t_ns, bool is_frame) {
+  auto n = std::make_unique<Node>();
+  n->serial = next_serial_++;
+  n->t_ns = t_ns;
+  n->is_frame = is_frame;
+  nodes_.push_back(std::move(n));
+  Node& node = *nodes_.back();
+  problem_->AddParameterBlock(node.x.data(), Ambient::kDim, &manifold_);
+  return node;
+}
+
+double* Smoother::BlockData(const BlockRef& b) {
+  if (b.kind == BlockKind::kFeature) return features_.at(b.key)->y.data();
+  for (auto& n : nodes_)
+    if (n->serial == b.key) return n->x.data();
+  throw EstimatorError("smoother: internal error, node " + std::to_string(b.key) + " is not in the window");
+}
+
+void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost,
+                           std::unique_ptr<ceres::LossFunction> loss, std::vector<BlockRef> blocks) {
+  auto r = std::make_unique<Residual>();
+  std::vector<double*> ptrs;
+  for (const auto& b : blocks) ptrs.push_back(BlockData(b));
+  r->id = problem_->AddResidualBlock(cost.get(), loss.get(), ptrs);
+  r->cost = std::move(cost);
+  r->loss = std::move(loss);
+  r->blocks = std::move(blocks);
+  residuals_.push_back(std::move(r));
+}
+
+void Smoother::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
+  t_ns_ = t_ns;
+  Node& n = AddNode(t_ns, false);
+  x0.ToAmbient(n.x.data());
+  AddResidual(StatePriorFactor::FromCovariance(x0, P0), nullptr, {{BlockKind::kNode, n.serial}});
+  newest_covariance_ = P0;
+}
+
+void Smoother::Propagate(const BodyImu<double>& u, double dt) {
+  pending_.push_back({u, dt});
+  t_ns_ += static_cast<int64_t>(std::llround(dt * 1e9));
+}
+
+void Smoother::UpdateImu(const BodyImu<double>& u) {
+  const bool drag = model_.kind == ProcessModelKind::kDrag;
+  ++imu_since_node_;
+  if (imu_since_node_ < std::max(1, config_.smoother.state_stride) && !options_.filter_equivalent) {
+    if (drag) ++counters_.imu_measurements_skipped_by_stride;
+    return;
+  }
+  const Node& prev = *nodes_.back();
+  const State x_prev = State::FromAmbient(prev.x.data());
+  auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
+  const State x_pred = process->Predict(x_prev);
+  const int64_t prev_serial = prev.serial;
+  Node& node = AddNode(t_ns_, false);
+  x_pred.ToAmbient(node.x.data());
+  AddResidual(std::move(process), nullptr,
+              {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
+  pending_.clear();
+  imu_since_node_ = 0;
+  // Filter-equivalent: predict first (marginalise the old node at its filtered value,
+  // as the EKF does), then update, so no old node is ever smoothed.
+  if (options_.filter_equivalent) MarginalizeOldNodes();
+  if (drag) {
+    AddResidual(std::make_unique<GyroFactor>(u.w_B, gyro_sigma_), nullptr,
+                {{BlockKind::kNode, node.serial}});
+    AddResidual(std::make_unique<AccelDragFactor>(Eigen::Vector2d(u.a_B.head<2>()), model_.k1,
+                                                  config_.model.accel_xy_sigma),
+                nullptr, {{BlockKind::kNode, node.serial}});
+  }
+  if (options_.filter_equivalent) {
+    Solve(1);
+    MarginalizeOldNodes();
+    covariance_stale_ = true;
+  }
+}
+
+FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) {
+  FrameReport report;
+  if (!pending_.empty()) {
+    const Node& prev = *nodes_.back();
+    const State x_prev = State::FromAmbient(prev.x.data());
+    auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
+    const State x_pred = process->Predict(x_prev);
+    const int64_t prev_serial = prev.serial;
+    Node& node = AddNode(t_ns, true);
+    x_pred.ToAmbient(node.x.data());
+    AddResidual(std::move(process), nullptr,
+                {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
+    pending_.clear();
+    if (options_.filter_equivalent) MarginalizeOldNodes();
+  } else {
+    nodes_.back()->is_frame = true;
+  }
+  Node& node = *nodes_.back();
+  const State x = State::FromAmbient(node.x.data());
+  const CameraIntrinsics& cam = config_.camera.intrinsics;
+  const double sigma_px = config_.camera.pixel_sigma;
+  const auto loss = [&]() -> std::unique_ptr<ceres::LossFunction> {
+    if (options_.filter_equivalent) return nullptr;
+    return MakeLoss(config_.smoother.loss, config_.smoother.loss_scale_px / sigma_px);
+  };
+
+  std::vector<bool> tracked(obs.size(), false);
+  if (options_.vision) {
+    for (size_t i = 0; i < obs.size(); ++i) {
+      const auto it = features_.find(obs[i].id);
+      if (it == features_.end()) continue;
+      Feature& f = *it->second;
+      ++report.matched;
+      std::unique_ptr<ceres::CostFunction> cost;
+      if (f.dim == 6)
+        cost = std::make_unique<ReprojectionInverseDepthFactor>(obs[i].uv, cam, extrinsics_, sigma_px);
+      else
+        cost = std::make_unique<ReprojectionEuclideanFactor>(obs[i].uv, cam, extrinsics_, sigma_px);
+      double r[2];
+      const double* params[2] = {node.x.data(), f.y.data()};
+      if (!cost->Evaluate(params, r, nullptr)) {
+        ++report.behind_camera;
+        ++counters_.observations_not_projectable;
+        continue;
+      }
+      AddResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.id}});
+      f.observed_by.insert(node.serial);
+      tracked[i] = true;
+      ++report.inliers;
+    }
+    // New inverse-depth features when fewer than the minimum are tracked.
+    int n_tracked = static_cast<int>(std::count(tracked.begin(), tracked.end(), true));
+    std::vector<bool> candidate(obs.size());
+    for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !features_.count(obs[i].id);
+    const double rho0 = 1.0 / config_.features.mean_depth_m;
+    const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
+    for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
+      if (n_tracked >= config_.features.min_tracked ||
+          static_cast<int>(features_.size()) >= config_.features.max_in_state)
+        break;
+      const auto init = InitInverseDepth(x, extrinsics_, cam, obs[pick].uv, rho0);
+      if (!init) continue;
+      auto f = std::make_unique<Feature>();
+      f->id = obs[pick].id;
+      f->y = init->y;
+      problem_->AddParameterBlock(f->y.data(), 6);
+      const int64_t id = f->id;
+      f->observed_by.insert(node.serial);
+      features_[id] = std::move(f);
+      AddResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
+                                                             options_.sigma_anchor_m),
+                  nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
+      AddResidual(std::make_unique<ReprojectionInverseDepthFactor>(obs[pick].uv, cam, extrinsics_, sigma_px),
+                  nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
+      ++report.initialised;
+      ++n_tracked;
+    }
+  }
+  report.vision_update = report.inliers > 0;
+  // Nothing new to fuse (no vision, or no usable observation): the filter-equivalent
+  // mode must not take an extra Gauss-Newton step the EKF does not take.
+  const bool added = report.inliers > 0 || report.initialised > 0;
+  if (added || !options_.filter_equivalent) {
+    Solve(options_.filter_equivalent ? 1 : config_.smoother.max_iterations);
+    MarginalizeOldNodes();
+    covariance_stale_ = true;
+  }
+  report.in_state = static_cast<int>(features_.size());
+  return report;
+}
+
+void Smoother::AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X) {
+  auto f = std::make_unique<Feature>();
+  f->id = id;
+  f->dim = 3;
+  f->y.head<3>() = X_W;
+  problem_->AddParameterBlock(f->y.data(), 3);
+  features_[id] = std::move(f);
+  const Eigen::Matrix3d L = P_X.llt().matrixL();
+  const Eigen::Matrix3d S = L.inverse();
+  std::vector<PriorBlock> blocks = {PriorBlock::VectorBlock(X_W)};
+  AddResidual(std::make_unique<MarginalizationPriorFactor>(blocks, S, Eigen::Vector3d::Zero()), nullptr,
+              {{BlockKind::kFeature, id}});
+}
+
+void Smoother::Solve(int max_iterations) {
+  ceres::Solver::Options o;
+  o.max_num_iterations = max_iterations;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  const std::string& ls = config_.smoother.linear_solver;
+  o.linear_solver_type = ls == "SPARSE_SCHUR"  ? ceres::SPARSE_SCHUR
+                         : ls == "DENSE_SCHUR" ? ceres::DENSE_SCHUR
+                                               : ceres::SPARSE_NORMAL_CHOLESKY;
+  if (options_.filter_equivalent) {
+    // One plain Gauss-Newton step: an LM damping of 1e-16 is none at all.
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.initial_trust_region_radius = 1e16;
+    o.max_trust_region_radius = 1e16;
+    o.min_lm_diagonal = 1e-32;
+    o.jacobi_scaling = false;
+  }
+  ceres::Solver::Summary s;
+  ceres::Solve(o, problem_.get(), &s);
+  ++counters_.solves;
+  counters_.iterations += static_cast<int64_t>(s.iterations.size()) - 1;
+}
+
+void Smoother::MarginalizeOldNodes() {
+  if (nodes_.size() < 2) return;
+  size_t keep_from = nodes_.size() - 1;
+  if (!options_.filter_equivalent) {
+    // The oldest of the latest window_frames image nodes.
+    int frames = 0;
+    keep_from = 0;
+    for (size_t i = nodes_.size(); i-- > 0;) {
+      if (nodes_[i]->is_frame && ++frames == config_.smoother.window_frames) {
+        keep_from = i;
+        break;
+      }
+    }
+    if (frames < config_.smoother.window_frames) return;
+  }
+  if (keep_from == 0) return;
+  if (options_.batch) {
+    for (size_t i = 0; i < keep_from; ++i)
+      if (!nodes_[i]->constant) {
+        problem_->SetParameterBlockConstant(nodes_[i]->x.data());
+        nodes_[i]->constant = true;
+      }
+    return;
+  }
+  std::vector<int64_t> serials;
+  std::set<int64_t> leaving;
+  for (size_t i = 0; i < keep_from; ++i) {
+    serials.push_back(nodes_[i]->serial);
+    leaving.insert(nodes_[i]->serial);
+  }
+  std::vector<int64_t> feature_ids;
+  for (const auto& [id, f] : features_) {
+    bool any_kept = false;
+    for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
+    if (!any_kept && f->dim == 6) feature_ids.push_back(id);
+  }
+  Marginalize(serials, feature_ids);
+}
+
+void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
+                           const std::vector<int64_t>& feature_ids) {
+  const auto is_marg = [&](const BlockRef& b) {
+    const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_ids;
+    return std::find(v.begin(), v.end(), b.key) != v.end();
+  };
+  // Residuals touching a leaving block, and the blocks they touch (leaving ones first).
+  std::vector<size_t> res_idx;
+  std::vector<BlockRef> marg_blocks, keep_blocks;
+  const auto add_unique = [](std::vector<BlockRef>& v, const BlockRef& b) {
+    for (const auto& x : v)
+      if (x.kind == b.kind && x.key == b.key) return;
+    v.push_back(b);
+  };
+  for (size_t i = 0; i < residuals_.size(); ++i) {
+    const auto& r = *residuals_[i];
+    if (std::none_of(r.blocks.begin(), r.blocks.end(), is_marg)) continue;
+    res_idx.push_back(i);
+    for (const auto& b : r.blocks) add_unique(is_marg(b) ? marg_blocks : keep_blocks, b);
+  }
+  std::vector<BlockRef> order = marg_blocks;
+  order.insert(order.end(), keep_blocks.begin(), keep_blocks.end());
+  const auto tangent_size = [&](const BlockRef& b) {
+    return b.kind == BlockKind::kNode ? Tangent::kDim : features_.at(b.key)->dim;
+  };
+  std::vector<int> offset;
+  int n = 0;
+  for (const auto& b : order) {
+    offset.push_back(n);
+    n += tangent_size(b);
+  }
+  int m = 0;
+  for (const auto& b : marg_blocks) m += tangent_size(b);
+
+  // The leaving residuals' whitened Jacobian rows A = [A_m A_k] and residuals r, in
+  // tangent coordinates at the current values.
+  std::vector<Eigen::MatrixXd> row_blocks;
+  std::vector<Eigen::VectorXd> res_blocks;
+  int total_rows = 0;
+  for (size_t ri : res_idx) {
+    const Residual& r = *residuals_[ri];
+    const int rows = r.cost->num_residuals();
+    std::vector<double*> params;
+    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J_amb;
+    std::vector<double*> jac_ptrs;
+    for (size_t k = 0; k < r.blocks.size(); ++k) {
+      params.push_back(BlockData(r.blocks[k]));
+      J_amb.emplace_back(rows, r.cost->parameter_block_sizes()[k]);
+    }
+    for (auto& J : J_amb) jac_ptrs.push_back(J.data());
+    Eigen::VectorXd res(rows);
+    if (!r.cost->Evaluate(params.data(), res.data(), jac_ptrs.data())) continue;
+    Eigen::MatrixXd J_all = Eigen::MatrixXd::Zero(rows, n);
+    for (size_t k = 0; k < r.blocks.size(); ++k) {
+      size_t pos = 0;
+      while (!(order[pos].kind == r.blocks[k].kind && order[pos].key == r.blocks[k].key)) ++pos;
+      Eigen::MatrixXd J_t = J_amb[k];
+      if (r.blocks[k].kind == BlockKind::kNode)
+        J_t = J_amb[k] * PlusJacobian(State::FromAmbient(params[k]));
+      J_all.middleCols(offset[pos], J_t.cols()) = J_t;
+    }
+    if (r.loss) {
+      // IRLS weight of the robust loss at the current residual.
+      double rho[3];
+      r.loss->Evaluate(res.squaredNorm(), rho);
+      const double w = std::sqrt(std::max(rho[1], 0.0));
+      J_all *= w;
+      res *= w;
+    }
+    row_blocks.push_back(std::move(J_all));
+    res_blocks.push_back(std::move(res));
+    total_rows += rows;
+  }
+  Eigen::MatrixXd A(total_rows, n);
+  Eigen::VectorXd r_all(total_rows);
+  for (size_t i = 0, row = 0; i < row_blocks.size(); row += row_blocks[i].rows(), ++i) {
+    A.middleRows(row, row_blocks[i].rows()) = row_blocks[i];
+    r_all.segment(row, res_blocks[i].size()) = res_blocks[i];
+  }
+
+  // Square-root marginalisation: a QR of A_m rotates the rows so that the last ones no
+  // longer see the leaving blocks; they are the prior on the kept ones. No Hessian is
+  // formed, so the condition number is not squared (tight process noise next to weak
+  // marginals would otherwise cost ~1e-7 relative per slide).
+  if (n > m && total_rows > 0) {
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.leftCols(m));
+    const int rank = static_cast<int>(qr.rank());
+    Eigen::MatrixXd rest(total_rows, n - m + 1);
+    rest << A.rightCols(n - m), r_all;
+    rest = qr.householderQ().transpose() * rest;
+    Eigen::MatrixXd tail = rest.bottomRows(total_rows - rank);
+    // Compress to at most n - m rows (plus a constant) with a second QR.
+    if (tail.rows() > n - m) {
+      const Eigen::HouseholderQR<Eigen::MatrixXd> qr2(tail.leftCols(n - m));
+      tail = (qr2.householderQ().transpose() * tail).topRows(n - m).eval();
+    }
+    std::vector<PriorBlock> blocks;
+    for (const auto& blk : keep_blocks) {
+      const double* d = BlockData(blk);
+      if (blk.kind == BlockKind::kNode)
+        blocks.push_back(PriorBlock::StateBlock(Eigen::Map<const AmbientVector<double>>(d)));
+      else
+        blocks.push_back(PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(d, tangent_size(blk))));
+    }
+    auto prior = std::make_unique<MarginalizationPriorFactor>(blocks, tail.leftCols(n - m), tail.col(n - m));
+    if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
+    // Remove the folded residuals and the leaving blocks, then add the new prior.
+    std::vector<std::unique_ptr<Residual>> kept;
+    std::vector<bool> fold(residuals_.size(), false);
+    for (size_t ri : res_idx) fold[ri] = true;
+    for (size_t i = 0; i < residuals_.size(); ++i) {
+      if (fold[i]) problem_->RemoveResidualBlock(residuals_[i]->id);
+      else kept.push_back(std::move(residuals_[i]));
+    }
+    residuals_ = std::move(kept);
+    AddResidual(std::move(prior), nullptr, keep_blocks);
+  }
+  for (int64_t id : feature_ids) {
+    problem_->RemoveParameterBlock(features_.at(id)->y.data());
+    features_.erase(id);
+    ++counters_.features_marginalized;
+  }
+  for (int64_t s : node_serials) {
+    for (auto& [id, f] : features_) f->observed_by.erase(s);
+    const auto it = std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& nd) { return nd->serial == s; });
+    problem_->RemoveParameterBlock((*it)->x.data());
+    nodes_.erase(it);
+    ++counters_.nodes_marginalized;
+  }
+}
+
+void Smoother::UpdateCovariance() const {
+  if (!covariance_stale_) return;
+  covariance_stale_ = false;
+  ceres::Covariance::Options o;
+  o.algorithm_type = problem_->NumParameters() > 400 ? ceres::SPARSE_QR : ceres::DENSE_SVD;
+  o.num_threads = 1;
+  ceres::Covariance cov(o);
+  double* x = nodes_.back()->x.data();
+  std::vector<std::pair<const double*, const double*>> blocks = {{x, x}};
+  if (!cov.Compute(blocks, problem_.get())) return;  // keeps the last good covariance
+  Eigen::Matrix<double, 18, 18, Eigen::RowMajor> P;
+  if (cov.GetCovarianceBlockInTangentSpace(x, x, P.data())) newest_covariance_ = P;
+}
+
+StateEstimate Smoother::Current() const {
+  UpdateCovariance();
+  StateEstimate e;
+  e.t_ns = nodes_.back()->t_ns;
+  e.x = State::FromAmbient(nodes_.back()->x.data());
+  e.P = newest_covariance_;
+  return e;
+}
+
+void Smoother::Finish() {
+  if (!options_.batch) return;
+  for (auto& n : nodes_)
+    if (n->constant) {
+      problem_->SetParameterBlockVariable(n->x.data());
+      n->constant = false;
+    }
+  Solve(config_.smoother.max_iterations);
+  history_.clear();
+  for (const auto& n : nodes_) {
+    if (!n->is_frame) continue;
+    StateEstimate e;
+    e.t_ns = n->t_ns;
+    e.x = State::FromAmbient(n->x.data());
+    history_.push_back(e);
+  }
+}
+
+std::vector<StateEstimate> Smoother::Smoothed() const { return history_; }
+
+}  // namespace vif

@@ -1,0 +1,166 @@
+#pragma once
+/// \file
+/// The image front ends, both behind vif::ObservationSource (predictions in,
+/// matches out), so the EKF and the smoother use them the same way and the front
+/// end knows nothing about an estimator's insides.
+///
+/// - PatchTracker (paper §4, `frontend.matcher: patch`): FAST corners spread over a
+///   grid; each feature keeps the patch around its first sight as its descriptor
+///   (optionally warped by the predicted image motion); in every image it is searched
+///   only inside the σ ellipse of the estimator's innovation covariance S around the
+///   predicted pixel, by NCC with parabola sub-pixel refinement (patch_search.h).
+/// - OrbMatcher (`frontend.matcher: orb`, the paper's "SbID" comparison): ORB keypoints
+///   and descriptors in every image, matched to the descriptors of the features the
+///   estimator tracks by Hamming distance with a ratio test, ignoring the predicted
+///   pixels and S (no motion prior).
+///
+/// Both return, per image, the matches of predicted features (their ids) and, only when
+/// new features are wanted, new features in grid cells holding no tracked or predicted
+/// feature, strongest corners first, with ids that are never used again.
+/// Pixels are distorted pixels (the estimators undistort through camera.h).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "vif/core/config.h"
+#include "vif/frontend/patch_search.h"
+#include "vif/pipeline/runner.h"
+
+namespace vif::frontend {
+
+/// What a front end did with one image.
+struct FrameTrackStats {
+  int64_t t_ns = 0;
+  int predicted = 0;  ///< predictions received
+  int known = 0;      ///< predictions of features this front end holds a descriptor of
+  int matched = 0;    ///< predictions found in the image
+  int clipped = 0;    ///< searches whose σ ellipse exceeded frontend.max_search_radius_px
+  int low_score = 0;  ///< searches whose best score was below frontend.min_ncc (or off the region)
+  int ambiguous = 0;  ///< searches with two peaks of nearly equal score
+  int wanted = 0;     ///< new features asked for
+  int detected = 0;   ///< new features returned
+  double seconds = 0;  ///< processing time, without reading the image (s)
+};
+
+/// Reads an 8-bit gray image (a colour image is converted to gray) and checks its size
+/// against `camera`. \throws InputError naming the file when it cannot be read, is not
+/// 8-bit, or has the wrong size.
+cv::Mat LoadGrayImage(const std::filesystem::path& file, const CameraIntrinsics& camera);
+
+/// FAST corners (non-maximum suppressed) of `image` at `threshold`: the strongest corner of
+/// each cell of a `cols` x `rows` grid that holds none of the `occupied` pixels, at least
+/// `border` px from the image edge and `min_distance` px from every occupied pixel,
+/// strongest first, at most `max_count`.
+std::vector<cv::KeyPoint> DetectInFreeCells(const cv::Mat& image, int threshold, int cols, int rows,
+                                            const std::vector<Eigen::Vector2d>& occupied, int border,
+                                            double min_distance, int max_count);
+
+/// The common part of the image front ends: reading the images and keeping statistics.
+class ImageFrontend : public ObservationSource {
+ public:
+  /// `image_dir`: the folder the ImageStamp file names are relative to (mav0/cam0/data).
+  ImageFrontend(const Config& config, std::filesystem::path image_dir);
+
+  /// Reads the image (LoadGrayImage) and calls ObserveImage.
+  std::vector<FeatureObservation> Observe(int64_t t_ns, const ImageStamp& image,
+                                          const std::vector<FeaturePrediction>& predictions,
+                                          int new_wanted) final;
+
+  /// As Observe, on an image in memory (8-bit gray, the camera's size).
+  std::vector<FeatureObservation> ObserveImage(int64_t t_ns, const cv::Mat& image,
+                                               const std::vector<FeaturePrediction>& predictions,
+                                               int new_wanted);
+
+  /// "patch" or "orb".
+  virtual std::string Name() const = 0;
+  /// One entry per image seen.
+  const std::vector<FrameTrackStats>& frame_stats() const { return stats_; }
+
+ protected:
+  /// The front end's work on one image; fills `stats` (except t_ns and seconds).
+  virtual std::vector<FeatureObservation> Process(const cv::Mat& image,
+                                                  const std::vector<FeaturePrediction>& predictions,
+                                                  int new_wanted, FrameTrackStats* stats) = 0;
+  /// A fresh feature id; ids are never reused.
+  int64_t NewId() { return next_id_++; }
+
+  Config config_;
+  int64_t frame_ = 0;  ///< index of the image being processed
+
+ private:
+  std::filesystem::path image_dir_;
+  std::vector<FrameTrackStats> stats_;
+  int64_t next_id_ = 0;
+};
+
+/// The paper's front end: FAST + patch descriptor + active search (see the file comment).
+///
+/// Patch warping (`frontend.warp_patch`). The estimator's predictions say where the
+/// features matched in the previous image will be in this one; the linear part M of the
+/// similarity (rotation about the optical axis and scale) that best maps the former onto
+/// the latter, \f$ \min_M \sum_i \| M (x_i - \bar x) - (\hat y_i - \bar{\hat y}) \|^2 \f$, is
+/// the predicted image motion. Each feature accumulates \f$ A \leftarrow M A \f$ since its
+/// first sight, and is searched with its first-sight patch resampled by A about its centre.
+class PatchTracker : public ImageFrontend {
+ public:
+  PatchTracker(const Config& config, std::filesystem::path image_dir);
+  std::string Name() const override { return "patch"; }
+  /// Number of features whose descriptor is held.
+  size_t tracks() const { return tracks_.size(); }
+
+ protected:
+  std::vector<FeatureObservation> Process(const cv::Mat& image,
+                                          const std::vector<FeaturePrediction>& predictions,
+                                          int new_wanted, FrameTrackStats* stats) override;
+
+ private:
+  struct Track {
+    cv::Mat patch;    ///< CV_32F, patch_size², at first sight
+    cv::Mat context;  ///< CV_32F, (2 patch_size + 1)², at first sight (for warping)
+    Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  ///< predicted linear motion since first sight
+    Eigen::Vector2d last_uv = Eigen::Vector2d::Zero();  ///< last match (px)
+    cv::Mat recent_context;
+    Eigen::Matrix2d A_recent = Eigen::Matrix2d::Identity();
+    int64_t last_matched = -1;  ///< image index of the last match
+    int64_t last_seen = 0;      ///< image index it was last predicted or matched
+  };
+  /// The template to search for `t`: its patch, resampled by t.A when warping.
+  cv::Mat Template(const Track& t) const;
+  /// The similarity's linear part from the previous matches to the current predictions.
+  Eigen::Matrix2d PredictedMotion(const std::vector<FeaturePrediction>& predictions) const;
+
+  SearchOptions search_;
+  std::unordered_map<int64_t, Track> tracks_;
+};
+
+/// The descriptor matcher without a motion prior (see the file comment).
+class OrbMatcher : public ImageFrontend {
+ public:
+  OrbMatcher(const Config& config, std::filesystem::path image_dir);
+  std::string Name() const override { return "orb"; }
+
+ protected:
+  std::vector<FeatureObservation> Process(const cv::Mat& image,
+                                          const std::vector<FeaturePrediction>& predictions,
+                                          int new_wanted, FrameTrackStats* stats) override;
+
+ private:
+  struct Track {
+    cv::Mat descriptor;  ///< 1 x 32 CV_8U, at first sight
+    int64_t last_seen = 0;
+  };
+  cv::Ptr<cv::ORB> orb_;
+  std::unordered_map<int64_t, Track> tracks_;
+};
+
+/// The front end named by `config.frontend.matcher`.
+std::unique_ptr<ImageFrontend> MakeFrontend(const Config& config, const std::filesystem::path& image_dir);
+
+}  // namespace vif::frontend

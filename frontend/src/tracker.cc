@@ -1,0 +1,414 @@
+// The image front ends: FAST + patch active search, and ORB matching without a prior.
+#include "vif/frontend/tracker.h"
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "vif/core/error.h"
+
+namespace vif::frontend {
+namespace {
+
+/// A descriptor neither predicted nor matched for this many images is forgotten (the
+/// estimator has long dropped the feature, or it is out of view for good).
+constexpr int64_t kForgetAfterImages = 1000;
+/// ORB: largest accepted Hamming distance (of 256 bits) and Lowe's ratio to the second best.
+constexpr int kOrbMaxHamming = 64;
+constexpr double kOrbRatio = 0.8;
+/// Patch warping: a warp closer than this to the identity (max entry of A − I) is skipped;
+/// a predicted motion needs this many features and this RMS spread (px) around their mean.
+constexpr double kWarpMinChange = 0.02;
+constexpr size_t kWarpMinFeatures = 3;
+constexpr double kWarpMinSpreadPx = 10.0;
+
+/// Indices of the chosen keypoints (see DetectInFreeCells).
+std::vector<size_t> SelectInFreeCells(const std::vector<cv::KeyPoint>& kps, cv::Size size, int cols, int rows,
+                                      const std::vector<Eigen::Vector2d>& occupied, int border,
+                                      double min_distance, int max_count) {
+  std::vector<size_t> out;
+  if (max_count <= 0) return out;
+  const double cw = static_cast<double>(size.width) / cols, ch = static_cast<double>(size.height) / rows;
+  const auto cell_of = [&](double u, double v) {
+    const int c = std::clamp(static_cast<int>(std::floor((u + 0.5) / cw)), 0, cols - 1);
+    const int r = std::clamp(static_cast<int>(std::floor((v + 0.5) / ch)), 0, rows - 1);
+    return r * cols + c;
+  };
+  std::vector<bool> taken(static_cast<size_t>(cols * rows), false);
+  for (const auto& p : occupied)
+    if (p.allFinite() && p.x() >= -0.5 && p.y() >= -0.5 && p.x() < size.width - 0.5 && p.y() < size.height - 0.5)
+      taken[static_cast<size_t>(cell_of(p.x(), p.y()))] = true;
+  std::vector<std::vector<size_t>> bucket(static_cast<size_t>(cols * rows));
+  for (size_t i = 0; i < kps.size(); ++i) {
+    const cv::Point2f& q = kps[i].pt;
+    if (q.x < border || q.y < border || q.x > size.width - 1 - border || q.y > size.height - 1 - border) continue;
+    const int cell = cell_of(q.x, q.y);
+    if (!taken[static_cast<size_t>(cell)]) bucket[static_cast<size_t>(cell)].push_back(i);
+  }
+  const auto stronger = [&](size_t a, size_t b) {
+    if (kps[a].response != kps[b].response) return kps[a].response > kps[b].response;
+    if (kps[a].pt.y != kps[b].pt.y) return kps[a].pt.y < kps[b].pt.y;
+    return kps[a].pt.x < kps[b].pt.x;
+  };
+  const double d2 = min_distance * min_distance;
+  for (auto& b : bucket) {
+    std::sort(b.begin(), b.end(), stronger);
+    for (size_t i : b) {
+      const Eigen::Vector2d q(kps[i].pt.x, kps[i].pt.y);
+      bool far = true;
+      for (const auto& p : occupied) far = far && (q - p).squaredNorm() >= d2;
+      if (far) {
+        out.push_back(i);
+        break;
+      }
+    }
+  }
+  std::sort(out.begin(), out.end(), stronger);
+  if (out.size() > static_cast<size_t>(max_count)) out.resize(static_cast<size_t>(max_count));
+  return out;
+}
+
+}  // namespace
+
+cv::Mat LoadGrayImage(const std::filesystem::path& file, const CameraIntrinsics& camera) {
+  cv::Mat im = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+  if (im.empty()) throw InputError(file.string(), 0, "cannot read the image (missing or not an image file)");
+  if (im.depth() != CV_8U)
+    throw InputError(file.string(), 0, "expected an 8-bit image, got " + std::to_string(8 * im.elemSize1()) + "-bit");
+  if (im.channels() == 3) cv::cvtColor(im, im, cv::COLOR_BGR2GRAY);
+  else if (im.channels() == 4) cv::cvtColor(im, im, cv::COLOR_BGRA2GRAY);
+  else if (im.channels() != 1)
+    throw InputError(file.string(), 0, "expected a gray image, got " + std::to_string(im.channels()) + " channels");
+  if (im.cols != camera.width || im.rows != camera.height)
+    throw InputError(file.string(), 0,
+                     "image is " + std::to_string(im.cols) + "x" + std::to_string(im.rows) +
+                         " but camera.intrinsics says " + std::to_string(camera.width) + "x" +
+                         std::to_string(camera.height));
+  return im;
+}
+
+std::vector<cv::KeyPoint> DetectInFreeCells(const cv::Mat& image, int threshold, int cols, int rows,
+                                            const std::vector<Eigen::Vector2d>& occupied, int border,
+                                            double min_distance, int max_count) {
+  std::vector<cv::KeyPoint> kps;
+  if (max_count <= 0) return kps;
+  cv::FAST(image, kps, threshold, true);
+  std::vector<cv::KeyPoint> out;
+  for (size_t i : SelectInFreeCells(kps, image.size(), cols, rows, occupied, border, min_distance, max_count))
+    out.push_back(kps[i]);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+ImageFrontend::ImageFrontend(const Config& config, std::filesystem::path image_dir)
+    : config_(config), image_dir_(std::move(image_dir)) {}
+
+std::vector<FeatureObservation> ImageFrontend::Observe(int64_t t_ns, const ImageStamp& image,
+                                                       const std::vector<FeaturePrediction>& predictions,
+                                                       int new_wanted) {
+  const cv::Mat im = LoadGrayImage(image_dir_ / image.file, config_.camera.intrinsics);
+  return ObserveImage(t_ns, im, predictions, new_wanted);
+}
+
+std::vector<FeatureObservation> ImageFrontend::ObserveImage(int64_t t_ns, const cv::Mat& image,
+                                                            const std::vector<FeaturePrediction>& predictions,
+                                                            int new_wanted) {
+  const CameraIntrinsics& cam = config_.camera.intrinsics;
+  if (image.type() != CV_8UC1 || image.cols != cam.width || image.rows != cam.height)
+    throw InputError("image at t = " + std::to_string(t_ns) + " ns", 0,
+                     "expected an 8-bit gray " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+                         " image");
+  const auto t0 = std::chrono::steady_clock::now();
+  FrameTrackStats s;
+  s.t_ns = t_ns;
+  std::vector<FeatureObservation> out = Process(image, predictions, std::max(0, new_wanted), &s);
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stats_.push_back(s);
+  ++frame_;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+PatchTracker::PatchTracker(const Config& config, std::filesystem::path image_dir)
+    : ImageFrontend(config, std::move(image_dir)) {
+  const FrontendConfig& fe = config_.frontend;
+  search_.sigma = fe.search_sigma;
+  search_.max_radius_px = fe.max_search_radius_px;
+  search_.min_ncc = fe.min_ncc;
+}
+
+Eigen::Matrix2d PatchTracker::PredictedMotion(const std::vector<FeaturePrediction>& predictions) const {
+  // Weighted by the prediction's certainty: w = 1 / (1 px² + tr(S)/2).
+  std::vector<Eigen::Vector2d> from, to;
+  std::vector<double> w;
+  for (const auto& p : predictions) {
+    const auto it = tracks_.find(p.id);
+    if (it == tracks_.end() || it->second.last_matched != frame_ - 1 || !p.uv.allFinite() || !p.S.allFinite())
+      continue;
+    from.push_back(it->second.last_uv);
+    to.push_back(p.uv);
+    w.push_back(1.0 / (1.0 + 0.5 * p.S.trace()));
+  }
+  if (from.size() < kWarpMinFeatures) return Eigen::Matrix2d::Identity();
+  double sw = 0;
+  Eigen::Vector2d mf = Eigen::Vector2d::Zero(), mt = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < from.size(); ++i) {
+    sw += w[i];
+    mf += w[i] * from[i];
+    mt += w[i] * to[i];
+  }
+  mf /= sw;
+  mt /= sw;
+  double sxx = 0, dot = 0, cross = 0;
+  for (size_t i = 0; i < from.size(); ++i) {
+    const Eigen::Vector2d x = from[i] - mf, y = to[i] - mt;
+    sxx += w[i] * x.squaredNorm();
+    dot += w[i] * x.dot(y);
+    cross += w[i] * (x.x() * y.y() - x.y() * y.x());
+  }
+  if (sxx < kWarpMinSpreadPx * kWarpMinSpreadPx * sw) return Eigen::Matrix2d::Identity();
+  double a = dot / sxx, b = cross / sxx;
+  if (getenv("ROTONLY")) { const double h = std::hypot(a, b); a /= h; b /= h; }
+  Eigen::Matrix2d M;
+  M << a, -b, b, a;
+  return M;
+}
+
+namespace {
+cv::Mat WarpContext(const cv::Mat& context, const Eigen::Matrix2d& A, int n) {
+  const double c_ctx = n, c_dst = n / 2;
+  const Eigen::Matrix2d Ai = A.inverse();
+  const Eigen::Vector2d off = Eigen::Vector2d::Constant(c_ctx) - Ai * Eigen::Vector2d::Constant(c_dst);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << Ai(0, 0), Ai(0, 1), off.x(), Ai(1, 0), Ai(1, 1), off.y());
+  cv::Mat out;
+  cv::warpAffine(context, out, M, cv::Size(n, n), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  return out;
+}
+}  // namespace
+
+cv::Mat PatchTracker::Template(const Track& t) const {
+  if (t.context.empty() || (t.A - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff() < kWarpMinChange)
+    return t.patch;
+  const int n = config_.frontend.patch_size;
+  const double c_ctx = n, c_dst = n / 2;
+  // Inverse map: template pixel x -> context pixel c_ctx + A⁻¹ (x − c_dst).
+  const Eigen::Matrix2d Ai = t.A.inverse();
+  const Eigen::Vector2d off = Eigen::Vector2d::Constant(c_ctx) - Ai * Eigen::Vector2d::Constant(c_dst);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << Ai(0, 0), Ai(0, 1), off.x(), Ai(1, 0), Ai(1, 1), off.y());
+  cv::Mat out;
+  cv::warpAffine(t.context, out, M, cv::Size(n, n), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+  return out;
+}
+
+std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
+                                                      const std::vector<FeaturePrediction>& predictions,
+                                                      int new_wanted, FrameTrackStats* stats) {
+  const FrontendConfig& fe = config_.frontend;
+  stats->predicted = static_cast<int>(predictions.size());
+  if (fe.warp_patch) {
+    const Eigen::Matrix2d M = PredictedMotion(predictions);
+    if (!M.isIdentity(1e-12))
+      for (auto& [id, t] : tracks_) {
+        t.A = M * t.A;
+        t.A_recent = M * t.A_recent;
+        const double det = t.A.determinant();
+        if (!(det > 0.05 && det < 20.0)) t.A.setIdentity();  // a degenerate accumulation: start over
+      }
+  }
+  std::vector<FeatureObservation> out;
+  std::vector<Eigen::Vector2d> occupied;
+  for (const auto& p : predictions) {
+    occupied.push_back(p.uv);
+    const auto it = tracks_.find(p.id);
+    if (it == tracks_.end()) continue;
+    Track& t = it->second;
+    ++stats->known;
+    t.last_seen = frame_;
+    const SearchResult r0 = SearchPatch(image, Template(t), p.uv, p.S, search_);
+    SearchResult r = r0;
+    if (getenv("RECENT") && r.outcome != SearchOutcome::kMatched && !t.recent_context.empty()) {
+      const int n = fe.patch_size;
+      const cv::Mat tmpl = WarpContext(t.recent_context, t.A_recent, n);
+      const SearchResult r1 = SearchPatch(image, tmpl, p.uv, p.S, search_);
+      if (r1.outcome == SearchOutcome::kMatched) {
+        r = r1;
+        // re-anchor the first-sight shape by LK starting from the recent shape estimate
+        const AffineFit f = RefineAffine(image, tmpl, Eigen::Matrix2d::Identity(), r.uv);
+        if (f.converged && (f.uv - r.uv).norm() < 1.0) r.uv = f.uv;
+        const AffineFit f2 = RefineAffine(image, t.patch, t.A, r.uv);
+        if (f2.converged && (f2.uv - r.uv).norm() < 1.0 && f2.A.determinant() > 0.1) t.A = f2.A;
+        ++stats->ambiguous;  // reuse counter: recent rescues
+      }
+    } else
+    if (fe.warp_patch && r.outcome == SearchOutcome::kMatched) {
+      const AffineFit f = RefineAffine(image, t.patch, t.A, r.uv);
+      const double det = f.A.determinant();
+      if (f.converged && (f.uv - r.uv).norm() < 1.0 && det > 0.1 && det < 10 && (f.A - t.A).norm() < 0.5) {
+        t.A = f.A;
+        if (getenv("LKUV")) r.uv = f.uv;
+      }
+    }
+    if (r.clipped) ++stats->clipped;
+    if (r.outcome == SearchOutcome::kLowScore) ++stats->low_score;
+    if (getenv("DBG3") && r.outcome == SearchOutcome::kLowScore && !r.clipped && p.S.trace() < 4) {
+      static int cnt = 0;
+      if (cnt < 12) {
+        const int n = config_.frontend.patch_size;
+        cv::Mat win; cv::getRectSubPix(image, cv::Size(3*n, 3*n), cv::Point2f(p.uv.x(), p.uv.y()), win, CV_32F);
+        cv::Mat tp = Template(t), ctx = t.context.clone();
+        cv::Mat canvas(3*n, 3*n*3 + 10, CV_32F, cv::Scalar(0));
+        cv::resize(tp, tp, cv::Size(3*n, 3*n), 0, 0, cv::INTER_NEAREST);
+        tp.copyTo(canvas(cv::Rect(0,0,3*n,3*n)));
+        win.copyTo(canvas(cv::Rect(3*n+5,0,3*n,3*n)));
+        cv::resize(ctx, ctx, cv::Size(3*n, 3*n), 0, 0, cv::INTER_LINEAR);
+        ctx.copyTo(canvas(cv::Rect(6*n+10,0,3*n,3*n)));
+        cv::Mat big; cv::resize(canvas, big, cv::Size(), 4, 4, cv::INTER_NEAREST);
+        cv::imwrite("/tmp/fe_scratch/fail" + std::to_string(cnt) + ".png", big);
+        fprintf(stderr, "DUMP %d f %ld id %ld score %.3f A %.2f %.2f %.2f %.2f lastm %ld\n", cnt, (long)frame_, (long)p.id, r.score, t.A(0,0), t.A(0,1), t.A(1,0), t.A(1,1), (long)t.last_matched);
+        ++cnt;
+      }
+    }
+    if (getenv("DBG2") && r.outcome != SearchOutcome::kMatched) fprintf(stderr, "FAIL f %ld id %ld outcome %d score %.3f pos %d clipped %d age %ld lastm %ld A %.2f %.2f %.2f %.2f\n", (long)frame_, (long)p.id, (int)r.outcome, r.score, r.positions, (int)r.clipped, (long)(frame_), (long)t.last_matched, t.A(0,0), t.A(0,1), t.A(1,0), t.A(1,1));
+    if (r.outcome == SearchOutcome::kAmbiguous) ++stats->ambiguous;
+    if (r.outcome != SearchOutcome::kMatched) continue;
+    out.push_back({p.id, r.uv});
+    occupied.push_back(r.uv);
+    if (getenv("RECENT")) {
+      const int n = fe.patch_size;
+      cv::getRectSubPix(image, cv::Size(2 * n + 1, 2 * n + 1), cv::Point2f(static_cast<float>(r.uv.x()), static_cast<float>(r.uv.y())), t.recent_context, CV_32F);
+      t.A_recent.setIdentity();
+    }
+    t.last_uv = r.uv;
+    t.last_matched = frame_;
+    ++stats->matched;
+  }
+
+  if (getenv("TOPUP")) new_wanted = std::max(new_wanted, config_.features.min_tracked - stats->matched);
+  stats->wanted = new_wanted;
+  if (new_wanted > 0) {
+    const int n = fe.patch_size;
+    // Border: the patch plus one pixel for the parabola fit of later searches.
+    for (const cv::KeyPoint& kp : DetectInFreeCells(image, fe.fast_threshold, fe.grid_cols, fe.grid_rows, occupied,
+                                                    n / 2 + 1, n, new_wanted)) {
+      const Eigen::Vector2d uv(std::round(kp.pt.x), std::round(kp.pt.y));
+      Track t;
+      t.patch = ExtractPatch(image, uv, n);
+      if (t.patch.empty()) continue;
+      if (fe.warp_patch)
+        cv::getRectSubPix(image, cv::Size(2 * n + 1, 2 * n + 1),
+                          cv::Point2f(static_cast<float>(uv.x()), static_cast<float>(uv.y())), t.context, CV_32F);
+      t.last_uv = uv;
+      t.last_matched = frame_;
+      t.last_seen = frame_;
+      const int64_t id = NewId();
+      tracks_.emplace(id, std::move(t));
+      out.push_back({id, uv});
+      ++stats->detected;
+    }
+  }
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    if (frame_ - it->second.last_seen > kForgetAfterImages) it = tracks_.erase(it);
+    else ++it;
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+OrbMatcher::OrbMatcher(const Config& config, std::filesystem::path image_dir)
+    : ImageFrontend(config, std::move(image_dir)) {
+  orb_ = cv::ORB::create(config_.frontend.orb_features, 1.2f, 8, 31, 0, 2, cv::ORB::HARRIS_SCORE, 31,
+                         config_.frontend.fast_threshold);
+}
+
+std::vector<FeatureObservation> OrbMatcher::Process(const cv::Mat& image,
+                                                    const std::vector<FeaturePrediction>& predictions,
+                                                    int new_wanted, FrameTrackStats* stats) {
+  const FrontendConfig& fe = config_.frontend;
+  stats->predicted = static_cast<int>(predictions.size());
+  std::vector<cv::KeyPoint> kps;
+  cv::Mat desc;
+  orb_->detectAndCompute(image, cv::noArray(), kps, desc);
+
+  // Candidate matches of every predicted feature's descriptor (ids only, never pixels or S).
+  struct Candidate {
+    size_t prediction;
+    int keypoint;
+    int distance;
+  };
+  std::vector<Candidate> cand;
+  for (size_t i = 0; i < predictions.size(); ++i) {
+    const auto it = tracks_.find(predictions[i].id);
+    if (it == tracks_.end()) continue;
+    ++stats->known;
+    it->second.last_seen = frame_;
+    int best = 1 << 30, second = 1 << 30, best_j = -1;
+    for (int j = 0; j < desc.rows; ++j) {
+      const int d = static_cast<int>(cv::norm(it->second.descriptor, desc.row(j), cv::NORM_HAMMING));
+      if (d < best) {
+        second = best;
+        best = d;
+        best_j = j;
+      } else if (d < second) {
+        second = d;
+      }
+    }
+    if (best_j >= 0 && best <= kOrbMaxHamming && best < kOrbRatio * second) cand.push_back({i, best_j, best});
+  }
+  // One keypoint serves one feature: the closest descriptor wins.
+  std::stable_sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
+  std::vector<bool> used(kps.size(), false);
+  std::vector<int> match_of(predictions.size(), -1);
+  for (const Candidate& c : cand) {
+    if (used[static_cast<size_t>(c.keypoint)]) continue;
+    used[static_cast<size_t>(c.keypoint)] = true;
+    match_of[c.prediction] = c.keypoint;
+  }
+  std::vector<FeatureObservation> out;
+  std::vector<Eigen::Vector2d> occupied;
+  for (size_t i = 0; i < predictions.size(); ++i) {
+    if (match_of[i] < 0) continue;
+    const cv::Point2f& q = kps[static_cast<size_t>(match_of[i])].pt;
+    out.push_back({predictions[i].id, Eigen::Vector2d(q.x, q.y)});
+    occupied.emplace_back(q.x, q.y);
+    ++stats->matched;
+  }
+
+  stats->wanted = new_wanted;
+  if (new_wanted > 0) {
+    std::vector<cv::KeyPoint> free_kps;
+    std::vector<int> free_index;
+    for (size_t j = 0; j < kps.size(); ++j)
+      if (!used[j]) {
+        free_kps.push_back(kps[j]);
+        free_index.push_back(static_cast<int>(j));
+      }
+    for (size_t k : SelectInFreeCells(free_kps, image.size(), fe.grid_cols, fe.grid_rows, occupied, 0,
+                                      fe.patch_size, new_wanted)) {
+      Track t;
+      t.descriptor = desc.row(free_index[k]).clone();
+      t.last_seen = frame_;
+      const int64_t id = NewId();
+      tracks_.emplace(id, std::move(t));
+      out.push_back({id, Eigen::Vector2d(free_kps[k].pt.x, free_kps[k].pt.y)});
+      ++stats->detected;
+    }
+  }
+  for (auto it = tracks_.begin(); it != tracks_.end();) {
+    if (frame_ - it->second.last_seen > kForgetAfterImages) it = tracks_.erase(it);
+    else ++it;
+  }
+  return out;
+}
+
+std::unique_ptr<ImageFrontend> MakeFrontend(const Config& config, const std::filesystem::path& image_dir) {
+  if (config.frontend.matcher == "orb") return std::make_unique<OrbMatcher>(config, image_dir);
+  return std::make_unique<PatchTracker>(config, image_dir);
+}
+
+}  // namespace vif::frontend

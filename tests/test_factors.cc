@@ -1,0 +1,1001 @@
+// The smoother's Ceres factors: residuals at consistent inputs, tangent Jacobians
+// against central differences through ⊞, ceres::GradientChecker with the real
+// StateManifold, analytic against autodiff Jacobians, a perturbed Jacobian that the
+// checker must catch, the marginalisation prior's rank reporting, and a small solve.
+
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/crs_matrix.h>
+#include <ceres/gradient_checker.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "model_test_util.h"
+#include "support/test_support.h"
+#include "vif/core/error.h"
+#include "vif/core/feature_models.h"
+#include "vif/core/imu_models.h"
+#include "vif/core/process_model.h"
+#include "vif/factors/accel_drag_factor.h"
+#include "vif/factors/gyro_factor.h"
+#include "vif/factors/marginalization_prior_factor.h"
+#include "vif/factors/process_factor.h"
+#include "vif/factors/reprojection_euclidean_factor.h"
+#include "vif/factors/reprojection_inverse_depth_factor.h"
+#include "vif/factors/robust_loss.h"
+#include "vif/factors/state_manifold.h"
+#include "vif/factors/state_prior_factor.h"
+
+namespace vif {
+namespace {
+
+// ---------------------------------------------------------------------------------------
+// Fixtures: camera, inputs, parameter blocks.
+
+CameraIntrinsics TestCamera() {
+  CameraIntrinsics c;
+  c.width = 320;
+  c.height = 240;
+  c.fx = c.fy = 156.7;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  c.distortion = Distortion::kRadTan;
+  c.k = {-0.03, 0.002, 1e-4, -2e-4};
+  return c;
+}
+
+CameraExtrinsics FrontCamera() {
+  CameraExtrinsics e;
+  e.R_B_C << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  e.p_B_C = {0.08, 0.01, -0.02};
+  return e;
+}
+
+ProcessModelParams Params(ProcessModelKind kind) {
+  ProcessModelParams m;
+  m.kind = kind;
+  m.k1 = 0.35;
+  return m;
+}
+
+// The same model with every noise density scaled by s (Q scales by s²).
+ProcessModelParams ScaledNoise(ProcessModelParams m, double s) {
+  for (double* d : {&m.drag_accel_density, &m.accel_noise_density, &m.angular_accel_density,
+                    &m.gyro_noise_density, &m.gyro_random_walk, &m.accel_random_walk,
+                    &m.position_integration_density, &m.attitude_integration_density,
+                    &m.constvel_accel_density}) {
+    *d *= s;
+  }
+  return m;
+}
+
+std::vector<ImuStep> Steps(int n, double dt) {
+  std::vector<ImuStep> steps;
+  for (int k = 0; k < n; ++k) {
+    ImuStep s;
+    s.u.w_B = {0.3 + 0.02 * k, -0.5, 0.9 - 0.01 * k};
+    s.u.a_B = {-0.4, 0.6 + 0.03 * k, 10.3};
+    s.dt = dt;
+    steps.push_back(s);
+  }
+  return steps;
+}
+
+TangentVector<double> RandomTangent(std::mt19937& rng, double scale) {
+  std::normal_distribution<double> n(0, scale);
+  TangentVector<double> d;
+  for (int k = 0; k < Tangent::kDim; ++k) d[k] = n(rng);
+  return d;
+}
+
+// A world point in front of the camera of state x.
+Eigen::Vector3d PointInFront(const State& x, const CameraExtrinsics& ext, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  const Eigen::Vector3d h_C(u(rng), u(rng), 2.0 + u(rng));
+  return x.p_W_B + x.q_W_B * (ext.R_B_C * h_C + ext.p_B_C);
+}
+
+// Inverse-depth parameters of X anchored at the camera centre of `anchor`.
+Eigen::Matrix<double, 6, 1> InverseDepthOf(const Eigen::Vector3d& X, const State& anchor,
+                                           const CameraExtrinsics& ext) {
+  const Eigen::Vector3d c0 = CameraCentre(anchor, ext);
+  const Eigen::Vector3d ray = X - c0;
+  Eigen::Matrix<double, 6, 1> y;
+  y << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())),
+      1.0 / ray.norm();
+  return y;
+}
+
+// The values of a factor's parameter blocks, each with its manifold (nullptr: Euclidean).
+struct Blocks {
+  std::vector<Eigen::VectorXd> values;
+  std::vector<const ceres::Manifold*> manifolds;
+
+  void AddState(const State& x, const ceres::Manifold* m) {
+    values.push_back(x.ToAmbient());
+    manifolds.push_back(m);
+  }
+  void AddVector(const Eigen::VectorXd& v) {
+    values.push_back(v);
+    manifolds.push_back(nullptr);
+  }
+  std::vector<const double*> Pointers() const {
+    std::vector<const double*> p;
+    for (const auto& v : values) p.push_back(v.data());
+    return p;
+  }
+  int TangentSize(size_t i) const {
+    return manifolds[i] ? manifolds[i]->TangentSize() : static_cast<int>(values[i].size());
+  }
+};
+
+Eigen::VectorXd Residual(const ceres::CostFunction& f, const Blocks& b) {
+  Eigen::VectorXd r(f.num_residuals());
+  const std::vector<const double*> p = b.Pointers();
+  EXPECT_TRUE(f.Evaluate(p.data(), r.data(), nullptr));
+  return r;
+}
+
+// Ambient Jacobians from Evaluate, times the manifold's PlusJacobian: what Ceres uses.
+std::vector<Eigen::MatrixXd> TangentJacobians(const ceres::CostFunction& f, const Blocks& b) {
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const int m = f.num_residuals();
+  std::vector<RowMajor> ambient;
+  std::vector<double*> jac;
+  for (const auto& v : b.values) ambient.emplace_back(m, v.size());
+  for (auto& a : ambient) jac.push_back(a.data());
+  Eigen::VectorXd r(m);
+  const std::vector<const double*> p = b.Pointers();
+  EXPECT_TRUE(f.Evaluate(p.data(), r.data(), jac.data()));
+  std::vector<Eigen::MatrixXd> out;
+  for (size_t i = 0; i < b.values.size(); ++i) {
+    if (!b.manifolds[i]) {
+      out.emplace_back(ambient[i]);
+      continue;
+    }
+    const ceres::Manifold& man = *b.manifolds[i];
+    RowMajor plus(man.AmbientSize(), man.TangentSize());
+    man.PlusJacobian(b.values[i].data(), plus.data());
+    out.emplace_back(ambient[i] * plus);
+  }
+  return out;
+}
+
+// Central differences of the residual through ⊞ of block i.
+Eigen::MatrixXd NumericTangentJacobian(const ceres::CostFunction& f, const Blocks& b, size_t i,
+                                       double h) {
+  const auto g = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+    Blocks moved = b;
+    if (b.manifolds[i]) {
+      b.manifolds[i]->Plus(b.values[i].data(), d.data(), moved.values[i].data());
+    } else {
+      moved.values[i] += d;
+    }
+    return Residual(f, moved);
+  };
+  return test::NumericJacobian(g, b.TangentSize(i), h);
+}
+
+// Worst |a - n| / max(1, |n|) over all entries (the measure ExpectJacobianNear uses).
+double MaxRelativeError(const Eigen::MatrixXd& a, const Eigen::MatrixXd& n) {
+  return ((a - n).cwiseAbs().array() / n.cwiseAbs().array().max(1.0)).maxCoeff();
+}
+
+// The same factor with its residual rows mixed by a fixed random orthogonal U
+// (r -> U r, J -> U J; the cost |U r|² = |r|² and the check |U (J - J_num)| = |J - J_num|
+// per column are unchanged). GradientChecker judges each entry by a purely relative
+// error, so an entry that is zero in exact arithmetic (rounding noise ~1e-15 of the
+// block's scale in both the analytic and the numeric value) reads as "100% wrong";
+// mixing the rows gives every such entry a non-zero reference value.
+class RowMixed : public ceres::CostFunction {
+ public:
+  RowMixed(const ceres::CostFunction& inner, unsigned seed) : inner_(inner) {
+    set_num_residuals(inner.num_residuals());
+    *mutable_parameter_block_sizes() = inner.parameter_block_sizes();
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0, 1);
+    Eigen::MatrixXd A(num_residuals(), num_residuals());
+    for (int i = 0; i < A.size(); ++i) A.data()[i] = n(rng);
+    U_ = Eigen::HouseholderQR<Eigen::MatrixXd>(A).householderQ();
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const int m = num_residuals();
+    const size_t nb = parameter_block_sizes().size();
+    Eigen::VectorXd r(m);
+    std::vector<RowMajor> J(nb);
+    std::vector<double*> jp(nb, nullptr);
+    for (size_t i = 0; i < nb; ++i) {
+      if (jacobians && jacobians[i]) {
+        J[i].resize(m, parameter_block_sizes()[i]);
+        jp[i] = J[i].data();
+      }
+    }
+    if (!inner_.Evaluate(parameters, r.data(), jacobians ? jp.data() : nullptr)) return false;
+    Eigen::Map<Eigen::VectorXd>(residuals, m) = U_ * r;
+    for (size_t i = 0; i < nb; ++i) {
+      if (jp[i]) {
+        Eigen::Map<RowMajor> out(jacobians[i], m, parameter_block_sizes()[i]);
+        out = U_ * J[i];
+      }
+    }
+    return true;
+  }
+
+ private:
+  const ceres::CostFunction& inner_;
+  Eigen::MatrixXd U_;
+};
+
+// Checks (b) and (c) for one factor at one point and prints the measured errors:
+// (b) tangent Jacobians (ambient x PlusJacobian) against central differences through ⊞;
+// (c) ceres::GradientChecker (Ridders) with the real StateManifold. On the factor as it
+// is, Probe may only fail on entries that are zero in exact arithmetic (|analytic| and
+// |numeric| both below 1e-11 of the block's largest entry: the one-step process factor
+// has such structural zeros); on the row-mixed factor, Probe must pass outright.
+void CheckJacobians(const std::string& name, const ceres::CostFunction& f, const Blocks& b,
+                    double numeric_tol, double checker_precision, double h = 1e-6) {
+  const std::vector<Eigen::MatrixXd> analytic = TangentJacobians(f, b);
+  double worst_numeric = 0;
+  for (size_t i = 0; i < b.values.size(); ++i) {
+    const Eigen::MatrixXd numeric = NumericTangentJacobian(f, b, i, h);
+    test::ExpectJacobianNear(analytic[i], numeric, numeric_tol,
+                             name + " block " + std::to_string(i));
+    worst_numeric = std::max(worst_numeric, MaxRelativeError(analytic[i], numeric));
+  }
+  const ceres::NumericDiffOptions options;
+  const std::vector<const double*> p = b.Pointers();
+
+  const ceres::GradientChecker checker(&f, &b.manifolds, options);
+  ceres::GradientChecker::ProbeResults raw;
+  const bool raw_ok = checker.Probe(p.data(), checker_precision, &raw);
+  int structural_zeros = 0;
+  if (!raw_ok) {
+    ASSERT_TRUE(raw.return_value) << name << ": " << raw.error_log;
+    ASSERT_EQ(raw.local_numeric_jacobians.size(), b.values.size()) << name << raw.error_log;
+    for (size_t k = 0; k < b.values.size(); ++k) {
+      const Eigen::MatrixXd& a = raw.local_jacobians[k];
+      const Eigen::MatrixXd& n = raw.local_numeric_jacobians[k];
+      const double zero = 1e-11 * std::max(a.cwiseAbs().maxCoeff(), n.cwiseAbs().maxCoeff());
+      for (int i = 0; i < a.rows(); ++i) {
+        for (int j = 0; j < a.cols(); ++j) {
+          const double diff = std::abs(a(i, j) - n(i, j));
+          const double mag = std::max(std::abs(a(i, j)), std::abs(n(i, j)));
+          const double rel = (a(i, j) == 0 || n(i, j) == 0) ? diff : diff / mag;
+          if (rel < checker_precision) continue;
+          ++structural_zeros;
+          EXPECT_LE(mag, zero) << name << ": GradientChecker entry (" << k << "," << i << "," << j
+                               << ") analytic " << a(i, j) << " numeric " << n(i, j);
+        }
+      }
+    }
+  }
+  const RowMixed mixed(f, 7);
+  const ceres::GradientChecker mixed_checker(&mixed, &b.manifolds, options);
+  ceres::GradientChecker::ProbeResults mixed_results;
+  EXPECT_TRUE(mixed_checker.Probe(p.data(), checker_precision, &mixed_results))
+      << name << " (rows mixed): " << mixed_results.error_log;
+  std::cout << "[measured] " << name << ": central-difference max rel error " << worst_numeric
+            << "; GradientChecker maximum_relative_error " << raw.maximum_relative_error;
+  if (structural_zeros > 0) std::cout << " (" << structural_zeros << " structural zeros)";
+  std::cout << ", rows mixed " << mixed_results.maximum_relative_error << "\n";
+}
+
+// ---------------------------------------------------------------------------------------
+// MinusWithJacobians is in state.h (tested in test_state.cc); the factors start here.
+
+class ProcessFactorTest : public ::testing::TestWithParam<ProcessModelKind> {};
+
+TEST_P(ProcessFactorTest, ZeroResidualWhenTheNextStateIsThePrediction) {
+  std::mt19937 rng(31);
+  for (const int n : {1, 10}) {
+    const State x_i = test::RandomState(rng);
+    const ProcessFactor f(Params(GetParam()), Steps(n, 0.005), x_i);
+    StateManifold manifold;
+    Blocks b;
+    b.AddState(x_i, &manifold);
+    b.AddState(f.Predict(x_i), &manifold);
+    EXPECT_LT(Residual(f, b).norm(), 1e-6) << n << " steps";
+    // ...and clearly non-zero off it: 3σ along p_x gives |r| ≥ 3 (dᵀQ⁻¹d ≥ d_0²/Q_00).
+    TangentVector<double> d = TangentVector<double>::Zero();
+    d[Tangent::kP] = 3.0 * std::sqrt(f.covariance()(0, 0));
+    b.values[1] = f.Predict(x_i).Plus(d).ToAmbient();
+    EXPECT_GT(Residual(f, b).norm(), 3.0 - 1e-6);
+  }
+}
+
+// x_j drawn from the noisy model: r = L⁻¹(x_j ⊟ f(x_i)) must be N(0, I) for one step and,
+// with the accumulated Q ← F Q Fᵀ + Q_s, for ten steps; a Q summed without F must fail it.
+// Q is first order in the noise. At the nominal densities, over ten steps of the drag
+// model, a second-order effect of the velocity (accel) noise inflates one whitened
+// direction by ~60% (it vanishes with n_a = 0, and at 0.3x the nominal noise), so the
+// noise is scaled by 0.1 (Q by 1e-2): first order is then exact to within the sampling error.
+TEST_P(ProcessFactorTest, WhitenedResidualIsStandardNormalUnderTheModelNoise) {
+  std::mt19937 rng(32);
+  std::normal_distribution<double> gauss(0, 1);
+  const ProcessModelParams m = ScaledNoise(Params(GetParam()), 0.1);
+  const State x_i = test::RandomState(rng);
+  for (const int n : {1, 10}) {
+    const std::vector<ImuStep> steps = Steps(n, 0.005);
+    const ProcessFactor f(m, steps, x_i);
+    // The naive alternative: Σ Q_s without propagating through F.
+    TangentMatrix Q_naive = TangentMatrix::Zero();
+    State xs = x_i;
+    for (const ImuStep& s : steps) {
+      ProcessJacobian G;
+      xs = PropagateState<double>(m, xs, s.u, s.dt, nullptr, &G);
+      Q_naive += ProcessNoiseCovariance(m, s.dt, G);
+    }
+    const TangentMatrix S_naive =
+        Eigen::LLT<TangentMatrix>(Q_naive).matrixL().solve(TangentMatrix::Identity());
+    const State pred = f.Predict(x_i);
+    const int kSamples = 3000;
+    TangentMatrix C = TangentMatrix::Zero();
+    double mean_sq_naive = 0;
+    for (int k = 0; k < kSamples; ++k) {
+      State x = x_i;
+      for (const ImuStep& s : steps) {
+        const Eigen::Matrix<double, 18, 1> sd = ProcessNoiseVariances(m, s.dt).cwiseSqrt();
+        Eigen::Matrix<double, 18, 1> noise;
+        for (int j = 0; j < 18; ++j) noise[j] = sd[j] * gauss(rng);
+        x = PropagateState<double>(m, x, s.u, s.dt, nullptr, nullptr, &noise);
+      }
+      const TangentVector<double> r = f.sqrt_information() * x.Minus(pred);
+      C += r * r.transpose() / kSamples;
+      mean_sq_naive += (S_naive * x.Minus(pred)).squaredNorm() / kSamples;
+    }
+    // Sample covariance of 3000 N(0, I) draws: entries within ~0.02 (1σ) of I.
+    EXPECT_LT((C - TangentMatrix::Identity()).cwiseAbs().maxCoeff(), 0.12) << n << " steps\n" << C;
+    EXPECT_NEAR(C.trace(), 18.0, 0.6) << n << " steps";
+    if (n > 1) {
+      EXPECT_GT(std::abs(mean_sq_naive - 18.0), 3.0) << "the naive Q should be wrong";
+    }
+  }
+}
+
+TEST_P(ProcessFactorTest, JacobiansMatchCentralDifferencesAndGradientChecker) {
+  std::mt19937 rng(33);
+  StateManifold manifold;
+  for (const int n : {1, 10}) {
+    for (int trial = 0; trial < 3; ++trial) {
+      const State x_i = test::RandomState(rng);
+      const ProcessFactor f(Params(GetParam()), Steps(n, 0.005), x_i);
+      Blocks b;
+      b.AddState(x_i, &manifold);
+      b.AddState(f.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+      // Whitened entries reach ~1e6, so 1e-6 of max(1, |J|) in absolute terms is 1e-12 of
+      // the residual's scale: central differences (h = 1e-6) are good to ~1e-5 of it.
+      CheckJacobians("ProcessFactor(" + std::to_string(n) + " steps)", f, b, 1e-4, 1e-5);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(AllModels, ProcessFactorTest,
+                         ::testing::Values(ProcessModelKind::kDrag, ProcessModelKind::kStrapdown,
+                                           ProcessModelKind::kConstVel),
+                         [](const auto& p) {
+                           return p.param == ProcessModelKind::kDrag        ? "drag"
+                                  : p.param == ProcessModelKind::kStrapdown ? "strapdown"
+                                                                            : "constvel";
+                         });
+
+TEST(ProcessFactor, RejectsBadSteps) {
+  const State x;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  EXPECT_THROW(ProcessFactor(m, std::vector<ImuStep>{}, x), EstimatorError);
+  EXPECT_THROW(ProcessFactor(m, BodyImu<double>{}, 0.0, x), EstimatorError);
+  EXPECT_THROW(ProcessFactor(m, BodyImu<double>{}, -0.005, x), EstimatorError);
+}
+
+TEST(ProcessFactor, OneStepCovarianceIsTheEkfsQ) {
+  std::mt19937 rng(34);
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const State x = test::RandomState(rng);
+  const ImuStep s = Steps(1, 0.005)[0];
+  ProcessJacobian G;
+  PropagateState<double>(m, x, s.u, s.dt, nullptr, &G);
+  const ProcessFactor f(m, s.u, s.dt, x);
+  EXPECT_EQ((f.covariance() - ProcessNoiseCovariance(m, s.dt, G)).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_DOUBLE_EQ(f.duration(), 0.005);
+}
+
+TEST(GyroFactor, ResidualIsTheWhitenedNoiseAndJacobiansCheck) {
+  std::mt19937 rng(41);
+  StateManifold manifold;
+  const double sigma = 2e-4 * std::sqrt(200.0);
+  for (int trial = 0; trial < 3; ++trial) {
+    const State x = test::RandomState(rng);
+    const Eigen::Vector3d n(0.3, -1.2, 0.7);
+    const GyroFactor f(GyroMeasurement<double>(x) + sigma * n, sigma);
+    Blocks b;
+    b.AddState(x, &manifold);
+    EXPECT_LT((Residual(f, b) - n).norm(), 1e-9);
+    CheckJacobians("GyroFactor", f, b, 1e-7, 1e-7);
+  }
+  EXPECT_THROW(GyroFactor(Eigen::Vector3d::Zero(), 0.0), EstimatorError);
+}
+
+TEST(AccelDragFactor, ResidualIsTheWhitenedNoiseAndJacobiansCheck) {
+  std::mt19937 rng(42);
+  StateManifold manifold;
+  for (int trial = 0; trial < 3; ++trial) {
+    const State x = test::RandomState(rng);
+    const Eigen::Vector2d n(-0.8, 1.1);
+    const AccelDragFactor f(AccelDragMeasurement<double>(x, 0.35) + 0.1 * n, 0.35, 0.1);
+    Blocks b;
+    b.AddState(x, &manifold);
+    EXPECT_LT((Residual(f, b) - n).norm(), 1e-12);
+    CheckJacobians("AccelDragFactor", f, b, 1e-7, 1e-7);
+  }
+  EXPECT_THROW(AccelDragFactor(Eigen::Vector2d::Zero(), 0.35, -1.0), EstimatorError);
+}
+
+TEST(ReprojectionInverseDepthFactor, ZeroAtTheTrueFeatureAndJacobiansCheck) {
+  std::mt19937 rng(43);
+  StateManifold manifold;
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  for (int trial = 0; trial < 5; ++trial) {
+    const State anchor = test::RandomState(rng);
+    const Eigen::Vector3d X = PointInFront(anchor, ext, rng);
+    const Eigen::Matrix<double, 6, 1> y = InverseDepthOf(X, anchor, ext);
+    const State x = anchor.Plus(RandomTangent(rng, 0.05));
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(Project<double>(cam, EuclideanPointInCamera<double>(x, ext, X), &uv));
+    const ReprojectionInverseDepthFactor f(uv, cam, ext, 0.5);
+    Blocks b;
+    b.AddState(x, &manifold);
+    b.AddVector(y);
+    EXPECT_LT(Residual(f, b).norm(), 1e-8);
+    b.values[1][5] *= 1.05;  // probe off the solution too
+    CheckJacobians("ReprojectionInverseDepthFactor", f, b, 1e-6, 1e-6);
+  }
+}
+
+TEST(ReprojectionEuclideanFactor, ZeroAtTheTruePointAndJacobiansCheck) {
+  std::mt19937 rng(44);
+  StateManifold manifold;
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  for (int trial = 0; trial < 5; ++trial) {
+    const State x = test::RandomState(rng);
+    const Eigen::Vector3d X = PointInFront(x, ext, rng);
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(Project<double>(cam, EuclideanPointInCamera<double>(x, ext, X), &uv));
+    const ReprojectionEuclideanFactor f(uv, cam, ext, 0.5);
+    Blocks b;
+    b.AddState(x, &manifold);
+    b.AddVector(X);
+    EXPECT_LT(Residual(f, b).norm(), 1e-8);
+    b.values[1] += Eigen::Vector3d(0.05, -0.03, 0.02);
+    CheckJacobians("ReprojectionEuclideanFactor", f, b, 1e-6, 1e-6);
+  }
+}
+
+TEST(ReprojectionFactors, ReturnFalseBehindTheCamera) {
+  std::mt19937 rng(45);
+  const CameraExtrinsics ext = FrontCamera();
+  const State x = test::RandomState(rng);
+  const Eigen::Vector3d X_front = PointInFront(x, ext, rng);
+  const Eigen::Vector3d c = CameraCentre(x, ext);
+  const Eigen::Vector3d X_behind = c - (X_front - c);
+  const ReprojectionEuclideanFactor fe(Eigen::Vector2d(160, 120), TestCamera(), ext, 0.5);
+  const ReprojectionInverseDepthFactor fi(Eigen::Vector2d(160, 120), TestCamera(), ext, 0.5);
+  const AmbientVector<double> xa = x.ToAmbient();
+  const Eigen::Matrix<double, 6, 1> y =
+      InverseDepthOf(X_behind, x.Plus(RandomTangent(rng, 0.3)), ext);
+  double r[2];
+  const double* pe[] = {xa.data(), X_behind.data()};
+  const double* pi[] = {xa.data(), y.data()};
+  EXPECT_FALSE(fe.Evaluate(pe, r, nullptr));
+  EXPECT_FALSE(fi.Evaluate(pi, r, nullptr));
+  const double* pf[] = {xa.data(), X_front.data()};
+  EXPECT_TRUE(fe.Evaluate(pf, r, nullptr));
+}
+
+TEST(StatePriorFactor, ResidualIsTheWhitenedOffsetAndJacobiansCheck) {
+  std::mt19937 rng(46);
+  StateManifold manifold;
+  for (int trial = 0; trial < 3; ++trial) {
+    const State x0 = test::RandomState(rng);
+    // A dense SPD covariance with σ from 1e-3 to 0.3.
+    const Eigen::MatrixXd A = Eigen::MatrixXd::Random(18, 18);
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+    const Eigen::MatrixXd U = qr.householderQ();
+    Eigen::VectorXd s(18);
+    for (int k = 0; k < 18; ++k) s[k] = 1e-3 * std::pow(300.0, k / 17.0);
+    const TangentMatrix P0 = U * s.cwiseAbs2().asDiagonal() * U.transpose();
+    const auto f = StatePriorFactor::FromCovariance(x0, P0);
+    // x = x0 ⊞ L n with P0 = L Lᵀ gives r = n exactly.
+    const TangentVector<double> n = RandomTangent(rng, 1.0);
+    const TangentMatrix L = Eigen::LLT<TangentMatrix>(P0).matrixL();
+    Blocks b;
+    b.AddState(x0.Plus(L * n), &manifold);
+    EXPECT_LT((Residual(*f, b) - n).norm(), 1e-8);
+    CheckJacobians("StatePriorFactor", *f, b, 1e-6, 1e-6);
+  }
+  TangentMatrix bad = TangentMatrix::Identity();
+  bad(3, 3) = -1;
+  EXPECT_THROW(StatePriorFactor::FromCovariance(State{}, bad), EstimatorError);
+}
+
+// ---------------------------------------------------------------------------------------
+// Marginalisation prior.
+
+std::vector<PriorBlock> MixedBlocks(std::mt19937& rng, Blocks* at, const ceres::Manifold* m) {
+  const State xs = test::RandomState(rng);
+  Eigen::Matrix<double, 6, 1> y;
+  y << 0.1, -0.2, 1.0, 0.3, -0.1, 0.4;
+  const Eigen::Vector3d X(1.0, 2.0, 0.5);
+  std::vector<PriorBlock> blocks = {PriorBlock::StateBlock(xs.ToAmbient()),
+                                    PriorBlock::VectorBlock(y), PriorBlock::VectorBlock(X)};
+  if (at) {
+    at->AddState(xs.Plus(RandomTangent(rng, 0.2)), m);
+    at->AddVector(y + 0.05 * Eigen::VectorXd::Ones(6));
+    at->AddVector(X - Eigen::Vector3d(0.1, 0.0, -0.2));
+  }
+  return blocks;
+}
+
+TEST(MarginalizationPrior, FullRankHessianRoundTripsToJAndR0) {
+  std::mt19937 rng(51);
+  const int n = 27;
+  const Eigen::MatrixXd J0 = Eigen::MatrixXd::Random(n + 5, n);
+  const Eigen::VectorXd e0 = Eigen::VectorXd::Random(n + 5);
+  const Eigen::MatrixXd H = J0.transpose() * J0;
+  const Eigen::VectorXd b = J0.transpose() * e0;
+  const LinearPrior p = MarginalizationPriorFactor::LinearPriorFromHessian(H, b);
+  EXPECT_EQ(p.dimension, n);
+  EXPECT_EQ(p.rank, n);
+  EXPECT_TRUE(p.FullRank());
+  EXPECT_LT((p.J.transpose() * p.J - H).norm(), 1e-10 * H.norm());
+  EXPECT_LT((p.J.transpose() * p.r0 - b).norm(), 1e-10 * b.norm());
+  EXPECT_LT(p.dropped_gradient_norm, 1e-10 * b.norm());
+  EXPECT_EQ(p.largest_dropped_eigenvalue, 0.0);
+}
+
+TEST(MarginalizationPrior, RankDeficiencyIsReportedOrThrown) {
+  const int n = 27;
+  const Eigen::MatrixXd J0 = Eigen::MatrixXd::Random(n - 4, n);  // rank n - 4
+  const Eigen::MatrixXd H = J0.transpose() * J0;
+  // A gradient with a part outside range(H): that part cannot be kept and is reported.
+  const Eigen::VectorXd b = J0.transpose() * Eigen::VectorXd::Random(n - 4) +
+                            Eigen::FullPivLU<Eigen::MatrixXd>(J0).kernel().col(0);
+  const LinearPrior p = MarginalizationPriorFactor::LinearPriorFromHessian(H, b);
+  EXPECT_EQ(p.rank, n - 4);
+  EXPECT_FALSE(p.FullRank());
+  EXPECT_GT(p.dropped_gradient_norm, 0.5);
+  EXPECT_LT(p.largest_dropped_eigenvalue, 1e-12 * p.max_eigenvalue);
+  EXPECT_EQ(p.J.rows(), n - 4);
+  std::mt19937 rng(52);
+  const auto f = MarginalizationPriorFactor::FromHessian(MixedBlocks(rng, nullptr, nullptr), H, b);
+  EXPECT_EQ(f->prior().rank, n - 4);
+  EXPECT_EQ(f->num_residuals(), n - 4);
+  LinearPriorOptions strict;
+  strict.require_full_rank = true;
+  try {
+    MarginalizationPriorFactor::LinearPriorFromHessian(H, b, strict);
+    ADD_FAILURE() << "a rank-deficient prior passed require_full_rank";
+  } catch (const EstimatorError& e) {
+    EXPECT_NE(std::string(e.what()).find("rank-deficient (rank 23 of 27)"), std::string::npos)
+        << e.what();
+  }
+  // Given directly as (J, r0) the rank comes from J's singular values.
+  const MarginalizationPriorFactor direct(MixedBlocks(rng, nullptr, nullptr), J0,
+                                          Eigen::VectorXd::Zero(n - 4));
+  EXPECT_EQ(direct.prior().rank, n - 4);
+  EXPECT_THROW(MarginalizationPriorFactor(MixedBlocks(rng, nullptr, nullptr), J0,
+                                          Eigen::VectorXd::Zero(n - 4), strict),
+               EstimatorError);
+}
+
+TEST(MarginalizationPrior, EmptyNonFiniteOrIndefiniteThrows) {
+  std::mt19937 rng(53);
+  const auto expect_throw = [](const auto& make, const std::string& needle) {
+    try {
+      make();
+      ADD_FAILURE() << "expected EstimatorError containing '" << needle << "'";
+    } catch (const EstimatorError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  using M = MarginalizationPriorFactor;
+  expect_throw([] { M::LinearPriorFromHessian(Eigen::MatrixXd(0, 0), Eigen::VectorXd(0)); },
+               "empty");
+  expect_throw(
+      [] { M::LinearPriorFromHessian(Eigen::MatrixXd::Zero(27, 27), Eigen::VectorXd::Zero(27)); },
+      "empty (rank 0 of 27)");
+  Eigen::MatrixXd H = Eigen::MatrixXd::Identity(27, 27);
+  H(4, 4) = std::nan("");
+  expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(27)); }, "not finite");
+  H = Eigen::MatrixXd::Identity(27, 27);
+  H(4, 4) = -0.5;
+  expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(27)); },
+               "not positive semi-definite");
+  expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(26)); }, "b has 26");
+  expect_throw([&] { M({}, Eigen::MatrixXd::Identity(3, 3), Eigen::VectorXd::Zero(3)); },
+               "empty (no blocks)");
+  expect_throw(
+      [&] { M(MixedBlocks(rng, nullptr, nullptr), Eigen::MatrixXd(0, 27), Eigen::VectorXd(0)); },
+      "empty (no rows)");
+  expect_throw(
+      [&] {
+        M(MixedBlocks(rng, nullptr, nullptr), Eigen::MatrixXd::Identity(26, 26),
+          Eigen::VectorXd::Zero(26));
+      },
+      "tangent dimension 27");
+  expect_throw([] { PriorBlock::StateBlock(Eigen::VectorXd::Zero(18)); }, "19 numbers");
+}
+
+TEST(MarginalizationPrior, ResidualIsR0AtTheLinearisationPointAndJacobiansCheck) {
+  std::mt19937 rng(54);
+  StateManifold manifold;
+  for (int trial = 0; trial < 3; ++trial) {
+    Blocks b;
+    const std::vector<PriorBlock> blocks = MixedBlocks(rng, &b, &manifold);
+    const Eigen::MatrixXd J = 10.0 * Eigen::MatrixXd::Random(27, 27);
+    const Eigen::VectorXd r0 = Eigen::VectorXd::Random(27);
+    const MarginalizationPriorFactor f(blocks, J, r0);
+    EXPECT_EQ(f.prior().rank, 27);
+    Blocks at_x0;
+    for (const PriorBlock& blk : blocks) {
+      at_x0.values.push_back(blk.x0);
+      at_x0.manifolds.push_back(blk.kind == PriorBlock::Kind::kState ? &manifold : nullptr);
+    }
+    EXPECT_LT((Residual(f, at_x0) - r0).norm(), 1e-12);
+    // Linear in the tangent offsets: r(x0 ⊞ δ) = r0 + J δ.
+    const TangentVector<double> d = RandomTangent(rng, 0.3);
+    at_x0.values[0] = State::FromAmbient(blocks[0].x0.data()).Plus(d).ToAmbient();
+    EXPECT_LT((Residual(f, at_x0) - (r0 + J.leftCols<18>() * d)).norm(), 1e-10);
+    CheckJacobians("MarginalizationPriorFactor", f, b, 1e-6, 1e-6);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Analytic against autodiff (the core models are templated on the scalar).
+
+struct ProcessResidual {
+  ProcessModelParams params;
+  std::vector<ImuStep> steps;
+  TangentMatrix sqrt_information;
+
+  template <typename T>
+  bool operator()(const T* x_i, const T* x_j, T* residual) const {
+    VehicleState<T> x = VehicleState<T>::FromAmbient(x_i);
+    for (const ImuStep& s : steps) {
+      BodyImu<T> u;
+      u.w_B = s.u.w_B.cast<T>();
+      u.a_B = s.u.a_B.cast<T>();
+      x = PropagateState<T>(params, x, u, s.dt);
+    }
+    const TangentVector<T> e = VehicleState<T>::FromAmbient(x_j).Minus(x);
+    Eigen::Map<TangentVector<T>> r(residual);
+    r = sqrt_information.cast<T>() * e;
+    return true;
+  }
+};
+
+struct InverseDepthReprojection {
+  Eigen::Vector2d uv;
+  CameraIntrinsics camera;
+  CameraExtrinsics extrinsics;
+  double sigma;
+
+  template <typename T>
+  bool operator()(const T* x_amb, const T* y_amb, T* residual) const {
+    const VehicleState<T> x = VehicleState<T>::FromAmbient(x_amb);
+    const Vec6<T> y = Eigen::Map<const Vec6<T>>(y_amb);
+    Eigen::Matrix<T, 2, 1> p;
+    if (!Project<T>(camera, InverseDepthPointInCamera<T>(x, extrinsics, y), &p)) return false;
+    residual[0] = (T(uv.x()) - p.x()) / T(sigma);
+    residual[1] = (T(uv.y()) - p.y()) / T(sigma);
+    return true;
+  }
+};
+
+TEST(AnalyticVsAutodiff, ProcessFactor) {
+  std::mt19937 rng(61);
+  StateManifold manifold;
+  double worst = 0;
+  for (const ProcessModelKind kind :
+       {ProcessModelKind::kDrag, ProcessModelKind::kStrapdown, ProcessModelKind::kConstVel}) {
+    for (const int n : {1, 10}) {
+      const State x_i = test::RandomState(rng);
+      const ProcessFactor f(Params(kind), Steps(n, 0.005), x_i);
+      const ceres::AutoDiffCostFunction<ProcessResidual, 18, 19, 19> ad(
+          new ProcessResidual{Params(kind), Steps(n, 0.005), f.sqrt_information()});
+      Blocks b;
+      b.AddState(x_i, &manifold);
+      b.AddState(f.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+      EXPECT_LT((Residual(f, b) - Residual(ad, b)).norm(), 1e-9 * Residual(f, b).norm());
+      const auto Ja = TangentJacobians(f, b);
+      const auto Jd = TangentJacobians(ad, b);
+      for (int k = 0; k < 2; ++k) {
+        // Relative to the block's largest entry: whitened entries span 1e-3..1e6.
+        const double scale = Jd[k].cwiseAbs().maxCoeff();
+        const double err = (Ja[k] - Jd[k]).cwiseAbs().maxCoeff() / scale;
+        EXPECT_LT(err, 1e-10) << "block " << k << " steps " << n;
+        worst = std::max(worst, err);
+        test::ExpectJacobianNear(Ja[k], Jd[k], 1e-6, "process vs autodiff");
+      }
+    }
+  }
+  std::cout << "[measured] ProcessFactor analytic vs autodiff: max |ΔJ| / max|J| = " << worst
+            << "\n";
+}
+
+TEST(AnalyticVsAutodiff, ReprojectionInverseDepthFactor) {
+  std::mt19937 rng(62);
+  StateManifold manifold;
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  double worst = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    const State anchor = test::RandomState(rng);
+    const Eigen::Vector3d X = PointInFront(anchor, ext, rng);
+    Eigen::Matrix<double, 6, 1> y = InverseDepthOf(X, anchor, ext);
+    const State x = anchor.Plus(RandomTangent(rng, 0.05));
+    const Eigen::Vector2d uv(150 + trial, 110 - trial);
+    const ReprojectionInverseDepthFactor f(uv, cam, ext, 0.5);
+    const ceres::AutoDiffCostFunction<InverseDepthReprojection, 2, 19, 6> ad(
+        new InverseDepthReprojection{uv, cam, ext, 0.5});
+    y[5] *= 0.8;
+    Blocks b;
+    b.AddState(x, &manifold);
+    b.AddVector(y);
+    EXPECT_LT((Residual(f, b) - Residual(ad, b)).norm(), 1e-10);
+    const auto Ja = TangentJacobians(f, b);
+    const auto Jd = TangentJacobians(ad, b);
+    for (int k = 0; k < 2; ++k) {
+      const double err = MaxRelativeError(Ja[k], Jd[k]);
+      EXPECT_LT(err, 1e-10);
+      worst = std::max(worst, err);
+    }
+  }
+  std::cout << "[measured] ReprojectionInverseDepthFactor analytic vs autodiff: max rel error "
+            << worst << "\n";
+}
+
+// ---------------------------------------------------------------------------------------
+// A wrong Jacobian must be caught.
+
+// Delegates to `inner` but adds a relative error of `rel` to one ambient Jacobian entry.
+class PerturbedJacobian : public ceres::CostFunction {
+ public:
+  PerturbedJacobian(const ceres::CostFunction& inner, int block, int row, int col, double rel)
+      : inner_(inner), block_(block), row_(row), col_(col), rel_(rel) {
+    set_num_residuals(inner.num_residuals());
+    *mutable_parameter_block_sizes() = inner.parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    if (!inner_.Evaluate(parameters, residuals, jacobians)) return false;
+    if (jacobians && jacobians[block_]) {
+      double& entry = jacobians[block_][row_ * parameter_block_sizes()[block_] + col_];
+      entry += rel_ * std::max(1.0, std::abs(entry));
+    }
+    return true;
+  }
+
+ private:
+  const ceres::CostFunction& inner_;
+  int block_, row_, col_;
+  double rel_;
+};
+
+TEST(GradientChecker, CatchesAPerturbedJacobianEntry) {
+  std::mt19937 rng(71);
+  StateManifold manifold;
+  const State x_i = test::RandomState(rng);
+  const ProcessFactor process(Params(ProcessModelKind::kDrag), Steps(10, 0.005), x_i);
+  Blocks bp;
+  bp.AddState(x_i, &manifold);
+  bp.AddState(process.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+
+  const State anchor = test::RandomState(rng);
+  const CameraExtrinsics ext = FrontCamera();
+  const Eigen::Vector3d X = PointInFront(anchor, ext, rng);
+  const ReprojectionInverseDepthFactor reproj(Eigen::Vector2d(150, 110), TestCamera(), ext, 0.5);
+  Blocks br;
+  br.AddState(anchor.Plus(RandomTangent(rng, 0.05)), &manifold);
+  br.AddVector(InverseDepthOf(X, anchor, ext));
+
+  // The one-step factor has structural zeros, so it is probed with its rows mixed.
+  const ProcessFactor process1(Params(ProcessModelKind::kDrag), Steps(1, 0.005), x_i);
+  const RowMixed mixed1(process1, 7);
+  Blocks b1;
+  b1.AddState(x_i, &manifold);
+  b1.AddState(process1.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+
+  struct Case {
+    std::string name;
+    const ceres::CostFunction* f;
+    const Blocks* b;
+    int block, row, col;
+  };
+  // Ambient columns: 0..2 p, 3..5 v, 6..9 q (w x y z), so col 7 is a quaternion entry.
+  const std::vector<Case> cases = {
+      {"process x_i, p column", &process, &bp, 0, 0, 0},
+      {"process x_i, q column", &process, &bp, 0, 7, 7},
+      {"process x_j, v column", &process, &bp, 1, 4, 4},
+      {"ID reprojection, q column", &reproj, &br, 0, 1, 8},
+      {"ID reprojection, rho", &reproj, &br, 1, 0, 5},
+      {"1-step process (rows mixed), x_i q column", &mixed1, &b1, 0, 3, 8}};
+  const ceres::NumericDiffOptions options;
+  for (const Case& c : cases) {
+    const std::vector<const double*> p = c.b->Pointers();
+    ceres::GradientChecker::ProbeResults results;
+    const ceres::GradientChecker good(c.f, &c.b->manifolds, options);
+    EXPECT_TRUE(good.Probe(p.data(), 1e-5, &results)) << c.name << results.error_log;
+    const PerturbedJacobian bad_f(*c.f, c.block, c.row, c.col, 1e-3);
+    const ceres::GradientChecker bad(&bad_f, &c.b->manifolds, options);
+    EXPECT_FALSE(bad.Probe(p.data(), 1e-5, &results)) << c.name;
+    EXPECT_GT(results.maximum_relative_error, 1e-4) << c.name;
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Robust losses.
+
+TEST(RobustLoss, MakesHuberCauchyOrNone) {
+  double rho[3];
+  const auto huber = MakeLoss("huber", 1.0);
+  ASSERT_NE(huber, nullptr);
+  huber->Evaluate(4.0, rho);  // |r| = 2 > a = 1: 2a|r| - a²
+  EXPECT_DOUBLE_EQ(rho[0], 3.0);
+  huber->Evaluate(0.25, rho);
+  EXPECT_DOUBLE_EQ(rho[0], 0.25);
+  const auto cauchy = MakeLoss("cauchy", 2.0);
+  ASSERT_NE(cauchy, nullptr);
+  cauchy->Evaluate(4.0, rho);  // a² log(1 + s/a²)
+  EXPECT_NEAR(rho[0], 4.0 * std::log(2.0), 1e-14);
+  EXPECT_EQ(MakeLoss("none", 1.0), nullptr);
+  try {
+    MakeLoss("tukey", 1.0);
+    ADD_FAILURE() << "unknown loss accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown robust loss 'tukey'"), std::string::npos);
+  }
+  EXPECT_THROW(MakeLoss("huber", 0.0), ConfigError);
+  EXPECT_THROW(MakeLoss("cauchy", -1.0), ConfigError);
+}
+
+// ---------------------------------------------------------------------------------------
+// End to end: prior + process + gyro + accel on two states.
+
+struct TwoStateProblem {
+  ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  std::vector<ImuStep> steps = Steps(20, 0.005);
+  State x0_true, x1_true;
+  TangentMatrix P0;
+  double gyro_sigma = 2e-4 * std::sqrt(200.0), accel_sigma = 0.1;
+
+  TwoStateProblem() {
+    x0_true.p_W_B = {0.5, -0.2, 1.5};
+    x0_true.v_B = {0.8, -0.4, 0.1};
+    x0_true.q_W_B =
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 0.3, 1).normalized()));
+    x0_true.w_B = {0.2, -0.1, 0.5};
+    x0_true.b_g = {0.003, -0.002, 0.001};
+    x0_true.b_a = {0.05, -0.03, 0.02};
+    x1_true = x0_true;
+    for (const ImuStep& s : steps) x1_true = PropagateState<double>(m, x1_true, s.u, s.dt);
+    Eigen::Matrix<double, 18, 1> sd;
+    sd << 0.01, 0.01, 0.01, 0.1, 0.1, 0.1, 0.035, 0.035, 0.002, 0.05, 0.05, 0.05, 0.01, 0.01, 0.01,
+        0.1, 0.1, 0.1;
+    P0 = sd.cwiseAbs2().asDiagonal();
+  }
+
+  // Adds the four kinds of factor with the state blocks at x0, x1 (ambient arrays).
+  void Build(ceres::Problem* problem, double* x0, double* x1, ceres::Manifold* man) const {
+    problem->AddParameterBlock(x0, 19, man);
+    problem->AddParameterBlock(x1, 19, man);
+    problem->AddResidualBlock(StatePriorFactor::FromCovariance(x0_true, P0).release(), nullptr, x0);
+    problem->AddResidualBlock(new ProcessFactor(m, steps, x0_true), nullptr, x0, x1);
+    for (const State* x : {&x0_true, &x1_true}) {
+      double* block = x == &x0_true ? x0 : x1;
+      problem->AddResidualBlock(new GyroFactor(GyroMeasurement<double>(*x), gyro_sigma), nullptr,
+                                block);
+      problem->AddResidualBlock(
+          new AccelDragFactor(AccelDragMeasurement<double>(*x, m.k1), m.k1, accel_sigma), nullptr,
+          block);
+    }
+  }
+};
+
+TEST(EndToEnd, TwoStateProblemConvergesToTheTruth) {
+  std::mt19937 rng(81);
+  const TwoStateProblem tp;
+  StateManifold manifold;
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  AmbientVector<double> x0 = tp.x0_true.Plus(RandomTangent(rng, 0.1)).ToAmbient();
+  AmbientVector<double> x1 = tp.x1_true.Plus(RandomTangent(rng, 0.1)).ToAmbient();
+  tp.Build(&problem, x0.data(), x1.data(), &manifold);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 50;
+  so.function_tolerance = 1e-16;
+  so.gradient_tolerance = 1e-16;
+  so.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
+  EXPECT_GT(summary.initial_cost, 1e3) << "the start should be far from the solution";
+  EXPECT_LT(summary.final_cost, 1e-12) << summary.BriefReport();
+  const double e0 = State::FromAmbient(x0.data()).Minus(tp.x0_true).norm();
+  const double e1 = State::FromAmbient(x1.data()).Minus(tp.x1_true).norm();
+  EXPECT_LT(e0, 1e-7);
+  EXPECT_LT(e1, 1e-7);
+  std::cout << "[measured] two-state solve: " << summary.iterations.size() << " iterations, cost "
+            << summary.initial_cost << " -> " << summary.final_cost << ", |x0 - truth| " << e0
+            << ", |x1 - truth| " << e1 << "\n";
+}
+
+// Information form of the same problem at the truth: marginalising x0 out of
+// prior + process (Schur complement) gives x1 the EKF's predicted covariance
+// F P0 Fᵀ + Q, and a MarginalizationPriorFactor built from that marginal reproduces it.
+TEST(EndToEnd, SchurMarginalOfPriorAndProcessIsTheEkfPrediction) {
+  const TwoStateProblem tp;
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  StateManifold manifold;
+  ceres::Problem problem(po);
+  AmbientVector<double> x0 = tp.x0_true.ToAmbient(), x1 = tp.x1_true.ToAmbient();
+  problem.AddParameterBlock(x0.data(), 19, &manifold);
+  problem.AddParameterBlock(x1.data(), 19, &manifold);
+  problem.AddResidualBlock(StatePriorFactor::FromCovariance(tp.x0_true, tp.P0).release(), nullptr,
+                           x0.data());
+  auto* process = new ProcessFactor(tp.m, tp.steps, tp.x0_true);
+  problem.AddResidualBlock(process, nullptr, x0.data(), x1.data());
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = {x0.data(), x1.data()};
+  ceres::CRSMatrix crs;
+  std::vector<double> residuals;
+  problem.Evaluate(eo, nullptr, &residuals, nullptr, &crs);
+  ASSERT_EQ(crs.num_cols, 36);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r)
+    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
+  const Eigen::MatrixXd H = J.transpose() * J;
+  const Eigen::VectorXd b =
+      J.transpose() * Eigen::Map<const Eigen::VectorXd>(residuals.data(), residuals.size());
+  const Eigen::MatrixXd H00 = H.topLeftCorner(18, 18), H01 = H.topRightCorner(18, 18),
+                        H11 = H.bottomRightCorner(18, 18);
+  const Eigen::MatrixXd H_marg = H11 - H01.transpose() * H00.ldlt().solve(H01);
+  const Eigen::VectorXd b_marg = b.tail(18) - H01.transpose() * H00.ldlt().solve(b.head(18));
+
+  ProcessJacobian F;
+  process->Predict(tp.x0_true, &F);
+  const TangentMatrix P1_ekf = F * tp.P0 * F.transpose() + process->covariance();
+  const TangentMatrix P1_smoother = H_marg.inverse();
+  const double rel = (P1_smoother - P1_ekf).cwiseAbs().maxCoeff() / P1_ekf.cwiseAbs().maxCoeff();
+  EXPECT_LT(rel, 1e-8) << "Schur marginal vs EKF prediction";
+
+  const auto prior = MarginalizationPriorFactor::FromHessian(
+      {PriorBlock::StateBlock(tp.x1_true.ToAmbient())}, H_marg, b_marg);
+  EXPECT_TRUE(prior->prior().FullRank());
+  Blocks at;
+  at.AddState(tp.x1_true, &manifold);
+  const Eigen::MatrixXd Jp = TangentJacobians(*prior, at)[0];
+  const Eigen::MatrixXd P1_prior = (Jp.transpose() * Jp).inverse();
+  const double rel_prior = (P1_prior - P1_ekf).cwiseAbs().maxCoeff() / P1_ekf.cwiseAbs().maxCoeff();
+  EXPECT_LT(rel_prior, 1e-8) << "marginalisation prior vs EKF prediction";
+  std::cout << "[measured] Schur marginal vs EKF F P Fᵀ + Q: max rel diff " << rel
+            << "; via MarginalizationPriorFactor: " << rel_prior << "\n";
+}
+
+}  // namespace
+}  // namespace vif

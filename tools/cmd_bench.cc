@@ -1,0 +1,182 @@
+// vif bench: time every estimator variant on a fixed simulated flight.
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "commands.h"
+#include "progress.h"
+#include "vif/core/config.h"
+#include "vif/io/json.h"
+#include "vif/pipeline/compare.h"
+#include "vif/sim/simulator.h"
+
+namespace vif::cli {
+namespace {
+
+constexpr const char* kUsage =
+    "Usage: vif bench [--duration S] [--repeats N] [--json FILE] [--quiet]\n"
+    "\n"
+    "Times every estimator variant on a fixed simulated flight: the built-in aggressive\n"
+    "flight with the built-in AR.Drone rig (vif::Config{}, seed 1), S seconds long\n"
+    "(default 20), each variant started from ground truth and run N times (default 5).\n"
+    "Per run: median and 99th percentile of the wall time per image (one camera cycle:\n"
+    "the IMU steps since the last image and the vision update) and the realtime factor\n"
+    "(log time / wall time). Reported: the median over the runs of each, and the ratio of\n"
+    "the per-image median to a baseline timed in the same process, a fixed dense workload\n"
+    "(P -= L L^T with P 198x198 and L 198x60, the size of a 30-feature EKF update), so\n"
+    "numbers from different machines can be compared. These are the numbers the\n"
+    "estimators' speed targets are read from.\n"
+    "\n"
+    "Examples:\n"
+    "  vif bench\n"
+    "  vif bench --duration 10 --repeats 3 --json bench.json --quiet\n"
+    "\n"
+    "Exit status: 0 ok, 1 the JSON file cannot be written, 2 usage.";
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double pos = p * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+/// Median wall time (ms) of one P -= L Lᵀ update, 198x198 with L 198x60, over 101 repetitions.
+double BaselineMs() {
+  Eigen::MatrixXd L(198, 60);
+  for (Eigen::Index i = 0; i < L.size(); ++i) L.data()[i] = std::sin(0.37 * static_cast<double>(i));
+  Eigen::MatrixXd P = Eigen::MatrixXd::Identity(198, 198) * 1e3;
+  std::vector<double> ms;
+  for (int r = 0; r < 101; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    P.noalias() -= L * L.transpose();
+    ms.push_back(1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    P(0, 0) += 1e-9;  // keep the compiler from hoisting repetitions
+  }
+  if (!std::isfinite(P.sum())) ms.push_back(0.0);
+  return Percentile(ms, 0.5);
+}
+
+std::string Num(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string Cell(const std::string& s, size_t w) { return s.size() >= w ? s : std::string(w - s.size(), ' ') + s; }
+
+int Run(const Args& a) {
+  const double duration = a.GetDouble("duration", 20.0);
+  if (!(duration > 2)) throw UsageError("flag '--duration' wants more than 2 seconds (the flight hovers for 1.5 s first)");
+  const long long repeats = a.GetInt("repeats", 5);
+  if (repeats < 1 || repeats > 1000) throw UsageError("flag '--repeats' wants an integer from 1 to 1000");
+  if (a.Has("json")) {
+    const std::filesystem::path parent = std::filesystem::path(a.Get("json")).parent_path();
+    if (!parent.empty() && !std::filesystem::is_directory(parent))
+      throw InputError(a.Get("json"), 0, "cannot write: the folder " + parent.string() + " does not exist");
+  }
+  Config config;
+  config.sim.duration_s = duration;
+  config.sim.seed = 1;
+  std::cout << "vif bench: simulating the built-in " << Num(duration, 1) << " s aggressive flight (seed 1)...\n";
+  const sim::Simulation s = sim::Simulate(config);
+  const double baseline_ms = BaselineMs();
+
+  json::Value estimators = json::Value::Object();
+  std::ostringstream table;
+  table << "variant               " << Cell("ms/image median", 16) << Cell("p99", 9) << Cell("realtime x", 12)
+        << Cell("x baseline", 12) << "\n";
+  ProgressBar bar(ProgressWanted(a.Has("quiet")));
+  bool first = true;
+  for (const Variant& v : DefaultVariants()) {
+    std::vector<double> medians, p99s, realtimes;
+    json::Value runs = json::Value::Array();
+    for (long long r = 0; r < repeats; ++r) {
+      if (!first) bar.Finish();
+      first = false;
+      bar.Start(v.name + " run " + std::to_string(r + 1) + "/" + std::to_string(repeats));
+      Config c = s.config;
+      c.model.kind = v.model;
+      EstimatorOptions eo;
+      eo.vision = v.vision;
+      const auto estimator = MakeEstimator(v.estimator, c, eo);
+      RunOptions ro;
+      ro.init_from_ground_truth = true;
+      ro.quiet = a.Has("quiet");
+      ro.progress = bar.Callback();
+      const RunResult run = RunEstimator(*estimator, s.log, c, ro);
+      const double med = 1e3 * Percentile(run.frame_seconds, 0.5);
+      const double p99 = 1e3 * Percentile(run.frame_seconds, 0.99);
+      const double rt = run.wall_seconds > 0 ? run.log_seconds / run.wall_seconds : 0.0;
+      medians.push_back(med);
+      p99s.push_back(p99);
+      realtimes.push_back(rt);
+      json::Value one = json::Value::Object();
+      one.Set("per_image_median_ms", med);
+      one.Set("per_image_p99_ms", p99);
+      one.Set("realtime_factor", rt);
+      one.Set("images", static_cast<int64_t>(run.frames.size()));
+      runs.Push(one);
+    }
+    const double med = Percentile(medians, 0.5), p99 = Percentile(p99s, 0.5), rt = Percentile(realtimes, 0.5);
+    json::Value e = json::Value::Object();
+    e.Set("estimator", v.estimator);
+    e.Set("model", ToString(v.model));
+    e.Set("vision", v.vision);
+    e.Set("per_image_median_ms", med);
+    e.Set("per_image_p99_ms", p99);
+    e.Set("realtime_factor", rt);
+    e.Set("ratio_to_baseline", baseline_ms > 0 ? med / baseline_ms : 0.0);
+    e.Set("runs", runs);
+    estimators.Set(v.name, e);
+    std::string name = v.name;
+    name.resize(22, ' ');
+    table << name << Cell(Num(med, 3), 16) << Cell(Num(p99, 3), 9) << Cell(Num(rt, 0), 12)
+          << Cell(Num(baseline_ms > 0 ? med / baseline_ms : 0.0, 2), 12) << "\n";
+  }
+  bar.Finish();
+  std::cout << "\n" << table.str() << "\nmedians over " << repeats << " run(s) of " << s.stats.images
+            << " images each; baseline (dense 198x198 update) " << Num(baseline_ms, 4) << " ms\n";
+
+  if (a.Has("json")) {
+    json::Value j = json::Value::Object();
+    j.Set("vif_version", VIF_VERSION);
+    json::Value flight = json::Value::Object();
+    flight.Set("trajectory", "aggressive");
+    flight.Set("duration_s", duration);
+    flight.Set("seed", 1);
+    flight.Set("images", static_cast<int64_t>(s.stats.images));
+    flight.Set("imu_samples", static_cast<int64_t>(s.stats.imu_samples));
+    j.Set("flight", flight);
+    j.Set("repeats", static_cast<int64_t>(repeats));
+    json::Value baseline = json::Value::Object();
+    baseline.Set("name", "dense_update_198x60");
+    baseline.Set("what", "median of P -= L L^T, P 198x198, L 198x60");
+    baseline.Set("median_ms", baseline_ms);
+    j.Set("baseline", baseline);
+    j.Set("estimators", estimators);
+    json::WriteFile(j, a.Get("json"));
+    std::cout << "wrote " << a.Get("json") << "\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+Command BenchCommand() {
+  return {"bench",
+          "time every estimator on a fixed simulated flight (median, p99, realtime factor)",
+          kUsage,
+          {{"duration", true, "flight length in seconds (default 20)"},
+           {"repeats", true, "runs per variant (default 5)"},
+           {"json", true, "also write the results as JSON to this file"},
+           {"quiet", false, "no progress bar"}},
+          Run};
+}
+
+}  // namespace vif::cli
