@@ -8,6 +8,7 @@ target_include_directories(vif_factors PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(vif_factors PUBLIC vif_core Ceres::ceres)
+target_compile_definitions(vif_factors PRIVATE VIF_VERSION="${VIF_VERSION_STRING}")
 vif_warnings(vif_factors)
 install(TARGETS vif_factors EXPORT vifTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

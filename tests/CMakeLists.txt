@@ -66,7 +66,7 @@ set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
 vif_test(test_cli_run LIBS vif_core)
 # --- tools (issue 6): drag calibration, comparison library, progress bar, CLI ---
 vif_test_split_realdata(test_tools_calibrate_drag LIBS vif_core)
-vif_test(test_tools_compare LIBS vif_core)
+vif_test(test_tools_compare LIBS vif_factors)
 vif_test(test_smoother LIBS vif_factors)
 vif_test(test_tools_progress LIBS vif_core)
 target_sources(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools/progress.cc ${PROJECT_SOURCE_DIR}/tools/cli.cc)

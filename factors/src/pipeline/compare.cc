@@ -1,4 +1,5 @@
 #include "vif/pipeline/compare.h"
+#include "vif/smoother/smoother.h"
 
 #include <sys/wait.h>
 
@@ -404,7 +405,7 @@ void CheckReplaceable(const fs::path& dir) {
 
 }  // namespace
 
-std::vector<std::string> KnownEstimators() { return {"ekf"}; }
+std::vector<std::string> KnownEstimators() { return {"ekf", "smoother", "batch"}; }
 
 std::unique_ptr<Estimator> MakeEstimator(const std::string& name, const Config& config,
                                          const EstimatorOptions& options) {
@@ -412,6 +413,12 @@ std::unique_ptr<Estimator> MakeEstimator(const std::string& name, const Config& 
     EkfOptions eo;
     eo.vision = options.vision;
     return std::make_unique<Ekf>(config, eo);
+  }
+  if (name == "smoother" || name == "batch") {
+    SmootherOptions so;
+    so.vision = options.vision;
+    so.batch = name == "batch";
+    return std::make_unique<Smoother>(config, so);
   }
   std::string known;
   for (const auto& k : KnownEstimators()) known += (known.empty() ? "" : ", ") + k;

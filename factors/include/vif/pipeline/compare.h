@@ -43,7 +43,7 @@ struct EstimatorOptions {
 /// The estimator names MakeEstimator knows, in the order they are listed to users.
 std::vector<std::string> KnownEstimators();
 
-/// A new estimator by name ("ekf"; the smoother and batch join here).
+/// A new estimator by name: "ekf", "smoother" (sliding window) or "batch".
 /// \throws InputError (no file) naming the known estimators when `name` is not one.
 std::unique_ptr<Estimator> MakeEstimator(const std::string& name, const Config& config,
                                          const EstimatorOptions& options = {});
