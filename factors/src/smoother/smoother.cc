@@ -106,6 +106,23 @@ void Smoother::Propagate(const BodyImu<double>& u, double dt) {
   t_ns_ += static_cast<int64_t>(std::llround(dt * 1e9));
 }
 
+Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
+  const Node& prev = *nodes_.back();
+  const State x_prev = State::FromAmbient(prev.x.data());
+  auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
+  const State x_pred = process->Predict(x_prev);
+  const int64_t prev_serial = prev.serial;
+  Node& node = AddNode(t_ns, is_frame);
+  x_pred.ToAmbient(node.x.data());
+  AddResidual(std::move(process), nullptr,
+              {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
+  pending_.clear();
+  // Filter-equivalent: predict first (marginalise the old node at its filtered value,
+  // as the EKF does), then update, so no old node is ever smoothed.
+  if (options_.filter_equivalent) MarginalizeOldNodes();
+  return *nodes_.back();
+}
+
 void Smoother::UpdateImu(const BodyImu<double>& u) {
   const bool drag = model_.kind == ProcessModelKind::kDrag;
   ++imu_since_node_;
@@ -113,20 +130,8 @@ void Smoother::UpdateImu(const BodyImu<double>& u) {
     if (drag) ++counters_.imu_measurements_skipped_by_stride;
     return;
   }
-  const Node& prev = *nodes_.back();
-  const State x_prev = State::FromAmbient(prev.x.data());
-  auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
-  const State x_pred = process->Predict(x_prev);
-  const int64_t prev_serial = prev.serial;
-  Node& node = AddNode(t_ns_, false);
-  x_pred.ToAmbient(node.x.data());
-  AddResidual(std::move(process), nullptr,
-              {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
-  pending_.clear();
+  const Node& node = AddNodeFromPending(t_ns_, false);
   imu_since_node_ = 0;
-  // Filter-equivalent: predict first (marginalise the old node at its filtered value,
-  // as the EKF does), then update, so no old node is ever smoothed.
-  if (options_.filter_equivalent) MarginalizeOldNodes();
   if (drag) {
     AddResidual(std::make_unique<GyroFactor>(u.w_B, gyro_sigma_), nullptr,
                 {{BlockKind::kNode, node.serial}});
@@ -144,17 +149,7 @@ void Smoother::UpdateImu(const BodyImu<double>& u) {
 FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) {
   FrameReport report;
   if (!pending_.empty()) {
-    const Node& prev = *nodes_.back();
-    const State x_prev = State::FromAmbient(prev.x.data());
-    auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
-    const State x_pred = process->Predict(x_prev);
-    const int64_t prev_serial = prev.serial;
-    Node& node = AddNode(t_ns, true);
-    x_pred.ToAmbient(node.x.data());
-    AddResidual(std::move(process), nullptr,
-                {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
-    pending_.clear();
-    if (options_.filter_equivalent) MarginalizeOldNodes();
+    AddNodeFromPending(t_ns, true);
   } else {
     nodes_.back()->is_frame = true;
   }

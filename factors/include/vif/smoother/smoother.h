@@ -87,6 +87,8 @@ class Smoother : public Estimator {
   };
 
   Node& AddNode(int64_t t_ns, bool is_frame);
+  /// A new node at t from the newest one and the pending IMU steps (process factor).
+  Node& AddNodeFromPending(int64_t t_ns, bool is_frame);
   double* BlockData(const BlockRef& b);
   void AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
                    std::vector<BlockRef> blocks);
