@@ -29,6 +29,7 @@ features:
 
 frontend:
   max_search_radius_px: 60       # 752x480 at 20 Hz
+  orb_features: 2000             # ORB keypoints per 752x480 image (orb matcher)
 
 init:
   # on the ground with rotors spinning: V1_01's first second has gyro std up to

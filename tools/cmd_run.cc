@@ -2,8 +2,11 @@
 #include <iostream>
 
 #include "commands.h"
+#include "progress.h"
 #include "vif/core/config.h"
 #include "vif/ekf/ekf.h"
+#include "vif/frontend/tracker.h"          // front end (issue 5)
+#include "vif/frontend/tracking_report.h"  // front end (issue 5)
 #include "vif/io/euroc.h"
 #include "vif/pipeline/runner.h"
 #include "vif/smoother/smoother.h"
@@ -17,9 +20,12 @@ Command RunCommand() {
   c.usage =
       "Usage: vif run --estimator ekf|smoother|batch --config FILE --log DIR --out DIR\n"
       "               [--model drag|strapdown|constvel] [--init-from-gt] [--no-vision]\n"
-      "               [--imu-rate] [--duration S]\n\n"
+      "               [--imu-rate] [--duration S] [--track] [--matcher patch|orb]\n\n"
       "Writes DIR/trajectory.tum (IMU-frame pose in the world at every image), states.csv\n"
-      "(full state and covariance diagonal), timing.csv, summary.json and config.yaml.\n\n"
+      "(full state and covariance diagonal), timing.csv, summary.json and config.yaml.\n"
+      "Features come from the log's features0; a log with cam0 images and no features0 (or\n"
+      "--track) is tracked by the image front end (frontend.matcher, or --matcher), and spans\n"
+      "where it lost track are reported (summary.json events 'lost_track').\n\n"
       "Examples:\n"
       "  vif simulate --out /tmp/flight\n"
       "  vif run --estimator ekf --config config/ardrone_sim.yaml --log /tmp/flight --out /tmp/run\n"
@@ -33,7 +39,10 @@ Command RunCommand() {
              {"init-from-gt", false, "initialise from the log's first ground-truth state"},
              {"no-vision", false, "inertial + drag only"},
              {"imu-rate", false, "write the trajectory at every IMU sample"},
-             {"duration", true, "use only the first S seconds of the log"}};
+             {"duration", true, "use only the first S seconds of the log"},
+             {"track", false, "track the cam0 images even when the log has features0"},
+             {"matcher", true, "image front end: patch (active search, default) | orb (no motion prior)"},
+             {"quiet", false, "no progress bar"}};
   c.run = [](const Args& a) -> int {
     const std::string estimator = a.Require("estimator");
     if (estimator != "ekf" && estimator != "smoother" && estimator != "batch")
@@ -52,6 +61,20 @@ Command RunCommand() {
       options.duration_s = d;
     }
     const FlightLog log = ReadFlightLog(log_dir);
+    // --- front end (issue 5): track cam0 images when there is no features0, or with --track.
+    if (a.Has("matcher")) {
+      const std::string m = a.Get("matcher");
+      if (m != "patch" && m != "orb") throw UsageError("--matcher must be patch or orb, got '" + m + "'");
+      config.frontend.matcher = m;
+    }
+    if (a.Has("track") && log.images.empty())
+      throw UsageError("--track: the log has no cam0 images (mav0/cam0/data.csv) to track");
+    std::unique_ptr<frontend::ImageFrontend> tracker;
+    if (!log.images.empty() && (a.Has("track") || log.features.empty())) {
+      tracker = frontend::MakeFrontend(config, log.root / "mav0" / "cam0" / "data");
+      options.observations = tracker.get();
+    }
+    // --- end front end ---
     std::unique_ptr<Estimator> est;
     if (estimator == "ekf") {
       EkfOptions ekf_options;
@@ -63,13 +86,25 @@ Command RunCommand() {
       so.batch = estimator == "batch";
       est = std::make_unique<Smoother>(config, so);
     }
-    const RunResult result = RunEstimator(*est, log, config, options);
+    ProgressBar bar(ProgressWanted(a.Has("quiet")));
+    bar.Start("run " + estimator);
+    options.progress = bar.Callback();
+    RunResult result = RunEstimator(*est, log, config, options);
+    bar.Finish();
+    // --- front end (issue 5): lost-track spans go into summary.json's events.
+    std::vector<RunEvent> losses;
+    if (tracker) {
+      losses = frontend::TrackingLossEvents(result, tracker->frame_stats(), 1.0 / config.camera.rate_hz);
+      result.events.insert(result.events.end(), losses.begin(), losses.end());
+    }
+    // --- end front end ---
     WriteRunFolder(result, log, config, out);
     for (const auto& w : result.warnings) std::cerr << "warning: " << w << "\n";
     for (const auto& e : result.events) std::cerr << "degraded: " << e.kind << ": " << e.detail << "\n";
     std::cout << "vif run: " << estimator << " on " << log_dir.string() << ": " << result.frames.size()
               << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
               << " s; wrote " << out.string() << "\n";
+    if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";  // issue 5
     return kExitOk;
   };
   return c;

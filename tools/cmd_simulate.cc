@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "vif/core/config.h"
 #include "vif/core/error.h"
+#include "vif/frontend/renderer.h"  // front end (issue 5): --images
 #include "vif/sim/simulator.h"
 
 namespace vif::cli {
@@ -17,12 +18,17 @@ namespace fs = std::filesystem;
 const char* const kUsage =
     "Usage: vif simulate --out DIR [--config FILE [--log-dir DIR]] [--seed N]\n"
     "                    [--duration S] [--replay FILE | --from-log DIR]\n"
+    "                    [--images [--motion-blur S] [--exposure-change A]]\n"
     "\n"
     "Simulates a quadrotor flight with rotor drag and writes an ASL/EuRoC folder:\n"
     "mav0/{imu0,cam0,features0,state_groundtruth_estimate0,landmarks0}/data.csv,\n"
     "imu0/sensor.yaml, cam0/sensor.yaml and the effective config as sim_config.yaml.\n"
     "The folder is written beside DIR first and renamed into place; an existing DIR is\n"
     "replaced only if it is a flight log or empty.\n"
+    "With --images the camera images of the textured room are rendered too, as\n"
+    "mav0/cam0/data/<t>.png (8-bit gray), with the tracker's ground truth beside them\n"
+    "(mav0/cam0/landmark_pixels.csv: noise-free landmark pixels; render.yaml); --motion-blur\n"
+    "blurs over an exposure of S seconds, --exposure-change varies the gain by up to A.\n"
     "\n"
     "Modes:\n"
     "  (default)        the built-in aggressive indoor flight in a 4x4x3 m room:\n"
@@ -75,6 +81,17 @@ int Run(const Args& args) {
   const double duration = args.GetDouble("duration", 0.0);
   if (args.Has("duration") && !(duration > 0)) throw UsageError("--duration wants a positive number of seconds");
 
+  // --- front end (issue 5): image rendering options.
+  frontend::RenderOptions ro;
+  ro.motion_blur_s = args.GetDouble("motion-blur", 0.0);
+  ro.exposure_change = args.GetDouble("exposure-change", 0.0);
+  if ((args.Has("motion-blur") || args.Has("exposure-change")) && !args.Has("images"))
+    throw UsageError("--motion-blur and --exposure-change need --images");
+  if (!(ro.motion_blur_s >= 0)) throw UsageError("--motion-blur wants a non-negative exposure in seconds");
+  if (!(ro.exposure_change >= 0 && ro.exposure_change <= 0.9))
+    throw UsageError("--exposure-change wants a relative amplitude in [0, 0.9]");
+  // --- end front end ---
+
   if (from_log && !fs::is_directory(*from_log))
     throw InputError(from_log->string(), 0, "no such log folder (--from-log wants an ASL folder holding mav0/)");
   Config config = ChooseConfig(args, from_log);
@@ -89,6 +106,14 @@ int Run(const Args& args) {
   request.from_log = from_log;
   const sim::Simulation result = sim::Simulate(config, request);
   sim::WriteSimulation(result, out);
+  // --- front end (issue 5): render the camera images of the room.
+  if (args.Has("images")) {
+    ro.seed = config.sim.seed;
+    const frontend::RenderSummary rs = frontend::RenderFlightImages(result, out, ro);
+    std::cout << "vif simulate: rendered " << rs.images << " images into " << rs.image_dir.string() << " in "
+              << Fixed(rs.seconds, 1) << " s\n";
+  }
+  // --- end front end ---
 
   const sim::SimulationStats& s = result.stats;
   const std::string mode = from_log ? "synthetic vision on " + from_log->string()
@@ -127,7 +152,10 @@ Command SimulateCommand() {
            {"seed", true, "random seed, overrides sim.seed"},
            {"duration", true, "flight length in seconds, overrides sim.duration_s"},
            {"replay", true, "fly this recorded trajectory (TUM or ASL)"},
-           {"from-log", true, "real ASL log: keep IMU + ground truth, add synthetic vision"}},
+           {"from-log", true, "real ASL log: keep IMU + ground truth, add synthetic vision"},
+           {"images", false, "also render the camera images (front end, issue 5)"},
+           {"motion-blur", true, "with --images: exposure time blurred over (s)"},
+           {"exposure-change", true, "with --images: relative gain variation, 0..0.9"}},
           Run};
 }
 

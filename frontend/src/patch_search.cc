@@ -97,21 +97,23 @@ SearchResult SearchPatch(const cv::Mat& image, const cv::Mat& patch, const Eigen
   const Eigen::Matrix2d S_inv = Ss.inverse();
   const double k2 = o.sigma * o.sigma;
   const double r2_min = o.min_radius_px * o.min_radius_px;
-  const double r2_max = o.max_radius_px * o.max_radius_px;
   const double ex = std::max(o.sigma * std::sqrt(Ss(0, 0)), o.min_radius_px);
   const double ey = std::max(o.sigma * std::sqrt(Ss(1, 1)), o.min_radius_px);
-  // The σ ellipse's semi-major axis against the cap.
-  const double lambda_max = 0.5 * (Ss.trace() + std::sqrt(std::pow(Ss(0, 0) - Ss(1, 1), 2) + 4 * Ss(0, 1) * Ss(0, 1)));
-  r.clipped = o.sigma * std::sqrt(lambda_max) > o.max_radius_px;
+  // The σ ellipse's semi-major axis against the clipping disc.
+  const double root = std::sqrt(std::pow(Ss(0, 0) - Ss(1, 1), 2) + 4 * Ss(0, 1) * Ss(0, 1));
+  const double a_major = o.sigma * std::sqrt(0.5 * (Ss.trace() + root));
+  const double R = o.max_radius_px;
+  const double r2_max = R * R;
+  r.clipped = a_major > R;
 
   // Candidate centres: inside the ellipse or the minimum disc, inside the cap disc, and
   // with the whole template inside the image.
   const int half = patch.rows / 2;
   const int lo_x = half, hi_x = image.cols - 1 - half, lo_y = half, hi_y = image.rows - 1 - half;
-  const int x0 = std::max(lo_x, static_cast<int>(std::ceil(uv_pred.x() - std::min(ex, o.max_radius_px))));
-  const int x1 = std::min(hi_x, static_cast<int>(std::floor(uv_pred.x() + std::min(ex, o.max_radius_px))));
-  const int y0 = std::max(lo_y, static_cast<int>(std::ceil(uv_pred.y() - std::min(ey, o.max_radius_px))));
-  const int y1 = std::min(hi_y, static_cast<int>(std::floor(uv_pred.y() + std::min(ey, o.max_radius_px))));
+  const int x0 = std::max(lo_x, static_cast<int>(std::ceil(uv_pred.x() - std::min(ex, R))));
+  const int x1 = std::min(hi_x, static_cast<int>(std::floor(uv_pred.x() + std::min(ex, R))));
+  const int y0 = std::max(lo_y, static_cast<int>(std::ceil(uv_pred.y() - std::min(ey, R))));
+  const int y1 = std::min(hi_y, static_cast<int>(std::floor(uv_pred.y() + std::min(ey, R))));
   if (x0 > x1 || y0 > y1) {
     r.outcome = SearchOutcome::kOutOfImage;
     return r;
@@ -173,10 +175,38 @@ SearchResult SearchPatch(const cv::Mat& image, const cv::Mat& patch, const Eigen
         return r;
       }
     }
-  const double l = at(bx - 1, by), rr = at(bx + 1, by), u = at(bx, by - 1), d = at(bx, by + 1);
-  const double du = (l > -2 && rr > -2) ? ParabolaPeak(l, best, rr) : 0.0;
-  const double dv = (u > -2 && d > -2) ? ParabolaPeak(u, best, d) : 0.0;
-  r.uv = Eigen::Vector2d(bx + du, by + dv);
+  // Sub-pixel: the vertex of the paraboloid fitted to the 3x3 scores around the peak
+  // (least squares; its cross term follows ridges that are not along the axes), else the
+  // two axis parabolas; at the image edge, no refinement along that axis.
+  double g[3][3];
+  bool full = true;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) {
+      g[dy + 1][dx + 1] = at(bx + dx, by + dy);
+      full = full && g[dy + 1][dx + 1] > -2;
+    }
+  Eigen::Vector2d off = Eigen::Vector2d::Zero();
+  bool done = false;
+  if (full) {
+    double gx = 0, gy = 0, hxx = 0, hyy = 0;
+    for (int k = 0; k < 3; ++k) {
+      gx += (g[k][2] - g[k][0]) / 6.0;
+      gy += (g[2][k] - g[0][k]) / 6.0;
+      hxx += (g[k][2] - 2 * g[k][1] + g[k][0]) / 3.0;
+      hyy += (g[2][k] - 2 * g[1][k] + g[0][k]) / 3.0;
+    }
+    const double hxy = (g[2][2] - g[0][2] - g[2][0] + g[0][0]) / 4.0;
+    const double det = hxx * hyy - hxy * hxy;
+    if (hxx < 0 && det > 0) {
+      off = Eigen::Vector2d(-(hyy * gx - hxy * gy) / det, -(hxx * gy - hxy * gx) / det);
+      done = off.cwiseAbs().maxCoeff() <= 1.0;
+    }
+  }
+  if (!done) {
+    off.x() = (g[1][0] > -2 && g[1][2] > -2) ? ParabolaPeak(g[1][0], best, g[1][2]) : 0.0;
+    off.y() = (g[0][1] > -2 && g[2][1] > -2) ? ParabolaPeak(g[0][1], best, g[2][1]) : 0.0;
+  }
+  r.uv = Eigen::Vector2d(bx, by) + off;
   r.outcome = SearchOutcome::kMatched;
   return r;
 }
@@ -226,29 +256,37 @@ AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::
       beta = (si - alpha * st) / m;
     }
   }
+  // The warped image on the template grid grown by one pixel: one bilinear sample per
+  // pixel; gradients by central differences there (template coordinates), mapped to image
+  // coordinates by the chain rule, ∇I = A⁻ᵀ ∇_x I(u + A x).
+  const int m = n + 2;
+  std::vector<double> V(static_cast<size_t>(m * m));
   for (int it = 0; it < iterations; ++it) {
+    for (int y = 0; y < m; ++y)
+      for (int x = 0; x < m; ++x) {
+        const Eigen::Vector2d w = fit.uv + fit.A * Eigen::Vector2d(x - c - 1, y - c - 1);
+        if (!SampleBilinear(image, w.x(), w.y(), &V[static_cast<size_t>(y * m + x)])) return fit;
+      }
+    const Eigen::Matrix2d A_inv_T = fit.A.inverse().transpose();
     Mat8 H = Mat8::Zero();
     Vec8 g = Vec8::Zero();
     double sse = 0;
     for (int y = 0; y < n; ++y)
       for (int x = 0; x < n; ++x) {
         const Eigen::Vector2d xo(x - c, y - c);
-        const Eigen::Vector2d w = fit.uv + fit.A * xo;
-        double I, Ixp, Ixm, Iyp, Iym;
-        if (!SampleBilinear(image, w.x(), w.y(), &I) || !SampleBilinear(image, w.x() + 1, w.y(), &Ixp) ||
-            !SampleBilinear(image, w.x() - 1, w.y(), &Ixm) || !SampleBilinear(image, w.x(), w.y() + 1, &Iyp) ||
-            !SampleBilinear(image, w.x(), w.y() - 1, &Iym))
-          return fit;
-        const double gx = 0.5 * (Ixp - Ixm), gy = 0.5 * (Iyp - Iym);
+        const size_t k = static_cast<size_t>((y + 1) * m + (x + 1));
+        const double I = V[k];
+        const Eigen::Vector2d grad =
+            A_inv_T * Eigen::Vector2d(0.5 * (V[k + 1] - V[k - 1]), 0.5 * (V[k + static_cast<size_t>(m)] - V[k - static_cast<size_t>(m)]));
+        const double gx = grad.x(), gy = grad.y();
         const double T = patch.at<float>(y, x);
         const double r = I - alpha * T - beta;
         Vec8 J;
         J << gx * xo.x(), gx * xo.y(), gy * xo.x(), gy * xo.y(), gx, gy, -T, -1.0;
-        H.selfadjointView<Eigen::Lower>().rankUpdate(J);
+        H.noalias() += J * J.transpose();
         g += J * r;
         sse += r * r;
       }
-    H.triangularView<Eigen::StrictlyUpper>() = H.transpose();
     fit.rms = std::sqrt(sse / (n * n));
     // Levenberg damping, and the prior w |A − A0|² with w = prior_weight Σ|∇I|².
     Mat8 Hd = H;

@@ -24,6 +24,8 @@ namespace fs = std::filesystem;
 constexpr double kTwoPi = 2.0 * M_PI;
 /// Largest number of texels of one face at level 0 (bounds memory for large rooms).
 constexpr double kMaxTexelsPerFace = 4.0e6;
+/// Dots in the light part of each landmark mark.
+constexpr int kMarkDots = 3;
 
 /// SplitMix64 finaliser: a well-mixed 64-bit hash.
 uint64_t Mix(uint64_t x) {
@@ -220,6 +222,14 @@ void RoomRenderer::BuildTextures(const std::vector<Landmark>& landmarks) {
       const double th = unit(lr) * kTwoPi;
       const double light = 200.0 + 30.0 * unit(lr), dark = 25.0 + 30.0 * unit(lr);
       const Eigen::Vector2d e1(std::cos(th), std::sin(th)), e2(-std::sin(th), std::cos(th));
+      // Three dots in the light part make every mark unique.
+      Eigen::Vector2d dot_c[kMarkDots];
+      double dot_r[kMarkDots];
+      for (int k = 0; k < kMarkDots; ++k) {
+        const double phi = th + M_PI * (0.6 + 1.3 * unit(lr)), rho = R * (0.35 + 0.3 * unit(lr));
+        dot_c[k] = rho * Eigen::Vector2d(std::cos(phi), std::sin(phi));
+        dot_r[k] = R * (0.1 + 0.08 * unit(lr));
+      }
       const double la = l->p_W[a] - lo[a], lb = l->p_W[b] - lo[b];
       const int i0 = std::max(0, static_cast<int>((la - R) / tx) - 1), i1 = std::min(W - 1, static_cast<int>((la + R) / tx) + 1);
       const int j0 = std::max(0, static_cast<int>((lb - R) / tx) - 1), j1 = std::min(H - 1, static_cast<int>((lb + R) / tx) + 1);
@@ -228,7 +238,8 @@ void RoomRenderer::BuildTextures(const std::vector<Landmark>& landmarks) {
           const Eigen::Vector2d x(i * tx - la, j * tx - lb);
           const double w = 1.0 - Smoothstep(0.75 * R, R, x.norm());
           if (w <= 0) continue;
-          const double cov = Coverage(x.dot(e1), tx) * Coverage(x.dot(e2), tx);
+          double cov = Coverage(x.dot(e1), tx) * Coverage(x.dot(e2), tx);
+          for (int k = 0; k < kMarkDots; ++k) cov = std::max(cov, 0.7 * Coverage(dot_r[k] - (x - dot_c[k]).norm(), tx));
           const double mark = light + (dark - light) * cov;
           float& t = tex.at<float>(j, i);
           t = static_cast<float>(t + w * (mark - t));

@@ -20,10 +20,15 @@ constexpr int64_t kForgetAfterImages = 1000;
 constexpr int kOrbMaxHamming = 64;
 constexpr double kOrbRatio = 0.8;
 /// Patch warping: a warp closer than this to the identity (max entry of A − I) is skipped;
-/// a predicted motion needs this many features and this RMS spread (px) around their mean.
+/// a predicted rotation needs this many features and this RMS spread (px) around their mean.
 constexpr double kWarpMinChange = 0.02;
 constexpr size_t kWarpMinFeatures = 3;
 constexpr double kWarpMinSpreadPx = 10.0;
+/// An affine refinement is kept when it moved the NCC peak by less than this (px), changed
+/// the shape by less than this (Frobenius norm), and keeps det A in (kMinShapeDet, 1/kMinShapeDet).
+constexpr double kRefineMaxShiftPx = 1.5;
+constexpr double kRefineMaxShapeChange = 0.5;
+constexpr double kMinShapeDet = 0.1;
 
 /// Indices of the chosen keypoints (see DetectInFreeCells).
 std::vector<size_t> SelectInFreeCells(const std::vector<cv::KeyPoint>& kps, cv::Size size, int cols, int rows,
@@ -68,6 +73,18 @@ std::vector<size_t> SelectInFreeCells(const std::vector<cv::KeyPoint>& kps, cv::
   }
   std::sort(out.begin(), out.end(), stronger);
   if (out.size() > static_cast<size_t>(max_count)) out.resize(static_cast<size_t>(max_count));
+  return out;
+}
+
+/// The n x n template: `context` ((2n+1)², centred on the feature) resampled by the shape A
+/// about its centre, template pixel x -> context pixel c_ctx + A⁻¹ (x − c_tmpl).
+cv::Mat WarpContext(const cv::Mat& context, const Eigen::Matrix2d& A, int n) {
+  const double c_ctx = n, c_tmpl = n / 2;
+  const Eigen::Matrix2d Ai = A.inverse();
+  const Eigen::Vector2d off = Eigen::Vector2d::Constant(c_ctx) - Ai * Eigen::Vector2d::Constant(c_tmpl);
+  const cv::Mat M = (cv::Mat_<double>(2, 3) << Ai(0, 0), Ai(0, 1), off.x(), Ai(1, 0), Ai(1, 1), off.y());
+  cv::Mat out;
+  cv::warpAffine(context, out, M, cv::Size(n, n), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
   return out;
 }
 
@@ -142,8 +159,9 @@ PatchTracker::PatchTracker(const Config& config, std::filesystem::path image_dir
   search_.min_ncc = fe.min_ncc;
 }
 
-Eigen::Matrix2d PatchTracker::PredictedMotion(const std::vector<FeaturePrediction>& predictions) const {
-  // Weighted by the prediction's certainty: w = 1 / (1 px² + tr(S)/2).
+Eigen::Matrix2d PatchTracker::PredictedRotation(const std::vector<FeaturePrediction>& predictions) const {
+  // Pairs (last match, prediction) of the features matched in the previous image, each
+  // weighted by the prediction's certainty w = 1 / (1 px² + tr(S)/2).
   std::vector<Eigen::Vector2d> from, to;
   std::vector<double> w;
   for (const auto& p : predictions) {
@@ -154,7 +172,8 @@ Eigen::Matrix2d PatchTracker::PredictedMotion(const std::vector<FeaturePredictio
     to.push_back(p.uv);
     w.push_back(1.0 / (1.0 + 0.5 * p.S.trace()));
   }
-  if (from.size() < kWarpMinFeatures) return Eigen::Matrix2d::Identity();
+  Eigen::Matrix2d R = Eigen::Matrix2d::Identity();
+  if (from.size() < kWarpMinFeatures) return R;
   double sw = 0;
   Eigen::Vector2d mf = Eigen::Vector2d::Zero(), mt = Eigen::Vector2d::Zero();
   for (size_t i = 0; i < from.size(); ++i) {
@@ -171,55 +190,37 @@ Eigen::Matrix2d PatchTracker::PredictedMotion(const std::vector<FeaturePredictio
     dot += w[i] * x.dot(y);
     cross += w[i] * (x.x() * y.y() - x.y() * y.x());
   }
-  if (sxx < kWarpMinSpreadPx * kWarpMinSpreadPx * sw) return Eigen::Matrix2d::Identity();
-  double a = dot / sxx, b = cross / sxx;
-  if (getenv("ROTONLY")) { const double h = std::hypot(a, b); a /= h; b /= h; }
-  Eigen::Matrix2d M;
-  M << a, -b, b, a;
-  return M;
+  const double h = std::hypot(dot, cross);
+  if (sxx >= kWarpMinSpreadPx * kWarpMinSpreadPx * sw && h > 0) R << dot / h, -cross / h, cross / h, dot / h;
+  return R;
 }
-
-namespace {
-cv::Mat WarpContext(const cv::Mat& context, const Eigen::Matrix2d& A, int n) {
-  const double c_ctx = n, c_dst = n / 2;
-  const Eigen::Matrix2d Ai = A.inverse();
-  const Eigen::Vector2d off = Eigen::Vector2d::Constant(c_ctx) - Ai * Eigen::Vector2d::Constant(c_dst);
-  const cv::Mat M = (cv::Mat_<double>(2, 3) << Ai(0, 0), Ai(0, 1), off.x(), Ai(1, 0), Ai(1, 1), off.y());
-  cv::Mat out;
-  cv::warpAffine(context, out, M, cv::Size(n, n), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-  return out;
-}
-}  // namespace
 
 cv::Mat PatchTracker::Template(const Track& t) const {
   if (t.context.empty() || (t.A - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff() < kWarpMinChange)
     return t.patch;
-  const int n = config_.frontend.patch_size;
-  const double c_ctx = n, c_dst = n / 2;
-  // Inverse map: template pixel x -> context pixel c_ctx + A⁻¹ (x − c_dst).
-  const Eigen::Matrix2d Ai = t.A.inverse();
-  const Eigen::Vector2d off = Eigen::Vector2d::Constant(c_ctx) - Ai * Eigen::Vector2d::Constant(c_dst);
-  const cv::Mat M = (cv::Mat_<double>(2, 3) << Ai(0, 0), Ai(0, 1), off.x(), Ai(1, 0), Ai(1, 1), off.y());
-  cv::Mat out;
-  cv::warpAffine(t.context, out, M, cv::Size(n, n), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-  return out;
+  return WarpContext(t.context, t.A, config_.frontend.patch_size);
 }
 
 std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
                                                       const std::vector<FeaturePrediction>& predictions,
                                                       int new_wanted, FrameTrackStats* stats) {
   const FrontendConfig& fe = config_.frontend;
+  const int n = fe.patch_size;
+  const bool warp = fe.warp_patch;
   stats->predicted = static_cast<int>(predictions.size());
-  if (fe.warp_patch) {
-    const Eigen::Matrix2d M = PredictedMotion(predictions);
-    if (!M.isIdentity(1e-12))
-      for (auto& [id, t] : tracks_) {
-        t.A = M * t.A;
-        t.A_recent = M * t.A_recent;
-        const double det = t.A.determinant();
-        if (!(det > 0.05 && det < 20.0)) t.A.setIdentity();  // a degenerate accumulation: start over
-      }
+  if (warp) {
+    const Eigen::Matrix2d R = PredictedRotation(predictions);
+    for (auto& [id, t] : tracks_) {
+      t.A = R * t.A;
+      t.R_since_match = R * t.R_since_match;
+    }
   }
+  // A refined shape is kept when it converged close to the NCC peak and stayed sane.
+  const auto acceptable = [](const AffineFit& f, const Eigen::Vector2d& peak, const Eigen::Matrix2d& A_start) {
+    const double det = f.A.determinant();
+    return f.converged && (f.uv - peak).norm() < kRefineMaxShiftPx && det > kMinShapeDet &&
+           det < 1.0 / kMinShapeDet && (f.A - A_start).norm() < kRefineMaxShapeChange;
+  };
   std::vector<FeatureObservation> out;
   std::vector<Eigen::Vector2d> occupied;
   for (const auto& p : predictions) {
@@ -229,79 +230,66 @@ std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
     Track& t = it->second;
     ++stats->known;
     t.last_seen = frame_;
-    const SearchResult r0 = SearchPatch(image, Template(t), p.uv, p.S, search_);
-    SearchResult r = r0;
-    if (getenv("RECENT") && r.outcome != SearchOutcome::kMatched && !t.recent_context.empty()) {
-      const int n = fe.patch_size;
-      const cv::Mat tmpl = WarpContext(t.recent_context, t.A_recent, n);
-      const SearchResult r1 = SearchPatch(image, tmpl, p.uv, p.S, search_);
-      if (r1.outcome == SearchOutcome::kMatched) {
-        r = r1;
-        // re-anchor the first-sight shape by LK starting from the recent shape estimate
-        const AffineFit f = RefineAffine(image, tmpl, Eigen::Matrix2d::Identity(), r.uv);
-        if (f.converged && (f.uv - r.uv).norm() < 1.0) r.uv = f.uv;
-        const AffineFit f2 = RefineAffine(image, t.patch, t.A, r.uv);
-        if (f2.converged && (f2.uv - r.uv).norm() < 1.0 && f2.A.determinant() > 0.1) t.A = f2.A;
-        ++stats->ambiguous;  // reuse counter: recent rescues
-      }
-    } else
-    if (fe.warp_patch && r.outcome == SearchOutcome::kMatched) {
-      const AffineFit f = RefineAffine(image, t.patch, t.A, r.uv);
-      const double det = f.A.determinant();
-      if (f.converged && (f.uv - r.uv).norm() < 1.0 && det > 0.1 && det < 10 && (f.A - t.A).norm() < 0.5) {
-        t.A = f.A;
-        if (getenv("LKUV")) r.uv = f.uv;
+    SearchResult r = SearchPatch(image, Template(t), p.uv, p.S, search_);
+    bool fallback = false;
+    if (warp && r.outcome != SearchOutcome::kMatched && !t.last_context.empty()) {
+      const SearchResult r_last =
+          SearchPatch(image, WarpContext(t.last_context, t.R_since_match, n), p.uv, p.S, search_);
+      if (r_last.outcome == SearchOutcome::kMatched) {
+        r = r_last;
+        fallback = true;
       }
     }
     if (r.clipped) ++stats->clipped;
     if (r.outcome == SearchOutcome::kLowScore) ++stats->low_score;
-    if (getenv("DBG3") && r.outcome == SearchOutcome::kLowScore && !r.clipped && p.S.trace() < 4) {
-      static int cnt = 0;
-      if (cnt < 12) {
-        const int n = config_.frontend.patch_size;
-        cv::Mat win; cv::getRectSubPix(image, cv::Size(3*n, 3*n), cv::Point2f(p.uv.x(), p.uv.y()), win, CV_32F);
-        cv::Mat tp = Template(t), ctx = t.context.clone();
-        cv::Mat canvas(3*n, 3*n*3 + 10, CV_32F, cv::Scalar(0));
-        cv::resize(tp, tp, cv::Size(3*n, 3*n), 0, 0, cv::INTER_NEAREST);
-        tp.copyTo(canvas(cv::Rect(0,0,3*n,3*n)));
-        win.copyTo(canvas(cv::Rect(3*n+5,0,3*n,3*n)));
-        cv::resize(ctx, ctx, cv::Size(3*n, 3*n), 0, 0, cv::INTER_LINEAR);
-        ctx.copyTo(canvas(cv::Rect(6*n+10,0,3*n,3*n)));
-        cv::Mat big; cv::resize(canvas, big, cv::Size(), 4, 4, cv::INTER_NEAREST);
-        cv::imwrite("/tmp/fe_scratch/fail" + std::to_string(cnt) + ".png", big);
-        fprintf(stderr, "DUMP %d f %ld id %ld score %.3f A %.2f %.2f %.2f %.2f lastm %ld\n", cnt, (long)frame_, (long)p.id, r.score, t.A(0,0), t.A(0,1), t.A(1,0), t.A(1,1), (long)t.last_matched);
-        ++cnt;
-      }
-    }
-    if (getenv("DBG2") && r.outcome != SearchOutcome::kMatched) fprintf(stderr, "FAIL f %ld id %ld outcome %d score %.3f pos %d clipped %d age %ld lastm %ld A %.2f %.2f %.2f %.2f\n", (long)frame_, (long)p.id, (int)r.outcome, r.score, r.positions, (int)r.clipped, (long)(frame_), (long)t.last_matched, t.A(0,0), t.A(0,1), t.A(1,0), t.A(1,1));
     if (r.outcome == SearchOutcome::kAmbiguous) ++stats->ambiguous;
     if (r.outcome != SearchOutcome::kMatched) continue;
-    out.push_back({p.id, r.uv});
-    occupied.push_back(r.uv);
-    if (getenv("RECENT")) {
-      const int n = fe.patch_size;
-      cv::getRectSubPix(image, cv::Size(2 * n + 1, 2 * n + 1), cv::Point2f(static_cast<float>(r.uv.x()), static_cast<float>(r.uv.y())), t.recent_context, CV_32F);
-      t.A_recent.setIdentity();
+    Eigen::Vector2d uv = r.uv;
+    if (warp) {
+      // Re-anchor on the first-sight patch: its refined shape and position are kept when the
+      // fit is acceptable; else, after a fallback match, the position is refined on the
+      // last-match patch (the shape stays).
+      const AffineFit f = RefineAffine(image, t.patch, t.A, r.uv);
+      if (acceptable(f, r.uv, t.A)) {
+        t.A = f.A;
+        uv = f.uv;
+      } else if (fallback) {
+        const AffineFit g = RefineAffine(image, WarpContext(t.last_context, t.R_since_match, n),
+                                         Eigen::Matrix2d::Identity(), r.uv);
+        if (acceptable(g, r.uv, Eigen::Matrix2d::Identity())) uv = g.uv;
+      }
+      cv::Mat around;  // a fresh buffer: last_context may share the first-sight context's
+      cv::getRectSubPix(image, cv::Size(2 * n + 1, 2 * n + 1),
+                        cv::Point2f(static_cast<float>(uv.x()), static_cast<float>(uv.y())), around, CV_32F);
+      t.last_context = around;
+      t.R_since_match.setIdentity();
     }
-    t.last_uv = r.uv;
+    if (fallback) ++stats->fallback;
+    out.push_back({p.id, uv});
+    occupied.push_back(uv);
+    t.last_uv = uv;
     t.last_matched = frame_;
     ++stats->matched;
   }
 
-  if (getenv("TOPUP")) new_wanted = std::max(new_wanted, config_.features.min_tracked - stats->matched);
-  stats->wanted = new_wanted;
-  if (new_wanted > 0) {
-    const int n = fe.patch_size;
+  // New features when asked, and whenever fewer than features.min_tracked were found.
+  const int wanted = std::max(new_wanted, config_.features.min_tracked - stats->matched);
+  stats->wanted = wanted;
+  if (wanted > 0) {
     // Border: the patch plus one pixel for the parabola fit of later searches.
-    for (const cv::KeyPoint& kp : DetectInFreeCells(image, fe.fast_threshold, fe.grid_cols, fe.grid_rows, occupied,
-                                                    n / 2 + 1, n, new_wanted)) {
+    const std::vector<cv::KeyPoint> kps = DetectInFreeCells(image, fe.fast_threshold, fe.grid_cols, fe.grid_rows,
+                                                            occupied, n / 2 + 1, n, wanted);
+    for (const cv::KeyPoint& kp : kps) {
       const Eigen::Vector2d uv(std::round(kp.pt.x), std::round(kp.pt.y));
       Track t;
       t.patch = ExtractPatch(image, uv, n);
       if (t.patch.empty()) continue;
-      if (fe.warp_patch)
+      if (warp) {
+        // getRectSubPix replicates the border for the parts outside the image.
         cv::getRectSubPix(image, cv::Size(2 * n + 1, 2 * n + 1),
                           cv::Point2f(static_cast<float>(uv.x()), static_cast<float>(uv.y())), t.context, CV_32F);
+        t.last_context = t.context;
+      }
       t.last_uv = uv;
       t.last_matched = frame_;
       t.last_seen = frame_;

@@ -58,14 +58,11 @@ std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageS
       if (in_box && S.determinant() > 0 && d.dot(S.inverse() * d) <= k2) ++score_.findable_in_region;
     }
     const auto r = returned.find(p.id);
-    if (getenv("DBG4") && visible) fprintf(stderr, "CLS %d %d %d\n", p.S.trace() / 2 < 25 ? 0 : p.S.trace() / 2 < 400 ? 1 : 2, r != returned.end() && (r->second->uv - truth).norm() <= tolerance_px_, r != returned.end());
-    if (getenv("DBG2") && visible && r == returned.end()) fprintf(stderr, "MISS id %ld pred-truth %.1f S %.1f %.1f\n", (long)p.id, (p.uv - truth).norm(), std::sqrt(p.S(0,0)), std::sqrt(p.S(1,1)));
     if (r == returned.end()) continue;
     ++score_.matches;
     if (!visible) continue;
     const double e = (r->second->uv - truth).norm();
     score_.match_errors_px.push_back(e);
-    if (getenv("DBG") && e > 2) fprintf(stderr, "t %.3f id %ld err %.1f pred-truth %.1f S %.1f %.1f truth %.0f %.0f\n", (t_ns - log_.images.front().t_ns)*1e-9, (long)p.id, e, (p.uv - truth).norm(), std::sqrt(p.S(0,0)), std::sqrt(p.S(1,1)), truth.x(), truth.y());
     if (e <= tolerance_px_) {
       ++score_.correct;
       score_.errors_px.push_back(e);

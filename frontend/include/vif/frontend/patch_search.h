@@ -4,7 +4,8 @@
 /// of a template patch at every integer position inside the k-σ ellipse of the
 /// predicted innovation covariance S around the predicted pixel (only those positions,
 /// so long thin ellipses cost their area, not their bounding box), best score, sub-pixel
-/// refinement by a parabola through the scores of the peak and its neighbours; and
+/// refinement by the vertex of the paraboloid least-squares fitted to the 3x3 scores around
+/// the peak (falling back to one parabola per axis, ParabolaPeak); and
 /// an affine Gauss-Newton refinement of a patch's shape and position (RefineAffine).
 ///
 /// Pixel convention (as camera.h): pixel (u, v) has its centre at integer
@@ -81,6 +82,6 @@ struct AffineFit {
 /// a step moves u by less than 0.01 px and A by less than 1e-3 within `iterations`; not
 /// converged when a warped pixel leaves the image or the system is singular.
 AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::Matrix2d& A0,
-                       const Eigen::Vector2d& uv0, double prior_weight = 0.1, int iterations = 10);
+                       const Eigen::Vector2d& uv0, double prior_weight = 0.1, int iterations = 20);
 
 }  // namespace vif::frontend

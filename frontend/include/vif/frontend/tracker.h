@@ -44,6 +44,7 @@ struct FrameTrackStats {
   int clipped = 0;    ///< searches whose σ ellipse exceeded frontend.max_search_radius_px
   int low_score = 0;  ///< searches whose best score was below frontend.min_ncc (or off the region)
   int ambiguous = 0;  ///< searches with two peaks of nearly equal score
+  int fallback = 0;   ///< matches found with the patch of the last match (warping only)
   int wanted = 0;     ///< new features asked for
   int detected = 0;   ///< new features returned
   double seconds = 0;  ///< processing time, without reading the image (s)
@@ -102,12 +103,26 @@ class ImageFrontend : public ObservationSource {
 
 /// The paper's front end: FAST + patch descriptor + active search (see the file comment).
 ///
-/// Patch warping (`frontend.warp_patch`). The estimator's predictions say where the
-/// features matched in the previous image will be in this one; the linear part M of the
-/// similarity (rotation about the optical axis and scale) that best maps the former onto
-/// the latter, \f$ \min_M \sum_i \| M (x_i - \bar x) - (\hat y_i - \bar{\hat y}) \|^2 \f$, is
-/// the predicted image motion. Each feature accumulates \f$ A \leftarrow M A \f$ since its
-/// first sight, and is searched with its first-sight patch resampled by A about its centre.
+/// With `frontend.warp_patch` (default), the first-sight patch is searched warped by the
+/// feature's shape A (first-sight offsets -> current image offsets):
+/// - predicted rotation: the estimator's predictions say where the features matched in
+///   the previous image will be in this one; the rotation R of the weighted similarity
+///   \f$ \min \sum_i w_i \| s R (x_i - \bar x) - (\hat y_i - \bar{\hat y}) \|^2 \f$,
+///   \f$ w_i = 1 / (1 + \mathrm{tr}(S_i)/2) \f$, is the predicted image rotation (about the
+///   optical axis; its scale s is not used, as parallax makes it unreliable), and every
+///   feature's shape becomes \f$ A \leftarrow R A \f$;
+/// - after each match the shape and position are refined by RefineAffine on the
+///   first-sight patch (so the descriptor stays the first sight and tracks do not drift);
+///   the match is that refined position when the fit is kept, else the NCC peak;
+/// - when the first-sight patch is not found, the patch around the feature's last match
+///   (turned by the predicted rotation since) is searched as a fallback, and the
+///   first-sight shape is re-fitted from there (when that fit fails, the position is
+///   refined on the last-match patch).
+/// Without warping, the first-sight patch is searched as it is (NCC + parabola only).
+///
+/// New features: the `new_wanted` the estimator asks for, and at least enough to bring the
+/// matched ones up to `features.min_tracked` (the runner asks only when fewer features
+/// are predicted than that, but features predicted and not found are not tracked either).
 class PatchTracker : public ImageFrontend {
  public:
   PatchTracker(const Config& config, std::filesystem::path image_dir);
@@ -122,19 +137,19 @@ class PatchTracker : public ImageFrontend {
 
  private:
   struct Track {
-    cv::Mat patch;    ///< CV_32F, patch_size², at first sight
+    cv::Mat patch;    ///< CV_32F, patch_size², at first sight: the descriptor
     cv::Mat context;  ///< CV_32F, (2 patch_size + 1)², at first sight (for warping)
-    Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  ///< predicted linear motion since first sight
+    Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  ///< shape: first-sight -> current offsets
+    cv::Mat last_context;  ///< CV_32F, (2 patch_size + 1)², around the last match (fallback)
+    Eigen::Matrix2d R_since_match = Eigen::Matrix2d::Identity();  ///< predicted rotation since
     Eigen::Vector2d last_uv = Eigen::Vector2d::Zero();  ///< last match (px)
-    cv::Mat recent_context;
-    Eigen::Matrix2d A_recent = Eigen::Matrix2d::Identity();
     int64_t last_matched = -1;  ///< image index of the last match
     int64_t last_seen = 0;      ///< image index it was last predicted or matched
   };
-  /// The template to search for `t`: its patch, resampled by t.A when warping.
+  /// The first-sight patch resampled by the shape t.A (the patch itself when A ≈ I).
   cv::Mat Template(const Track& t) const;
-  /// The similarity's linear part from the previous matches to the current predictions.
-  Eigen::Matrix2d PredictedMotion(const std::vector<FeaturePrediction>& predictions) const;
+  /// The predicted image rotation from the previous matches to the current predictions.
+  Eigen::Matrix2d PredictedRotation(const std::vector<FeaturePrediction>& predictions) const;
 
   SearchOptions search_;
   std::unordered_map<int64_t, Track> tracks_;

@@ -1,0 +1,200 @@
+// The front end end to end on rendered aggressive flights (vif simulate --images): tracking
+// precision, recall and pixel error against the rendered geometry; the EKF from images
+// alone against the same flight's known-association (features0) run; the constant-velocity
+// model losing track (and saying so) where the drag model keeps it; ORB without a prior.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "support/test_support.h"
+#include "vif/core/config.h"
+#include "vif/ekf/ekf.h"
+#include "vif/frontend/renderer.h"
+#include "vif/frontend/tracker.h"
+#include "vif/frontend/tracking_report.h"
+#include "vif/frontend/tracking_score.h"
+#include "vif/io/euroc.h"
+#include "vif/pipeline/runner.h"
+#include "vif/sim/simulator.h"
+
+namespace vif {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A rendered flight on disk, read back as `vif run` reads it.
+struct Flight {
+  std::unique_ptr<test::TempDir> dir;
+  sim::Simulation sim;
+  FlightLog log;
+  std::unique_ptr<frontend::RoomRenderer> renderer;
+};
+
+Flight MakeFlight(uint64_t seed, double duration_s, const frontend::RenderOptions& render = {}) {
+  Flight f;
+  f.dir = std::make_unique<test::TempDir>();
+  Config c = LoadConfig(test::SourceDir() / "config" / "ardrone_sim.yaml");
+  c.sim.seed = seed;
+  c.sim.duration_s = duration_s;
+  f.sim = sim::Simulate(c);
+  sim::WriteSimulation(f.sim, f.dir->path() / "log");
+  frontend::RenderFlightImages(f.sim, f.dir->path() / "log", render);
+  f.log = ReadFlightLog(f.dir->path() / "log");
+  f.renderer = std::make_unique<frontend::RoomRenderer>(f.sim.config.camera.intrinsics, f.sim.stats.room,
+                                                        f.sim.log.landmarks, render);
+  return f;
+}
+
+/// Position RMSE (m) of the estimates against the ground truth at the image stamps.
+double PositionRmse(const RunResult& r, const FlightLog& log) {
+  double s = 0;
+  for (const auto& e : r.frames) {
+    const auto g = sim::InterpolateGroundTruth(log.ground_truth, e.t_ns);
+    EXPECT_TRUE(g.has_value());
+    s += (e.x.p_W_B - g->p_W_I).squaredNorm();
+  }
+  return std::sqrt(s / static_cast<double>(r.frames.size()));
+}
+
+struct Outcome {
+  RunResult result;
+  double rmse = 0;
+  frontend::TrackingScore score;
+  std::vector<frontend::FrameTrackStats> stats;
+  std::vector<RunEvent> losses;
+  double ms_per_image = 0;
+};
+
+/// The EKF over the flight: from features0 (`matcher` empty) or tracking the images.
+Outcome RunEkf(const Flight& f, const std::string& matcher, ProcessModelKind model = ProcessModelKind::kDrag) {
+  Config c = f.sim.config;
+  c.model.kind = model;
+  Outcome out;
+  Ekf ekf(c);
+  RunOptions ro;
+  std::unique_ptr<frontend::ImageFrontend> fe;
+  std::unique_ptr<frontend::ScoredSource> scored;
+  if (!matcher.empty()) {
+    c.frontend.matcher = matcher;
+    fe = frontend::MakeFrontend(c, f.log.root / "mav0/cam0/data");
+    scored = std::make_unique<frontend::ScoredSource>(*fe, *f.renderer, f.log, c);
+    ro.observations = scored.get();
+  }
+  out.result = RunEstimator(ekf, f.log, c, ro);
+  out.rmse = PositionRmse(out.result, f.log);
+  if (fe) {
+    out.score = scored->score();
+    out.stats = fe->frame_stats();
+    out.losses = frontend::TrackingLossEvents(out.result, out.stats, 1.0 / c.camera.rate_hz);
+    for (const auto& s : out.stats) out.ms_per_image += 1e3 * s.seconds;
+    out.ms_per_image /= static_cast<double>(out.stats.size());
+  }
+  return out;
+}
+
+double LostSeconds(const std::vector<RunEvent>& losses, const RunResult& r, double period_s) {
+  double total = 0;
+  for (const auto& e : losses) {
+    // Count the images from the event's first stamp while the run kept losing track.
+    size_t i = 0;
+    while (i < r.frames.size() && r.frames[i].t_ns < e.t_ns) ++i;
+    while (i < r.reports.size() && r.reports[i].inliers < 3) {
+      total += period_s;
+      ++i;
+    }
+  }
+  return total;
+}
+
+TEST(RenderedFlight, TrackingPrecisionRecallAndPixelError) {
+  const Flight f = MakeFlight(1, 20.0);
+  const Outcome o = RunEkf(f, "patch");
+  const frontend::TrackingScore& s = o.score;
+  std::cout << "[ measured ] patch tracker, aggressive 20 s flight (320x240, 7 Hz): " << s.matches << " matches, precision "
+            << s.precision() << ", recall " << s.recall() << " (" << s.correct << "/" << s.findable
+            << " findable), pixel error median " << s.median_error_px() << " px, RMS " << s.rms_error_px() << " px, "
+            << o.ms_per_image << " ms per image\n";
+  RecordProperty("precision", std::to_string(s.precision()));
+  RecordProperty("recall", std::to_string(s.recall()));
+  EXPECT_GT(s.matches, 1000u);
+  EXPECT_GE(s.precision(), 0.95);
+  EXPECT_GE(s.recall(), 0.70);
+  EXPECT_LT(s.median_error_px(), 0.15);
+  EXPECT_LT(s.rms_error_px(), 0.6);
+  EXPECT_EQ(s.new_off_surface, 0u);
+  EXPECT_TRUE(o.losses.empty()) << o.losses.front().detail;
+}
+
+TEST(RenderedFlight, EkfFromImagesAloneNearTheKnownAssociationRun) {
+  // The flight is chaotic enough that single seeds scatter; the mean over seeds is the measure.
+  double sum_ratio = 0;
+  const int seeds = 6;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const Flight f = MakeFlight(static_cast<uint64_t>(seed), 20.0);
+    const Outcome known = RunEkf(f, "");
+    const Outcome images = RunEkf(f, "patch");
+    const double ratio = images.rmse / known.rmse;
+    sum_ratio += ratio;
+    std::cout << "[ measured ] seed " << seed << ": position RMSE features0 " << known.rmse << " m, images "
+              << images.rmse << " m, ratio " << ratio << "\n";
+    EXPECT_LT(images.rmse, 0.10) << "seed " << seed;
+    EXPECT_TRUE(images.losses.empty()) << "seed " << seed << ": " << images.losses.front().detail;
+  }
+  const double mean_ratio = sum_ratio / seeds;
+  std::cout << "[ measured ] mean RMSE ratio images / features0 over " << seeds << " seeds: " << mean_ratio << "\n";
+  RecordProperty("mean_rmse_ratio", std::to_string(mean_ratio));
+  EXPECT_LT(mean_ratio, 2.5);
+}
+
+TEST(RenderedFlight, ConstantVelocityLosesTrackAndTheRunSaysSo) {
+  const Flight f = MakeFlight(2, 20.0);
+  const Outcome drag = RunEkf(f, "patch", ProcessModelKind::kDrag);
+  const Outcome cv = RunEkf(f, "patch", ProcessModelKind::kConstVel);
+  const double period = 1.0 / f.sim.config.camera.rate_hz;
+  const double lost = LostSeconds(cv.losses, cv.result, period);
+  std::cout << "[ measured ] constvel: RMSE " << cv.rmse << " m, " << cv.losses.size() << " lost-track span(s), "
+            << lost << " s lost, precision " << cv.score.precision() << "; drag: RMSE " << drag.rmse << " m, "
+            << drag.losses.size() << " spans\n";
+  ASSERT_FALSE(cv.losses.empty());
+  EXPECT_EQ(cv.losses.front().kind, "lost_track");
+  EXPECT_NE(cv.losses.front().detail.find("lost track from"), std::string::npos);
+  EXPECT_GT(lost, 8.0);
+  EXPECT_GT(cv.rmse, 10 * drag.rmse);
+  EXPECT_TRUE(drag.losses.empty());
+  EXPECT_LT(drag.rmse, 0.1);
+  // The summary for the terminal says it loudly.
+  frontend::PatchTracker dummy(f.sim.config, "");
+  const std::string text = frontend::TrackingSummary(dummy, cv.losses, cv.result.log_seconds);
+  EXPECT_NE(text.find("LOST TRACK"), std::string::npos) << text;
+}
+
+TEST(RenderedFlight, OrbMatcherWorksWithoutAMotionPrior) {
+  const Flight f = MakeFlight(3, 20.0);
+  const Outcome orb = RunEkf(f, "orb");
+  const Outcome patch = RunEkf(f, "patch");
+  std::cout << "[ measured ] ORB (no prior): RMSE " << orb.rmse << " m, precision " << orb.score.precision()
+            << ", recall " << orb.score.recall() << ", " << orb.ms_per_image << " ms per image; patch: RMSE "
+            << patch.rmse << " m, recall " << patch.score.recall() << ", " << patch.ms_per_image << " ms per image\n";
+  EXPECT_LT(orb.rmse, 0.25);
+  EXPECT_GE(orb.score.precision(), 0.85);
+  EXPECT_GT(orb.score.recall(), 0.2);
+  EXPECT_LT(orb.score.recall(), patch.score.recall());
+}
+
+TEST(RenderedFlight, ExposureChangeAndMotionBlurAreTolerated) {
+  frontend::RenderOptions r;
+  r.exposure_change = 0.3;
+  r.motion_blur_s = 0.01;
+  r.blur_samples = 3;
+  const Flight f = MakeFlight(4, 10.0, r);
+  const Outcome o = RunEkf(f, "patch");
+  std::cout << "[ measured ] exposure ±30 % and 10 ms blur: precision " << o.score.precision() << ", recall "
+            << o.score.recall() << ", RMSE " << o.rmse << " m\n";
+  EXPECT_GE(o.score.precision(), 0.9);
+  EXPECT_GE(o.score.recall(), 0.6);
+  EXPECT_LT(o.rmse, 0.1);
+}
+
+}  // namespace
+}  // namespace vif
