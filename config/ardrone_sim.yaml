@@ -45,7 +45,7 @@ features:
   max_in_state: 30
   max_failed_associations: 5
   mean_depth_m: 2.0
-  min_depth_m: 0.3
+  min_depth_m: 0.8                # sim room: 0.1% of observed depths are below 0.7 m; 0.3 made sigma_rho 1.42 (rho < 0 within 1 sigma) and the EKF overconfident
   linearity_threshold: 0.1
   convert_to_euclidean: true
 
@@ -72,9 +72,13 @@ ekf:
 
 smoother:
   window_frames: 10
-  state_stride: 5
-  linear_solver: SPARSE_NORMAL_CHOLESKY   # | SPARSE_SCHUR | DENSE_SCHUR
+  state_stride: 0                 # 0: states at camera frames only (IMU readings in between are folded into the interval factors); n: also every n-th IMU sample
+  linear_solver: DENSE_SCHUR      # window | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
+  batch_linear_solver: SPARSE_NORMAL_CHOLESKY   # full batch | SPARSE_SCHUR | DENSE_SCHUR
   max_iterations: 10
+  function_tolerance: 1.0e-3      # stop when an iteration lowers the cost by less than this fraction
+  batch_max_iterations: 50        # the full batch's final solve over the whole log
+  batch_function_tolerance: 1.0e-6
   loss: huber                     # | cauchy | none
   loss_scale_px: 2.0
 

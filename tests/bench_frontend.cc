@@ -15,19 +15,36 @@
 // - BM_OrbMatch: ORB detection, description and matching of the 30 (no prior);
 // - BM_BaselineBlur: a 5x5 Gaussian blur of the 752x480 image, a fixed workload to express
 //   the others as machine-independent ratios (printed at the end).
+//
+// The whole image cycle with the EKF (target: median under 3 ms at 320x240):
+// a simulated flight (config/ardrone_sim.yaml, features.min_tracked = max_in_state = 30,
+// camera at imu rate / 35 so that one cycle = 35 IMU samples) is run from the ground truth
+// by the EKF with a PatchTracker on images rendered in memory (RoomRenderer, default
+// options), cycle by cycle as the runner does: per IMU sample Propagate(u_i, Δt) and
+// UpdateImu(u_{i+1}); per image PredictFeatures, the tracker, UpdateFrame. The EKF and the
+// tracker (both copyable) are snapshotted before the target cycle: the first at t >= 2 s
+// whose 30 features in the state are all predicted in the image. Each timed iteration
+// starts from copies of the snapshots (assigned outside the manual timer); the image is
+// rendered beforehand (reading a PNG is not part of the cycle).
+// - BM_EkfImageCycle320: 35 IMU steps + PredictFeatures + tracker + UpdateFrame;
+// - BM_EkfCycleFrontend320: the tracker's part of it alone (the EKF's predictions, real S).
 // Default: 9 repetitions, aggregates only; the same flags on the command line win.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "vif/core/config.h"
+#include "vif/ekf/ekf.h"
 #include "vif/frontend/renderer.h"
 #include "vif/frontend/tracker.h"
+#include "vif/pipeline/runner.h"
 #include "vif/sim/simulator.h"
 
 namespace {
@@ -148,6 +165,155 @@ void BM_BaselineBlur(benchmark::State& state) {
   }
 }
 
+constexpr int kImuPerFrame = 35;
+constexpr double kCycleStartS = 2.0;  ///< the simulated flight hovers for 1.5 s
+
+/// One IMU step of a cycle: Propagate(u, dt) over [t_i, t_{i+1}), then UpdateImu(u_next).
+struct ImuStep {
+  vif::BodyImu<double> u;
+  double dt = 0;
+  vif::BodyImu<double> u_next;
+};
+
+/// The target image cycle with the EKF and the snapshots it starts from.
+struct CycleScene {
+  vif::Config config;
+  std::vector<ImuStep> imu;  ///< kImuPerFrame steps
+  int64_t t_ns = 0;
+  double t_s = 0;  ///< since the initial estimate (s)
+  cv::Mat image;
+  std::optional<vif::Ekf> ekf_start;        ///< before the IMU steps
+  std::optional<vif::Ekf> ekf_after_imu;    ///< after them (for the front-end-only benchmark)
+  std::optional<vif::frontend::PatchTracker> tracker_start;
+  std::vector<vif::FeaturePrediction> predictions;  ///< the EKF's, after the IMU steps
+  vif::FrameReport report;  ///< what the cycle did when the scene was built
+  int matched = 0, detected = 0;
+  std::string problem;  ///< why there is no scene (empty when fine)
+};
+
+/// u in the body frame: \f$ \omega_B = R_{BI}\omega_I \f$, \f$ a_B = R_{BI} a_I \f$.
+vif::BodyImu<double> ToBody(const vif::ImuSample& s, const Eigen::Matrix3d& R_B_I) {
+  vif::BodyImu<double> u;
+  u.w_B = R_B_I * s.w_I;
+  u.a_B = R_B_I * s.a_I;
+  return u;
+}
+
+void RunImuSteps(vif::Ekf& ekf, const std::vector<ImuStep>& steps) {
+  for (const ImuStep& s : steps) {
+    ekf.Propagate(s.u, s.dt);
+    ekf.UpdateImu(s.u_next);
+  }
+}
+
+/// One image cycle after the IMU steps, as the runner does it; returns the frame report.
+vif::FrameReport FrameUpdate(vif::Ekf& ekf, vif::frontend::PatchTracker& tracker, const vif::Config& config,
+                             int64_t t_ns, const cv::Mat& image) {
+  const std::vector<vif::FeaturePrediction> predictions = ekf.PredictFeatures();
+  const int wanted = std::max(0, config.features.min_tracked - static_cast<int>(predictions.size()));
+  return ekf.UpdateFrame(t_ns, tracker.ObserveImage(t_ns, image, predictions, wanted));
+}
+
+CycleScene MakeCycleScene() {
+  CycleScene s;
+  vif::Config c = vif::LoadConfig(std::string(VIF_SOURCE_DIR) + "/config/ardrone_sim.yaml");
+  c.features.min_tracked = static_cast<int>(kFeatures);
+  c.features.max_in_state = static_cast<int>(kFeatures);
+  c.camera.rate_hz = c.imu.rate_hz / kImuPerFrame;
+  c.sim.duration_s = 8.0;
+  const vif::sim::Simulation sim = vif::sim::Simulate(c);
+  s.config = sim.config;
+  const vif::FlightLog& log = sim.log;
+  const vif::frontend::RoomRenderer renderer(s.config.camera.intrinsics, sim.stats.room, sim.log.landmarks, {});
+  const auto render = [&](size_t k) {
+    const auto pose = vif::frontend::TrueCameraPose(log, s.config, log.images[k].t_ns);
+    return renderer.Render({*pose}, 1.0, k + 1);
+  };
+  const vif::StateEstimate x0 = vif::InitialEstimate(log, s.config, true);
+  vif::Ekf ekf(s.config);
+  ekf.Initialize(x0.t_ns, x0.x, x0.P);
+  vif::frontend::PatchTracker tracker(s.config, "");
+  const Eigen::Matrix3d R_B_I = s.config.imu.q_B_I.normalized().toRotationMatrix();
+  size_t i = 0, k = 0;
+  while (i < log.imu.size() && log.imu[i].t_ns < x0.t_ns) ++i;
+  while (k < log.images.size() && log.images[k].t_ns <= x0.t_ns) ++k;
+  for (; k < log.images.size(); ++k) {
+    std::vector<ImuStep> steps;
+    for (; i + 1 < log.imu.size() && log.imu[i].t_ns < log.images[k].t_ns; ++i)
+      steps.push_back({ToBody(log.imu[i], R_B_I), (log.imu[i + 1].t_ns - log.imu[i].t_ns) * 1e-9,
+                       ToBody(log.imu[i + 1], R_B_I)});
+    if (i >= log.imu.size() || log.imu[i].t_ns != log.images[k].t_ns) {
+      s.problem = "an image is not at an IMU stamp";
+      return s;
+    }
+    const cv::Mat image = render(k);
+    const int64_t t = log.images[k].t_ns;
+    const bool in_flight = (t - x0.t_ns) * 1e-9 >= kCycleStartS;
+    if (in_flight && steps.size() == static_cast<size_t>(kImuPerFrame) && ekf.features().size() == kFeatures) {
+      vif::Ekf after = ekf;
+      RunImuSteps(after, steps);
+      const std::vector<vif::FeaturePrediction> predictions = after.PredictFeatures();
+      if (predictions.size() == kFeatures) {
+        s.imu = steps;
+        s.t_ns = t;
+        s.t_s = (t - x0.t_ns) * 1e-9;
+        s.image = image;
+        s.ekf_start.emplace(ekf);
+        s.ekf_after_imu.emplace(after);
+        s.tracker_start.emplace(tracker);
+        s.predictions = predictions;
+        vif::frontend::PatchTracker probe = tracker;
+        s.report = FrameUpdate(after, probe, s.config, t, image);
+        s.matched = probe.frame_stats().back().matched;
+        s.detected = probe.frame_stats().back().detected;
+        return s;
+      }
+    }
+    RunImuSteps(ekf, steps);
+    FrameUpdate(ekf, tracker, s.config, t, image);
+  }
+  s.problem = "no cycle in flight with all 30 features of the state predicted in the image";
+  return s;
+}
+
+const CycleScene& TheCycleScene() {
+  static const CycleScene scene = MakeCycleScene();
+  return scene;
+}
+
+/// Runs `body` on fresh copies of the snapshots per iteration, timing only `body` (manual
+/// time); the copies are assigned into long-lived objects so their storage is reused as in
+/// a real run (see bench_ekf.cc).
+template <typename Body>
+void TimeOnCopies(benchmark::State& state, const vif::Ekf& ekf_start, Body body) {
+  const CycleScene& s = TheCycleScene();
+  vif::Ekf ekf = ekf_start;
+  vif::frontend::PatchTracker tracker = *s.tracker_start;
+  for (auto _ : state) {
+    ekf = ekf_start;
+    tracker = *s.tracker_start;
+    const auto t0 = std::chrono::steady_clock::now();
+    body(ekf, tracker);
+    state.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+}
+
+void BM_EkfImageCycle320(benchmark::State& state) {
+  const CycleScene& s = TheCycleScene();
+  TimeOnCopies(state, *s.ekf_start, [&](vif::Ekf& ekf, vif::frontend::PatchTracker& tracker) {
+    RunImuSteps(ekf, s.imu);
+    benchmark::DoNotOptimize(FrameUpdate(ekf, tracker, s.config, s.t_ns, s.image));
+  });
+}
+
+void BM_EkfCycleFrontend320(benchmark::State& state) {
+  const CycleScene& s = TheCycleScene();
+  TimeOnCopies(state, *s.ekf_after_imu, [&](vif::Ekf&, vif::frontend::PatchTracker& tracker) {
+    const auto out = tracker.ObserveImage(s.t_ns, s.image, s.predictions, 0);
+    benchmark::DoNotOptimize(out.data());
+  });
+}
+
 /// Keeps the median of every benchmark for the ratio table.
 class MedianCollector : public benchmark::ConsoleReporter {
  public:
@@ -175,6 +341,15 @@ int main(int argc, char** argv) {
     std::printf("%dx%d: %zu features predicted in the second image\n", s.config.camera.intrinsics.width,
                 s.config.camera.intrinsics.height, s.predictions.size());
   }
+  const CycleScene& cs = TheCycleScene();
+  if (!cs.problem.empty()) {
+    std::fprintf(stderr, "bench_frontend: setup of the EKF cycle failed: %s\n", cs.problem.c_str());
+    return 1;
+  }
+  std::printf("EKF image cycle at t = %.3f s: %zu IMU steps, %zu features in the state predicted, %d matched, "
+              "%d used, %d new detected, %d initialised\n",
+              cs.t_s, cs.imu.size(), cs.predictions.size(), cs.matched,
+              cs.report.inliers, cs.detected, cs.report.initialised);
   std::fflush(stdout);
   for (bool large : {false, true}) {
     const std::string size = large ? "/752x480" : "/320x240";
@@ -183,6 +358,10 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("BM_OrbMatch" + size).c_str(), BM_OrbMatch, large)->Unit(benchmark::kMillisecond);
   }
+  benchmark::RegisterBenchmark("BM_EkfImageCycle320", BM_EkfImageCycle320)->UseManualTime()->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("BM_EkfCycleFrontend320", BM_EkfCycleFrontend320)
+      ->UseManualTime()
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("BM_BaselineBlur", BM_BaselineBlur)->Unit(benchmark::kMillisecond);
   MedianCollector reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);

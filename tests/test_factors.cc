@@ -4,6 +4,7 @@
 // checker must catch, the marginalisation prior's rank reporting, and a small solve.
 
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/covariance.h>
 #include <ceres/crs_matrix.h>
 #include <ceres/gradient_checker.h>
 #include <ceres/problem.h>
@@ -27,6 +28,7 @@
 #include "vif/core/process_model.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
+#include "vif/factors/inertial_interval_factor.h"
 #include "vif/factors/marginalization_prior_factor.h"
 #include "vif/factors/process_factor.h"
 #include "vif/factors/reprojection_euclidean_factor.h"
@@ -34,6 +36,7 @@
 #include "vif/factors/robust_loss.h"
 #include "vif/factors/state_manifold.h"
 #include "vif/factors/state_prior_factor.h"
+#include "vif/smoother/marginal_covariance.h"
 
 namespace vif {
 namespace {
@@ -995,6 +998,225 @@ TEST(EndToEnd, SchurMarginalOfPriorAndProcessIsTheEkfPrediction) {
   EXPECT_LT(rel_prior, 1e-8) << "marginalisation prior vs EKF prediction";
   std::cout << "[measured] Schur marginal vs EKF F P Fᵀ + Q: max rel diff " << rel
             << "; via MarginalizationPriorFactor: " << rel_prior << "\n";
+}
+
+// ---------------------------------------------------------------------------------------
+// The interval factor: process model over k IMU steps plus the readings inside.
+
+IntervalReadingNoise TestReadingNoise() { return {2e-4 * std::sqrt(200.0), 0.05, 0.35}; }
+
+// Readings at the states propagated from x_i after the given steps, plus σ·n noise.
+std::vector<IntervalReading> ReadingsAlong(const ProcessModelParams& m, const std::vector<ImuStep>& steps,
+                                          const State& x_i, const std::vector<int>& after, double noise,
+                                          std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  const IntervalReadingNoise rn = TestReadingNoise();
+  std::vector<IntervalReading> out;
+  State x = x_i;
+  size_t next = 0;
+  for (int s = 0; s < static_cast<int>(steps.size()); ++s) {
+    x = PropagateState<double>(m, x, steps[s].u, steps[s].dt);
+    if (next < after.size() && after[next] == s) {
+      IntervalReading r;
+      r.after_step = s;
+      r.w_B = GyroMeasurement<double>(x);
+      r.a_xy_B = AccelDragMeasurement<double>(x, rn.k1);
+      for (int a = 0; a < 3; ++a) r.w_B[a] += noise * rn.gyro_sigma_rad_s * n(rng);
+      for (int a = 0; a < 2; ++a) r.a_xy_B[a] += noise * rn.accel_xy_sigma_m_s2 * n(rng);
+      out.push_back(r);
+      ++next;
+    }
+  }
+  return out;
+}
+
+TEST(InertialIntervalFactor, ZeroAtNoiseFreeReadingsAndJacobiansCheck) {
+  std::mt19937 rng(51);
+  StateManifold manifold;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const std::vector<ImuStep> steps = Steps(10, 0.005);
+  for (int trial = 0; trial < 3; ++trial) {
+    const State x_i = test::RandomState(rng);
+    const InertialIntervalFactor f(m, steps, ReadingsAlong(m, steps, x_i, {0, 2, 5, 8}, 0.0, rng),
+                                   TestReadingNoise(), x_i);
+    EXPECT_EQ(f.num_residuals(), 18 + 4 * 5);
+    Blocks b;
+    b.AddState(x_i, &manifold);
+    b.AddState(f.Predict(x_i), &manifold);
+    EXPECT_LT(Residual(f, b).norm(), 1e-6);
+    b.values[0] = x_i.Plus(RandomTangent(rng, 0.02)).ToAmbient();
+    b.values[1] = f.Predict(x_i).Plus(RandomTangent(rng, 0.05)).ToAmbient();
+    EXPECT_GT(Residual(f, b).norm(), 1.0);
+    CheckJacobians("InertialIntervalFactor(10 steps, 4 readings)", f, b, 1e-4, 1e-5);
+  }
+}
+
+TEST(InertialIntervalFactor, WithoutReadingsItIsTheProcessFactor) {
+  std::mt19937 rng(52);
+  StateManifold manifold;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const std::vector<ImuStep> steps = Steps(7, 0.005);
+  const State x_i = test::RandomState(rng);
+  const InertialIntervalFactor f(m, steps, {}, TestReadingNoise(), x_i);
+  const ProcessFactor p(m, steps, x_i);
+  Blocks b;
+  b.AddState(x_i.Plus(RandomTangent(rng, 0.01)), &manifold);
+  b.AddState(p.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+  EXPECT_LT((Residual(f, b) - Residual(p, b)).norm(), 1e-12 * Residual(p, b).norm());
+  const auto Jf = TangentJacobians(f, b), Jp = TangentJacobians(p, b);
+  for (int k = 0; k < 2; ++k) EXPECT_LT((Jf[k] - Jp[k]).norm(), 1e-12 * Jp[k].norm()) << "block " << k;
+}
+
+TEST(InertialIntervalFactor, RejectsReadingsOutsideTheInterval) {
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const std::vector<ImuStep> steps = Steps(4, 0.005);
+  const State x;
+  const IntervalReadingNoise noise = TestReadingNoise();
+  const auto at = [](std::vector<int> s) {
+    std::vector<IntervalReading> r;
+    for (int k : s) r.push_back({k, Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero()});
+    return r;
+  };
+  EXPECT_NO_THROW(InertialIntervalFactor(m, steps, at({0, 1, 2}), noise, x));
+  EXPECT_THROW(InertialIntervalFactor(m, steps, at({3}), noise, x), EstimatorError);  // the end: a node's
+  EXPECT_THROW(InertialIntervalFactor(m, steps, at({-1}), noise, x), EstimatorError);
+  EXPECT_THROW(InertialIntervalFactor(m, steps, at({1, 1}), noise, x), EstimatorError);
+  EXPECT_THROW(InertialIntervalFactor(m, {}, {}, noise, x), EstimatorError);
+  EXPECT_THROW(InertialIntervalFactor(m, steps, at({1}), IntervalReadingNoise{0, 0.05, 0.35}, x), EstimatorError);
+}
+
+// The factor must carry exactly what the IMU-rate chain carries: one ProcessFactor per
+// step and a GyroFactor + AccelDragFactor on each inner state, with the inner states
+// then marginalised (Schur complement of the Gauss-Newton system). At the propagated
+// linearisation point both are the same Gaussian p(x_j, z | x_i), so the information
+// and gradient on (x_i, x_j) must agree to rounding. A factor that dropped the
+// correlations (block-diagonal Σ) is off by ~1e-2 instead of ~1e-14 (checked below).
+TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised) {
+  std::mt19937 rng(53);
+  StateManifold manifold;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const IntervalReadingNoise rn = TestReadingNoise();
+  const int k = 8;
+  const std::vector<ImuStep> steps = Steps(k, 0.005);
+  std::vector<int> after;
+  for (int s = 0; s + 1 < k; ++s) after.push_back(s);
+  const State x_i = test::RandomState(rng);
+  const std::vector<IntervalReading> readings = ReadingsAlong(m, steps, x_i, after, 1.0, rng);
+
+  // The chain, at the propagated states.
+  std::vector<State> x = {x_i};
+  for (const ImuStep& s : steps) x.push_back(PropagateState<double>(m, x.back(), s.u, s.dt));
+  const int n = 18 * (k + 1);
+  std::vector<Eigen::MatrixXd> rows;
+  std::vector<Eigen::VectorXd> res;
+  const auto add = [&](const ceres::CostFunction& f, const std::vector<int>& nodes) {
+    Blocks b;
+    for (int i : nodes) b.AddState(x[i], &manifold);
+    const auto J = TangentJacobians(f, b);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(f.num_residuals(), n);
+    for (size_t q = 0; q < nodes.size(); ++q) A.middleCols(18 * nodes[q], 18) = J[q];
+    rows.push_back(A);
+    res.push_back(Residual(f, b));
+  };
+  for (int s = 0; s < k; ++s) add(ProcessFactor(m, steps[s].u, steps[s].dt, x[s]), {s, s + 1});
+  for (const IntervalReading& r : readings) {
+    add(GyroFactor(r.w_B, rn.gyro_sigma_rad_s), {r.after_step + 1});
+    add(AccelDragFactor(r.a_xy_B, rn.k1, rn.accel_xy_sigma_m_s2), {r.after_step + 1});
+  }
+  int total = 0;
+  for (const auto& A : rows) total += static_cast<int>(A.rows());
+  Eigen::MatrixXd J(total, n);
+  Eigen::VectorXd r(total);
+  for (size_t q = 0, row = 0; q < rows.size(); row += rows[q].rows(), ++q) {
+    J.middleRows(row, rows[q].rows()) = rows[q];
+    r.segment(row, res[q].size()) = res[q];
+  }
+  // Order [x_0, x_k | inner] and take the Schur complement of the inner block.
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(n, n);
+  std::vector<int> order = {0, k};
+  for (int s = 1; s < k; ++s) order.push_back(s);
+  for (size_t q = 0; q < order.size(); ++q) P.block(18 * order[q], 18 * q, 18, 18).setIdentity();
+  const Eigen::MatrixXd Jo = J * P;
+  const Eigen::MatrixXd H = Jo.transpose() * Jo;
+  const Eigen::VectorXd g = Jo.transpose() * r;
+  const Eigen::MatrixXd Hmm = H.bottomRightCorner(n - 36, n - 36);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Hmm);
+  const Eigen::MatrixXd H_chain = H.topLeftCorner(36, 36) - H.topRightCorner(36, n - 36) * ldlt.solve(H.bottomLeftCorner(n - 36, 36));
+  const Eigen::VectorXd g_chain = g.head(36) - H.topRightCorner(36, n - 36) * ldlt.solve(g.tail(n - 36));
+
+  const auto interval_system = [&](const InertialIntervalFactor& f, Eigen::MatrixXd* Hf, Eigen::VectorXd* gf) {
+    Blocks b;
+    b.AddState(x[0], &manifold);
+    b.AddState(x[k], &manifold);
+    const auto Jt = TangentJacobians(f, b);
+    Eigen::MatrixXd A(f.num_residuals(), 36);
+    A << Jt[0], Jt[1];
+    *Hf = A.transpose() * A;
+    *gf = A.transpose() * Residual(f, b);
+  };
+  Eigen::MatrixXd H_f;
+  Eigen::VectorXd g_f;
+  interval_system(InertialIntervalFactor(m, steps, readings, rn, x_i), &H_f, &g_f);
+  const double dH = (H_f - H_chain).norm() / H_chain.norm();
+  const double dg = (g_f - g_chain).norm() / g_chain.norm();
+  std::cout << "[measured] interval factor vs marginalised IMU-rate chain: information " << dH
+            << ", gradient " << dg << " relative\n";
+  EXPECT_LT(dH, 1e-8);
+  EXPECT_LT(dg, 1e-8);
+
+  // The same readings with their noise taken as independent of the process noise
+  // (what a naive stack of unary factors at predicted states would claim) must not pass.
+  const InertialIntervalFactor f_ok(m, steps, readings, rn, x_i);
+  Eigen::MatrixXd Sigma_naive = f_ok.covariance();
+  Sigma_naive.topRightCorner(18, Sigma_naive.cols() - 18).setZero();
+  Sigma_naive.bottomLeftCorner(Sigma_naive.rows() - 18, 18).setZero();
+  const Eigen::MatrixXd R = Sigma_naive.bottomRightCorner(Sigma_naive.rows() - 18, Sigma_naive.rows() - 18);
+  Sigma_naive.bottomRightCorner(R.rows(), R.cols()) = Eigen::MatrixXd(R.diagonal().asDiagonal());
+  const Eigen::MatrixXd info_ok = f_ok.covariance().inverse(), info_naive = Sigma_naive.inverse();
+  EXPECT_GT((info_naive - info_ok).norm() / info_ok.norm(), 1e-3);
+}
+
+// MarginalCovariance (one sparse Cholesky, targets ordered last) against
+// ceres::Covariance (dense SVD) on a small chain with a prior, process and readings.
+// The information spans ~12 decades (tight process noise next to a loose prior), so
+// two correct methods agree to ~1e-7 relative here, not to machine precision.
+TEST(MarginalCovariance, MatchesCeresCovariance) {
+  std::mt19937 rng(54);
+  StateManifold manifold;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const IntervalReadingNoise rn = TestReadingNoise();
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  std::vector<AmbientVector<double>> x(4);
+  State s = test::RandomState(rng);
+  TangentMatrix P0 = TangentMatrix::Identity() * 1e-2;
+  for (int i = 0; i < 4; ++i) {
+    x[i] = s.ToAmbient();
+    problem.AddParameterBlock(x[i].data(), Ambient::kDim, &manifold);
+    if (i == 0) problem.AddResidualBlock(StatePriorFactor::FromCovariance(s, P0).release(), nullptr, x[0].data());
+    const std::vector<ImuStep> steps = Steps(5, 0.005);
+    if (i < 3) {
+      auto f = std::make_unique<InertialIntervalFactor>(m, steps, ReadingsAlong(m, steps, s, {1, 3}, 1.0, rng), rn, s);
+      s = f->Predict(s);
+      problem.AddResidualBlock(f.release(), nullptr, x[i].data(), x[i + 1].data());
+    }
+  }
+  const auto P = MarginalCovariance(problem, {x[3].data(), x[1].data()});
+  ASSERT_TRUE(P.has_value());
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  ceres::Covariance cov(co);
+  ASSERT_TRUE(cov.Compute({{x[3].data(), x[3].data()}, {x[3].data(), x[1].data()}, {x[1].data(), x[1].data()}}, &problem));
+  Eigen::Matrix<double, 18, 18, Eigen::RowMajor> C33, C31, C11;
+  cov.GetCovarianceBlockInTangentSpace(x[3].data(), x[3].data(), C33.data());
+  cov.GetCovarianceBlockInTangentSpace(x[3].data(), x[1].data(), C31.data());
+  cov.GetCovarianceBlockInTangentSpace(x[1].data(), x[1].data(), C11.data());
+  Eigen::MatrixXd expected(36, 36);
+  expected << C33, C31, C31.transpose(), C11;
+  const double rel = (*P - expected).norm() / expected.norm();
+  std::cout << "[measured] MarginalCovariance vs ceres::Covariance: " << rel << " relative\n";
+  EXPECT_LT(rel, 1e-6);
 }
 
 }  // namespace

@@ -164,6 +164,37 @@ TEST(PatchSearch, AffineRefinementRecoversRotationAndScale) {
   EXPECT_LT((f.A - A_true).cwiseAbs().maxCoeff(), 0.02) << f.A;
 }
 
+TEST(PatchSearch, AffineFitReportsTheWarpedNccAndCanKeepTheShape) {
+  const cv::Mat im = SmoothNoise(240, 200, 5, 2.5);
+  const Eigen::Vector2d c(120, 100);
+  const cv::Mat patch = frontend::ExtractPatch(im, c, 15);
+  cv::Mat M = cv::getRotationMatrix2D(cv::Point2f(120, 100), 20, 1.15);
+  M.at<double>(0, 2) += 1.3;
+  M.at<double>(1, 2) -= 0.8;
+  const cv::Mat warped = Warp(im, M);
+  Eigen::Matrix2d A_true;
+  A_true << M.at<double>(0, 0), M.at<double>(0, 1), M.at<double>(1, 0), M.at<double>(1, 1);
+  const Eigen::Vector2d start = Apply(M, c) + Eigen::Vector2d(0.7, -0.5);
+  // The true shape given and kept: only the position moves, to the truth, and the warped
+  // template then correlates almost perfectly.
+  const frontend::AffineFit kept = frontend::RefineAffine(warped, patch, A_true, start, 0.0, 20, false);
+  ASSERT_TRUE(kept.converged);
+  EXPECT_EQ(kept.A, A_true);
+  EXPECT_LT((kept.uv - Apply(M, c)).norm(), 0.05);
+  EXPECT_GT(kept.ncc, 0.99);
+  // The wrong shape (identity, 20 degrees and 15 % off) kept: the fit correlates clearly worse.
+  const frontend::AffineFit wrong =
+      frontend::RefineAffine(warped, patch, Eigen::Matrix2d::Identity(), start, 0.0, 20, false);
+  EXPECT_EQ(wrong.A, Eigen::Matrix2d::Identity());
+  if (wrong.converged) {
+    EXPECT_LT(wrong.ncc, kept.ncc - 0.05);
+  }
+  // Not converged (a warped pixel leaves the image): no score.
+  const frontend::AffineFit off = frontend::RefineAffine(warped, patch, A_true, Eigen::Vector2d(3, 3), 0.0);
+  EXPECT_FALSE(off.converged);
+  EXPECT_EQ(off.ncc, -1.0);
+}
+
 TEST(Detection, OneCornerPerFreeCellAwayFromBorderAndOccupied) {
   const cv::Mat im = SmoothNoise(320, 240, 21, 1.5);
   const std::vector<Eigen::Vector2d> occupied = {{20, 20}, {170, 130}};

@@ -107,44 +107,49 @@ double LostSeconds(const std::vector<RunEvent>& losses, const RunResult& r, doub
   return total;
 }
 
-TEST(RenderedFlight, TrackingPrecisionRecallAndPixelError) {
-  const Flight f = MakeFlight(1, 20.0);
-  const Outcome o = RunEkf(f, "patch");
-  const frontend::TrackingScore& s = o.score;
-  std::cout << "[ measured ] patch tracker, aggressive 20 s flight (320x240, 7 Hz): " << s.matches << " matches, precision "
-            << s.precision() << ", recall " << s.recall() << " (" << s.correct << "/" << s.findable
-            << " findable), pixel error median " << s.median_error_px() << " px, RMS " << s.rms_error_px() << " px, "
-            << o.ms_per_image << " ms per image\n";
-  RecordProperty("precision", std::to_string(s.precision()));
-  RecordProperty("recall", std::to_string(s.recall()));
-  EXPECT_GT(s.matches, 1000u);
-  EXPECT_GE(s.precision(), 0.95);
-  EXPECT_GE(s.recall(), 0.70);
-  EXPECT_LT(s.median_error_px(), 0.15);
-  EXPECT_LT(s.rms_error_px(), 0.6);
-  EXPECT_EQ(s.new_off_surface, 0u);
-  EXPECT_TRUE(o.losses.empty()) << o.losses.front().detail;
-}
-
-TEST(RenderedFlight, EkfFromImagesAloneNearTheKnownAssociationRun) {
-  // The flight is chaotic enough that single seeds scatter; the mean over seeds is the measure.
+TEST(RenderedFlight, EkfFromImagesAloneWithin1p5xOfTheKnownAssociationRunOnAverage) {
+  // Issue 5: position RMSE from images alone within 1.5x of the same flight's features0 run,
+  // with the tracking precision, recall and pixel error against the rendered geometry.
+  // Single seeds scatter (the flight is chaotic; measured over seeds 1-8: 0.58 to 1.53, mean
+  // 1.15, and single seeds move by ±0.5 when anything upstream changes), so the mean of three
+  // seeds must be under 1.5x, and each seed under 2x.
   double sum_ratio = 0;
-  const int seeds = 6;
+  const int seeds = 3;
   for (int seed = 1; seed <= seeds; ++seed) {
     const Flight f = MakeFlight(static_cast<uint64_t>(seed), 20.0);
     const Outcome known = RunEkf(f, "");
     const Outcome images = RunEkf(f, "patch");
     const double ratio = images.rmse / known.rmse;
     sum_ratio += ratio;
-    std::cout << "[ measured ] seed " << seed << ": position RMSE features0 " << known.rmse << " m, images "
-              << images.rmse << " m, ratio " << ratio << "\n";
-    EXPECT_LT(images.rmse, 0.10) << "seed " << seed;
+    const frontend::TrackingScore& s = images.score;
+    size_t beyond_half = 0;
+    for (double e : s.errors_px) beyond_half += e > 0.5 ? 1 : 0;
+    const double frac_beyond_half = static_cast<double>(beyond_half) / static_cast<double>(s.errors_px.size());
+    std::cout << "[ measured ] seed " << seed << " (aggressive 20 s, 320x240, 7 Hz): position RMSE features0 "
+              << known.rmse << " m, images " << images.rmse << " m, ratio " << ratio << "; " << s.matches
+              << " matches, precision " << s.precision() << ", recall " << s.recall() << " (" << s.correct << "/"
+              << s.findable << "), pixel error median " << s.median_error_px() << " px, RMS " << s.rms_error_px()
+              << " px, " << 100 * frac_beyond_half << " % beyond 0.5 px, " << images.ms_per_image
+              << " ms per image\n";
+    EXPECT_LT(ratio, 2.0) << "seed " << seed;
+    EXPECT_LT(images.rmse, 0.05) << "seed " << seed;
+    EXPECT_GT(s.matches, 1200u) << "seed " << seed;
+    EXPECT_GE(s.precision(), 0.97) << "seed " << seed;
+    EXPECT_GE(s.recall(), 0.88) << "seed " << seed;
+    EXPECT_LT(s.median_error_px(), 0.1) << "seed " << seed;
+    EXPECT_LT(s.rms_error_px(), 0.25) << "seed " << seed;
+    EXPECT_LT(frac_beyond_half, 0.05) << "seed " << seed;
+    EXPECT_EQ(s.new_off_surface, 0u) << "seed " << seed;
     EXPECT_TRUE(images.losses.empty()) << "seed " << seed << ": " << images.losses.front().detail;
+    if (seed == 1) {
+      RecordProperty("precision", std::to_string(s.precision()));
+      RecordProperty("recall", std::to_string(s.recall()));
+    }
   }
   const double mean_ratio = sum_ratio / seeds;
   std::cout << "[ measured ] mean RMSE ratio images / features0 over " << seeds << " seeds: " << mean_ratio << "\n";
   RecordProperty("mean_rmse_ratio", std::to_string(mean_ratio));
-  EXPECT_LT(mean_ratio, 2.5);
+  EXPECT_LT(mean_ratio, 1.5);
 }
 
 TEST(RenderedFlight, ConstantVelocityLosesTrackAndTheRunSaysSo) {

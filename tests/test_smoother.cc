@@ -2,6 +2,7 @@
 // accuracy of the sliding window, and the window approaching the full batch.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
 
 #include "ekf_test_util.h"
@@ -82,6 +83,40 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
   // ~0.2 σ today, not to 1e-8; the inertial-only case above is exact. Guarded at the
   // measured level so it cannot get worse unnoticed.
   ExpectEquivalent(RunBoth(s, c, true, add), 0.3, "known Euclidean landmarks");
+}
+
+// RMS position difference between two runs' frame estimates (same stamps).
+double RmsPositionDifference(const RunResult& a, const RunResult& b) {
+  EXPECT_EQ(a.frames.size(), b.frames.size());
+  double sum = 0;
+  for (size_t i = 0; i < a.frames.size(); ++i) {
+    EXPECT_EQ(a.frames[i].t_ns, b.frames[i].t_ns);
+    sum += (a.frames[i].x.p_W_B - b.frames[i].x.p_W_B).squaredNorm();
+  }
+  return std::sqrt(sum / std::max<size_t>(1, a.frames.size()));
+}
+
+// As the window grows, the fixed-lag smoother's output approaches the full batch; a
+// window longer than the log never marginalises and is the batch up to its stopping rule.
+TEST(Smoother, GrowingWindowApproachesTheFullBatch) {
+  const sim::Simulation s = SimulateFlight(4.0, 1);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  SmootherOptions bo;
+  bo.batch = true;
+  Smoother batch(s.config, bo);
+  const RunResult b = RunEstimator(batch, s.log, s.config, ro);
+  std::vector<double> diff;
+  for (const int w : {3, 8, 40}) {
+    Config c = s.config;
+    c.smoother.window_frames = w;
+    Smoother sm(c);
+    diff.push_back(RmsPositionDifference(RunEstimator(sm, s.log, c, ro), b));
+    std::cout << "window " << w << " frames: RMS position difference to the batch " << diff.back() << " m\n";
+  }
+  EXPECT_GT(diff[0], diff[1]);
+  EXPECT_GT(diff[1], diff[2]);
+  EXPECT_LT(diff[2], 1e-3);
 }
 
 TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {

@@ -455,13 +455,19 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   const std::string p = "smoother";
   const YAML::Node m = r.Value(root, "", p);
   if (!r.Map(m, p,
-             {"window_frames", "state_stride", "linear_solver", "max_iterations", "loss", "loss_scale_px"})) {
+             {"window_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
+              "batch_max_iterations", "batch_function_tolerance",
+              "loss", "loss_scale_px"})) {
     return;
   }
   r.Int(m, p, "window_frames", &s->window_frames);
   r.Int(m, p, "state_stride", &s->state_stride);
   r.String(m, p, "linear_solver", &s->linear_solver);
+  r.String(m, p, "batch_linear_solver", &s->batch_linear_solver);
   r.Int(m, p, "max_iterations", &s->max_iterations);
+  r.Double(m, p, "function_tolerance", &s->function_tolerance);
+  r.Int(m, p, "batch_max_iterations", &s->batch_max_iterations);
+  r.Double(m, p, "batch_function_tolerance", &s->batch_function_tolerance);
   r.String(m, p, "loss", &s->loss);
   r.Double(m, p, "loss_scale_px", &s->loss_scale_px);
 }
@@ -700,9 +706,14 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
 
   const SmootherConfig& s = c.smoother;
   v.AtLeast(s.window_frames, 1, "smoother.window_frames");
-  v.AtLeast(s.state_stride, 1, "smoother.state_stride");
+  v.AtLeast(s.state_stride, 0, "smoother.state_stride");
   v.OneOf(s.linear_solver, {"SPARSE_NORMAL_CHOLESKY", "SPARSE_SCHUR", "DENSE_SCHUR"}, "smoother.linear_solver");
+  v.OneOf(s.batch_linear_solver, {"SPARSE_NORMAL_CHOLESKY", "SPARSE_SCHUR", "DENSE_SCHUR"},
+          "smoother.batch_linear_solver");
   v.AtLeast(s.max_iterations, 1, "smoother.max_iterations");
+  v.Positive(s.function_tolerance, "smoother.function_tolerance");
+  v.AtLeast(s.batch_max_iterations, 1, "smoother.batch_max_iterations");
+  v.Positive(s.batch_function_tolerance, "smoother.batch_function_tolerance");
   v.OneOf(s.loss, {"huber", "cauchy", "none"}, "smoother.loss");
   v.Positive(s.loss_scale_px, "smoother.loss_scale_px");
 
@@ -826,7 +837,11 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "window_frames", std::to_string(s.window_frames));
   Line(os, 2, "state_stride", std::to_string(s.state_stride));
   Line(os, 2, "linear_solver", Quoted(s.linear_solver));
+  Line(os, 2, "batch_linear_solver", Quoted(s.batch_linear_solver));
   Line(os, 2, "max_iterations", std::to_string(s.max_iterations));
+  Line(os, 2, "function_tolerance", Num(s.function_tolerance));
+  Line(os, 2, "batch_max_iterations", std::to_string(s.batch_max_iterations));
+  Line(os, 2, "batch_function_tolerance", Num(s.batch_function_tolerance));
   Line(os, 2, "loss", Quoted(s.loss));
   Line(os, 2, "loss_scale_px", Num(s.loss_scale_px));
   const FrontendConfig& fe = c.frontend;

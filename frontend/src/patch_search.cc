@@ -224,13 +224,38 @@ bool SampleBilinear(const cv::Mat& im, double x, double y, double* v) {
   return true;
 }
 
+/// NCC of the template `patch` with the image warped by (A, uv): \f$ I(u + A x) \f$ against
+/// \f$ T(x) \f$ over the template pixels x; −1 when a warped pixel leaves the image.
+double WarpedNcc(const cv::Mat& image, const cv::Mat& patch, const Eigen::Matrix2d& A, const Eigen::Vector2d& uv) {
+  const int n = patch.rows, c = n / 2;
+  double st = 0, si = 0, stt = 0, sii = 0, sti = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const Eigen::Vector2d w = uv + A * Eigen::Vector2d(x - c, y - c);
+      double I;
+      if (!SampleBilinear(image, w.x(), w.y(), &I)) return -1.0;
+      const double T = patch.at<float>(y, x);
+      st += T;
+      si += I;
+      stt += T * T;
+      sii += I * I;
+      sti += T * I;
+    }
+  const double m = n * n;
+  const double vt = stt - st * st / m, vi = sii - si * si / m;
+  if (vt <= 1e-9 || vi <= 1e-9) return 0.0;
+  return (sti - st * si / m) / std::sqrt(vt * vi);
+}
+
 }  // namespace
 
 AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::Matrix2d& A0,
-                       const Eigen::Vector2d& uv0, double prior_weight, int iterations) {
+                       const Eigen::Vector2d& uv0, double prior_weight, int iterations, bool fit_shape) {
   using Vec8 = Eigen::Matrix<double, 8, 1>;
   using Mat8 = Eigen::Matrix<double, 8, 8>;
   constexpr double kLevenberg = 1e-3;
+  constexpr double kConvergedStepPx = 0.01, kConvergedStepShape = 1e-3;
+  constexpr double kDitherStepPx = 0.05, kDitherStepShape = 5e-3;
   AffineFit fit;
   fit.A = A0;
   fit.uv = uv0;
@@ -295,6 +320,13 @@ AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::
     const Eigen::Matrix2d dA = fit.A - A0;
     Hd.diagonal().head<4>().array() += w;
     g.head<4>() += w * Eigen::Vector4d(dA(0, 0), dA(0, 1), dA(1, 0), dA(1, 1));
+    if (!fit_shape) {
+      // The shape rows decoupled and pinned: their step is exactly zero.
+      Hd.topRows<4>().setZero();
+      Hd.leftCols<4>().setZero();
+      Hd.diagonal().head<4>().setOnes();
+      g.head<4>().setZero();
+    }
     const Eigen::LDLT<Mat8> ldlt(Hd);
     if (ldlt.info() != Eigen::Success) return fit;
     const Vec8 d = -ldlt.solve(g);
@@ -306,11 +338,14 @@ AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::
     fit.uv += d.segment<2>(4);
     alpha += d[6];
     beta += d[7];
-    if (d.segment<2>(4).norm() < 0.01 && d.head<4>().cwiseAbs().maxCoeff() < 1e-3) {
+    const double step_uv = d.segment<2>(4).norm(), step_A = d.head<4>().cwiseAbs().maxCoeff();
+    if ((step_uv < kConvergedStepPx && step_A < kConvergedStepShape) ||
+        (it + 1 == iterations && step_uv < kDitherStepPx && step_A < kDitherStepShape)) {
       fit.converged = true;
-      return fit;
+      break;
     }
   }
+  if (fit.converged) fit.ncc = WarpedNcc(image, patch, fit.A, fit.uv);
   return fit;
 }
 

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -24,11 +26,19 @@ constexpr double kOrbRatio = 0.8;
 constexpr double kWarpMinChange = 0.02;
 constexpr size_t kWarpMinFeatures = 3;
 constexpr double kWarpMinSpreadPx = 10.0;
-/// An affine refinement is kept when it moved the NCC peak by less than this (px), changed
-/// the shape by less than this (Frobenius norm), and keeps det A in (kMinShapeDet, 1/kMinShapeDet).
+/// A refinement is kept when it moved the NCC peak by less than this (px), changed the shape
+/// by less than this (Frobenius norm; a fit that must also reach frontend.min_ncc may change
+/// it a lot: approaching a wall or flying past it does), and keeps det A in
+/// (kMinShapeDet, 1/kMinShapeDet).
 constexpr double kRefineMaxShiftPx = 1.5;
-constexpr double kRefineMaxShapeChange = 0.5;
+constexpr double kRefineMaxShapeChange = 1.5;
 constexpr double kMinShapeDet = 0.1;
+/// Gauss-Newton iterations of every refinement, and the shape prior's weight (RefineAffine).
+constexpr int kRefineIterations = 20;
+constexpr double kShapePriorWeight = 0.1;
+/// With warping, NCC peaks this much below frontend.min_ncc are candidates that a refined
+/// fit (whose warped template must reach min_ncc) may confirm.
+constexpr double kCandidateNccMargin = 0.2;
 
 /// Indices of the chosen keypoints (see DetectInFreeCells).
 std::vector<size_t> SelectInFreeCells(const std::vector<cv::KeyPoint>& kps, cv::Size size, int cols, int rows,
@@ -156,7 +166,7 @@ PatchTracker::PatchTracker(const Config& config, std::filesystem::path image_dir
   const FrontendConfig& fe = config_.frontend;
   search_.sigma = fe.search_sigma;
   search_.max_radius_px = fe.max_search_radius_px;
-  search_.min_ncc = fe.min_ncc;
+  search_.min_ncc = fe.warp_patch ? std::max(0.0, fe.min_ncc - kCandidateNccMargin) : fe.min_ncc;
 }
 
 Eigen::Matrix2d PatchTracker::PredictedRotation(const std::vector<FeaturePrediction>& predictions) const {
@@ -201,6 +211,36 @@ cv::Mat PatchTracker::Template(const Track& t) const {
   return WarpContext(t.context, t.A, config_.frontend.patch_size);
 }
 
+bool PatchTracker::Confirm(const cv::Mat& image, const SearchResult& r, Track* t,
+                           Eigen::Vector2d* uv) const {
+  const FrontendConfig& fe = config_.frontend;
+  const double min_ncc = fe.min_ncc;
+  if (!fe.warp_patch) {
+    *uv = r.uv;
+    return r.score >= min_ncc;
+  }
+  // A fit is kept when it converged close to the NCC peak, its shape stayed sane, and the
+  // template warped by it correlates with the image at least min_ncc.
+  const auto good = [&](const AffineFit& f) {
+    const double det = f.A.determinant();
+    return f.converged && f.ncc >= min_ncc && (f.uv - r.uv).norm() < kRefineMaxShiftPx && det > kMinShapeDet &&
+           det < 1.0 / kMinShapeDet && (f.A - t->A).norm() < kRefineMaxShapeChange;
+  };
+  const AffineFit f = RefineAffine(image, t->patch, t->A, r.uv, kShapePriorWeight, kRefineIterations);
+  if (good(f)) {
+    t->A = f.A;
+    *uv = f.uv;
+    return true;
+  }
+  const AffineFit g = RefineAffine(image, t->patch, t->A, r.uv, 0.0, kRefineIterations, false);
+  if (good(g)) {
+    *uv = g.uv;
+    return true;
+  }
+  *uv = r.uv;
+  return r.score >= min_ncc;
+}
+
 std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
                                                       const std::vector<FeaturePrediction>& predictions,
                                                       int new_wanted, FrameTrackStats* stats) {
@@ -215,12 +255,6 @@ std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
       t.R_since_match = R * t.R_since_match;
     }
   }
-  // A refined shape is kept when it converged close to the NCC peak and stayed sane.
-  const auto acceptable = [](const AffineFit& f, const Eigen::Vector2d& peak, const Eigen::Matrix2d& A_start) {
-    const double det = f.A.determinant();
-    return f.converged && (f.uv - peak).norm() < kRefineMaxShiftPx && det > kMinShapeDet &&
-           det < 1.0 / kMinShapeDet && (f.A - A_start).norm() < kRefineMaxShapeChange;
-  };
   std::vector<FeatureObservation> out;
   std::vector<Eigen::Vector2d> occupied;
   for (const auto& p : predictions) {
@@ -230,34 +264,28 @@ std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
     Track& t = it->second;
     ++stats->known;
     t.last_seen = frame_;
+    // Coarse: the best NCC peak of the (warped) first-sight patch, a candidate down to
+    // kCandidateNccMargin below frontend.min_ncc; then Confirm. When that fails, the same
+    // with the patch around the last match (warping only).
     SearchResult r = SearchPatch(image, Template(t), p.uv, p.S, search_);
+    Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+    bool matched = r.outcome == SearchOutcome::kMatched && Confirm(image, r, &t, &uv);
     bool fallback = false;
-    if (warp && r.outcome != SearchOutcome::kMatched && !t.last_context.empty()) {
+    if (warp && !matched && !t.last_context.empty()) {
       const SearchResult r_last =
           SearchPatch(image, WarpContext(t.last_context, t.R_since_match, n), p.uv, p.S, search_);
-      if (r_last.outcome == SearchOutcome::kMatched) {
+      if (r_last.outcome == SearchOutcome::kMatched && Confirm(image, r_last, &t, &uv)) {
         r = r_last;
-        fallback = true;
+        matched = fallback = true;
       }
     }
     if (r.clipped) ++stats->clipped;
-    if (r.outcome == SearchOutcome::kLowScore) ++stats->low_score;
-    if (r.outcome == SearchOutcome::kAmbiguous) ++stats->ambiguous;
-    if (r.outcome != SearchOutcome::kMatched) continue;
-    Eigen::Vector2d uv = r.uv;
+    if (!matched) {
+      if (r.outcome == SearchOutcome::kAmbiguous) ++stats->ambiguous;
+      else if (r.outcome == SearchOutcome::kLowScore || r.outcome == SearchOutcome::kMatched) ++stats->low_score;
+      continue;
+    }
     if (warp) {
-      // Re-anchor on the first-sight patch: its refined shape and position are kept when the
-      // fit is acceptable; else, after a fallback match, the position is refined on the
-      // last-match patch (the shape stays).
-      const AffineFit f = RefineAffine(image, t.patch, t.A, r.uv);
-      if (acceptable(f, r.uv, t.A)) {
-        t.A = f.A;
-        uv = f.uv;
-      } else if (fallback) {
-        const AffineFit g = RefineAffine(image, WarpContext(t.last_context, t.R_since_match, n),
-                                         Eigen::Matrix2d::Identity(), r.uv);
-        if (acceptable(g, r.uv, Eigen::Matrix2d::Identity())) uv = g.uv;
-      }
       cv::Mat around;  // a fresh buffer: last_context may share the first-sight context's
       cv::getRectSubPix(image, cv::Size(2 * n + 1, 2 * n + 1),
                         cv::Point2f(static_cast<float>(uv.x()), static_cast<float>(uv.y())), around, CV_32F);

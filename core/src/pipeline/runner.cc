@@ -295,7 +295,11 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
                                  Seconds(open.first - init.t_ns) + " until the end of the log"});
   estimator.Finish();
   const std::vector<StateEstimate> smoothed = estimator.Smoothed();
-  if (!smoothed.empty()) result.frames = smoothed;
+  if (!smoothed.empty()) {
+    result.online = std::move(result.frames);
+    result.frames = smoothed;
+  }
+  result.estimator_counters = estimator.Counters();
   result.log_seconds = (cur - init.t_ns) * kNsToS;
   result.wall_seconds = std::chrono::duration<double>(Clock::now() - wall0).count();
   return result;
@@ -347,6 +351,9 @@ json::Value Summary(const RunResult& r, const FlightLog& log) {
   counts.Set("features_evicted", static_cast<int64_t>(tot.evicted));
   counts.Set("features_converted_to_euclidean", static_cast<int64_t>(tot.converted));
   s.Set("counts", counts);
+  json::Value est_counts = json::Value::Object();
+  for (const auto& [name, value] : r.estimator_counters) est_counts.Set(name, value);
+  s.Set("estimator_counters", est_counts);
 
   json::Value events_by_kind = json::Value::Object();
   std::map<std::string, int64_t> n_by_kind;
@@ -402,6 +409,8 @@ void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config&
     const std::vector<StateEstimate>& est =
         result.imu_rate.empty() ? result.frames : result.imu_rate;
     WriteTrajectoryTum(ToImuTrajectory(est, config), tmp / "trajectory.tum");
+    if (!result.online.empty())
+      WriteTrajectoryTum(ToImuTrajectory(result.online, config), tmp / "trajectory_online.tum");
 
     std::ostringstream st;
     st << "#t_ns,p_W_B_x,p_W_B_y,p_W_B_z,v_B_x,v_B_y,v_B_z,q_W_B_w,q_W_B_x,q_W_B_y,q_W_B_z,"

@@ -1,11 +1,11 @@
 #include "vif/smoother/smoother.h"
 
-#include <ceres/covariance.h>
 #include <ceres/solver.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <set>
 
 #include "vif/core/error.h"
@@ -18,6 +18,7 @@
 #include "vif/factors/reprojection_inverse_depth_factor.h"
 #include "vif/factors/robust_loss.h"
 #include "vif/factors/state_prior_factor.h"
+#include "vif/smoother/marginal_covariance.h"
 
 namespace vif {
 
@@ -109,40 +110,67 @@ void Smoother::Propagate(const BodyImu<double>& u, double dt) {
 Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
   const Node& prev = *nodes_.back();
   const State x_prev = State::FromAmbient(prev.x.data());
-  auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
-  const State x_pred = process->Predict(x_prev);
+  // A reading at the interval's end belongs to the new node itself.
+  std::optional<IntervalReading> at_end;
+  if (!pending_readings_.empty() &&
+      pending_readings_.back().after_step == static_cast<int>(pending_.size()) - 1) {
+    at_end = pending_readings_.back();
+    pending_readings_.pop_back();
+  }
+  std::unique_ptr<ceres::CostFunction> interval;
+  State x_pred;
+  if (pending_readings_.empty()) {
+    auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
+    x_pred = process->Predict(x_prev);
+    interval = std::move(process);
+  } else {
+    const IntervalReadingNoise noise{gyro_sigma_, config_.model.accel_xy_sigma, model_.k1};
+    counters_.imu_readings_in_intervals += static_cast<int64_t>(pending_readings_.size());
+    auto factor = std::make_unique<InertialIntervalFactor>(model_, pending_, pending_readings_, noise, x_prev);
+    x_pred = factor->Predict(x_prev);
+    interval = std::move(factor);
+  }
   const int64_t prev_serial = prev.serial;
   Node& node = AddNode(t_ns, is_frame);
   x_pred.ToAmbient(node.x.data());
-  AddResidual(std::move(process), nullptr,
+  AddResidual(std::move(interval), nullptr,
               {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
   pending_.clear();
+  pending_readings_.clear();
+  if (at_end) AddReadingFactors(node.serial, at_end->w_B, at_end->a_xy_B);
   // Filter-equivalent: predict first (marginalise the old node at its filtered value,
   // as the EKF does), then update, so no old node is ever smoothed.
   if (options_.filter_equivalent) MarginalizeOldNodes();
   return *nodes_.back();
 }
 
+void Smoother::AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B) {
+  AddResidual(std::make_unique<GyroFactor>(w_B, gyro_sigma_), nullptr, {{BlockKind::kNode, serial}});
+  AddResidual(std::make_unique<AccelDragFactor>(a_xy_B, model_.k1, config_.model.accel_xy_sigma), nullptr,
+              {{BlockKind::kNode, serial}});
+}
+
 void Smoother::UpdateImu(const BodyImu<double>& u) {
   const bool drag = model_.kind == ProcessModelKind::kDrag;
+  const int stride = config_.smoother.state_stride;
   ++imu_since_node_;
-  if (imu_since_node_ < std::max(1, config_.smoother.state_stride) && !options_.filter_equivalent) {
-    if (drag) ++counters_.imu_measurements_skipped_by_stride;
+  const bool new_node = options_.filter_equivalent || (stride > 0 && imu_since_node_ >= stride);
+  if (!new_node || pending_.empty()) {
+    if (!drag) return;
+    if (pending_.empty()) {
+      AddReadingFactors(nodes_.back()->serial, u.w_B, u.a_B.head<2>());
+    } else {
+      pending_readings_.push_back({static_cast<int>(pending_.size()) - 1, u.w_B, u.a_B.head<2>()});
+    }
     return;
   }
   const Node& node = AddNodeFromPending(t_ns_, false);
   imu_since_node_ = 0;
-  if (drag) {
-    AddResidual(std::make_unique<GyroFactor>(u.w_B, gyro_sigma_), nullptr,
-                {{BlockKind::kNode, node.serial}});
-    AddResidual(std::make_unique<AccelDragFactor>(Eigen::Vector2d(u.a_B.head<2>()), model_.k1,
-                                                  config_.model.accel_xy_sigma),
-                nullptr, {{BlockKind::kNode, node.serial}});
-  }
+  if (drag) AddReadingFactors(node.serial, u.w_B, u.a_B.head<2>());
   if (options_.filter_equivalent) {
-    Solve(1);
-    MarginalizeOldNodes();
+    Solve(1, config_.smoother.function_tolerance);
     covariance_stale_ = true;
+    MarginalizeOldNodes();
   }
 }
 
@@ -150,6 +178,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   FrameReport report;
   if (!pending_.empty()) {
     AddNodeFromPending(t_ns, true);
+    imu_since_node_ = 0;
   } else {
     nodes_.back()->is_frame = true;
   }
@@ -192,10 +221,9 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !features_.count(obs[i].id);
     const double rho0 = 1.0 / config_.features.mean_depth_m;
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
+    int n_active = ActiveFeatureCount();
     for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
-      if (n_tracked >= config_.features.min_tracked ||
-          static_cast<int>(features_.size()) >= config_.features.max_in_state)
-        break;
+      if (n_tracked >= config_.features.min_tracked || n_active >= config_.features.max_in_state) break;
       const auto init = InitInverseDepth(x, extrinsics_, cam, obs[pick].uv, rho0);
       if (!init) continue;
       auto f = std::make_unique<Feature>();
@@ -212,6 +240,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
                   nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
       ++report.initialised;
       ++n_tracked;
+      ++n_active;
     }
   }
   report.vision_update = report.inliers > 0;
@@ -219,12 +248,25 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   // mode must not take an extra Gauss-Newton step the EKF does not take.
   const bool added = report.inliers > 0 || report.initialised > 0;
   if (added || !options_.filter_equivalent) {
-    Solve(options_.filter_equivalent ? 1 : config_.smoother.max_iterations);
-    MarginalizeOldNodes();
+    Solve(options_.filter_equivalent ? 1 : config_.smoother.max_iterations, config_.smoother.function_tolerance);
     covariance_stale_ = true;
+    MarginalizeOldNodes();
   }
   report.in_state = static_cast<int>(features_.size());
   return report;
+}
+
+int Smoother::ActiveFeatureCount() const {
+  if (!options_.batch) return static_cast<int>(features_.size());
+  // Batch: features seen only by nodes held constant are out of the window.
+  std::set<int64_t> variable;
+  for (const auto& n : nodes_)
+    if (!n->constant) variable.insert(n->serial);
+  int active = 0;
+  for (const auto& [id, f] : features_)
+    if (std::any_of(f->observed_by.begin(), f->observed_by.end(), [&](int64_t s) { return variable.count(s) > 0; }))
+      ++active;
+  return active;
 }
 
 void Smoother::AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X) {
@@ -241,13 +283,14 @@ void Smoother::AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, cons
               {{BlockKind::kFeature, id}});
 }
 
-void Smoother::Solve(int max_iterations) {
+void Smoother::Solve(int max_iterations, double function_tolerance) {
   ceres::Solver::Options o;
   o.max_num_iterations = max_iterations;
+  o.function_tolerance = function_tolerance;
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
   o.minimizer_progress_to_stdout = false;
-  const std::string& ls = config_.smoother.linear_solver;
+  const std::string& ls = options_.batch ? config_.smoother.batch_linear_solver : config_.smoother.linear_solver;
   o.linear_solver_type = ls == "SPARSE_SCHUR"  ? ceres::SPARSE_SCHUR
                          : ls == "DENSE_SCHUR" ? ceres::DENSE_SCHUR
                                                : ceres::SPARSE_NORMAL_CHOLESKY;
@@ -301,6 +344,7 @@ void Smoother::MarginalizeOldNodes() {
     for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
     if (!any_kept && f->dim == 6) feature_ids.push_back(id);
   }
+  if (!options_.filter_equivalent) RecordLeavingFrames(serials);
   Marginalize(serials, feature_ids);
 }
 
@@ -438,15 +482,39 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
 void Smoother::UpdateCovariance() const {
   if (!covariance_stale_) return;
   covariance_stale_ = false;
-  ceres::Covariance::Options o;
-  o.algorithm_type = problem_->NumParameters() > 400 ? ceres::SPARSE_QR : ceres::DENSE_SVD;
-  o.num_threads = 1;
-  ceres::Covariance cov(o);
-  double* x = nodes_.back()->x.data();
-  std::vector<std::pair<const double*, const double*>> blocks = {{x, x}};
-  if (!cov.Compute(blocks, problem_.get())) return;  // keeps the last good covariance
-  Eigen::Matrix<double, 18, 18, Eigen::RowMajor> P;
-  if (cov.GetCovarianceBlockInTangentSpace(x, x, P.data())) newest_covariance_ = P;
+  const auto P = MarginalCovariance(*problem_, {nodes_.back()->x.data()});
+  if (P) newest_covariance_ = *P;
+  else ++counters_.covariance_failures;  // keeps the last good covariance
+}
+
+const Smoother::Node& Smoother::NodeBySerial(int64_t serial) const {
+  for (const auto& n : nodes_)
+    if (n->serial == serial) return *n;
+  throw EstimatorError("smoother: internal error, node " + std::to_string(serial) + " is not in the window");
+}
+
+void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials) {
+  std::vector<const Node*> frames;
+  for (int64_t s : serials)
+    if (const Node& n = NodeBySerial(s); n.is_frame) frames.push_back(&n);
+  if (frames.empty()) return;
+  std::vector<double*> targets;
+  for (const Node* n : frames) targets.push_back(const_cast<double*>(n->x.data()));
+  const bool with_newest = covariance_stale_ && nodes_.back()->serial != frames.back()->serial;
+  if (with_newest) targets.push_back(nodes_.back()->x.data());
+  const auto P = MarginalCovariance(*problem_, targets);
+  if (!P) ++counters_.covariance_failures;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    StateEstimate e;
+    e.t_ns = frames[i]->t_ns;
+    e.x = State::FromAmbient(frames[i]->x.data());
+    if (P) e.P = P->block<Tangent::kDim, Tangent::kDim>(Tangent::kDim * i, Tangent::kDim * i);
+    history_.push_back(e);
+  }
+  if (with_newest && P) {
+    newest_covariance_ = P->bottomRightCorner<Tangent::kDim, Tangent::kDim>();
+    covariance_stale_ = false;
+  }
 }
 
 StateEstimate Smoother::Current() const {
@@ -459,13 +527,23 @@ StateEstimate Smoother::Current() const {
 }
 
 void Smoother::Finish() {
-  if (!options_.batch) return;
+  if (options_.filter_equivalent) return;
+  if (!options_.batch) {
+    // The nodes still in the window are smoothed by what the window holds, solved to
+    // the batch's stopping rule (the online solves stop early to keep up).
+    Solve(config_.smoother.batch_max_iterations, config_.smoother.batch_function_tolerance);
+    std::vector<int64_t> serials;
+    for (const auto& n : nodes_) serials.push_back(n->serial);
+    covariance_stale_ = false;
+    RecordLeavingFrames(serials);
+    return;
+  }
   for (auto& n : nodes_)
     if (n->constant) {
       problem_->SetParameterBlockVariable(n->x.data());
       n->constant = false;
     }
-  Solve(config_.smoother.max_iterations);
+  Solve(config_.smoother.batch_max_iterations, config_.smoother.batch_function_tolerance);
   history_.clear();
   for (const auto& n : nodes_) {
     if (!n->is_frame) continue;
@@ -477,5 +555,71 @@ void Smoother::Finish() {
 }
 
 std::vector<StateEstimate> Smoother::Smoothed() const { return history_; }
+
+std::vector<FeaturePrediction> Smoother::PredictFeatures() {
+  std::vector<FeaturePrediction> out;
+  if (!pending_.empty()) return out;  // the runner asks at an image stamp, after UpdateImu
+  const Node& newest = *nodes_.back();
+  const State x = State::FromAmbient(newest.x.data());
+  std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
+  std::vector<const Feature*> feats;
+  for (const auto& [id, f] : features_) {
+    feats.push_back(f.get());
+    targets.push_back(f->y.data());
+  }
+  if (feats.empty()) return out;
+  const auto P = MarginalCovariance(*problem_, targets);
+  if (!P) {
+    ++counters_.covariance_failures;
+    return out;
+  }
+  const CameraIntrinsics& cam = config_.camera.intrinsics;
+  const double r = config_.camera.pixel_sigma * config_.camera.pixel_sigma;
+  int offset = Tangent::kDim;
+  for (const Feature* f : feats) {
+    const int d = f->dim;
+    Eigen::Matrix<double, 3, Tangent::kDim> d_h_d_x;
+    Eigen::Matrix<double, 3, 6> d_h_d_y = Eigen::Matrix<double, 3, 6>::Zero();
+    Eigen::Vector3d h_C;
+    if (d == 6) {
+      h_C = InverseDepthPointInCamera<double>(x, extrinsics_, f->y, &d_h_d_x, &d_h_d_y);
+    } else {
+      Eigen::Matrix3d d_h_d_X;
+      h_C = EuclideanPointInCamera<double>(x, extrinsics_, Eigen::Vector3d(f->y.head<3>()), &d_h_d_x, &d_h_d_X);
+      d_h_d_y.leftCols<3>() = d_h_d_X;
+    }
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, Tangent::kDim> d_uv_d_x;
+    Eigen::Matrix<double, 2, 6> d_uv_d_y;
+    const bool ok = ProjectWithJacobians<double, 6>(cam, h_C, &d_h_d_x, &d_h_d_y, &uv, &d_uv_d_x, &d_uv_d_y);
+    if (ok && cam.InImage(uv.x(), uv.y())) {
+      Eigen::Matrix<double, 2, Eigen::Dynamic> H(2, Tangent::kDim + d);
+      H << d_uv_d_x, d_uv_d_y.leftCols(d);
+      Eigen::MatrixXd P_joint(Tangent::kDim + d, Tangent::kDim + d);
+      P_joint << P->topLeftCorner<Tangent::kDim, Tangent::kDim>(), P->block(0, offset, Tangent::kDim, d),
+          P->block(offset, 0, d, Tangent::kDim), P->block(offset, offset, d, d);
+      FeaturePrediction fp;
+      fp.id = f->id;
+      fp.uv = uv;
+      fp.S = H * P_joint * H.transpose();
+      fp.S = 0.5 * (fp.S + fp.S.transpose()).eval();
+      fp.S.diagonal().array() += r;
+      out.push_back(fp);
+    }
+    offset += d;
+  }
+  return out;
+}
+
+std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
+  return {{"solves", counters_.solves},
+          {"iterations", counters_.iterations},
+          {"nodes_marginalized", counters_.nodes_marginalized},
+          {"features_marginalized", counters_.features_marginalized},
+          {"imu_readings_in_intervals", counters_.imu_readings_in_intervals},
+          {"observations_not_projectable", counters_.observations_not_projectable},
+          {"prior_rank_deficiencies", counters_.prior_rank_deficiencies},
+          {"covariance_failures", counters_.covariance_failures}};
+}
 
 }  // namespace vif

@@ -105,7 +105,7 @@ struct FeatureConfig {
   int max_in_state = 30;             ///< cap on features in the state (FIFO eviction)
   int max_failed_associations = 5;   ///< delete a feature after this many failed matches
   double mean_depth_m = 2.0;         ///< ρ0 = 1 / mean_depth_m at first sight (m)
-  double min_depth_m = 0.3;          ///< σ_ρ chosen so that [min depth, ∞) lies within 2σ (m)
+  double min_depth_m = 0.8;          ///< σ_ρ chosen so that [min depth, ∞) lies within 2σ (m)
   double linearity_threshold = 0.1;  ///< convert ID -> Euclidean below this linearity index
   bool convert_to_euclidean = true;  ///< allow ID -> Euclidean conversion at all
 };
@@ -138,9 +138,15 @@ struct EkfConfig {
 /// Sliding-window smoother options.
 struct SmootherConfig {
   int window_frames = 10;  ///< camera frames in the window (>= 1)
-  int state_stride = 5;    ///< keep every n-th IMU state between frames (5: measured, see the smoother issue)
-  std::string linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< | SPARSE_SCHUR | DENSE_SCHUR
+  int state_stride = 0;    ///< also keep every n-th IMU state between frames; 0: states at frames only
+  std::string linear_solver = "DENSE_SCHUR";  ///< window: | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
+  std::string batch_linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< full batch: | SPARSE_SCHUR | DENSE_SCHUR
   int max_iterations = 10;
+  /// Stop when an iteration lowers the cost by less than this fraction (Ceres'
+  /// function_tolerance); the iteration cap still applies. No wall-time cap.
+  double function_tolerance = 1e-3;
+  int batch_max_iterations = 50;           ///< the full batch's final solve
+  double batch_function_tolerance = 1e-6;  ///< ... and its stopping rule
   std::string loss = "huber";   ///< | cauchy | none
   double loss_scale_px = 2.0;   ///< robust loss scale (px)
 };

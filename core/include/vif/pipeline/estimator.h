@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vif/core/process_model.h"
@@ -71,6 +72,9 @@ class Estimator {
   /// Smoothed estimates at the frame stamps, when the estimator smooths (batch);
   /// empty for filters, whose outputs are the Current() values the runner records.
   virtual std::vector<StateEstimate> Smoothed() const { return {}; }
+  /// Named counts of what the estimator folded, dropped or noticed (summary.json,
+  /// "estimator_counters"): nothing it throws away goes unreported.
+  virtual std::vector<std::pair<std::string, int64_t>> Counters() const { return {}; }
 };
 
 }  // namespace vif

@@ -69,7 +69,9 @@ StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool f
 
 struct RunResult {
   std::string estimator;
-  std::vector<StateEstimate> frames;    ///< estimate at every image
+  std::vector<StateEstimate> frames;    ///< estimate at every image (smoothed, when the estimator smooths)
+  std::vector<StateEstimate> online;    ///< the online (newest-state) estimates, when frames are smoothed
+  std::vector<std::pair<std::string, int64_t>> estimator_counters;  ///< Estimator::Counters()
   std::vector<StateEstimate> imu_rate;  ///< at every IMU stamp (only with output_imu_rate)
   std::vector<FrameReport> reports;     ///< one per image
   std::vector<double> frame_seconds;    ///< wall time per image cycle (IMU steps + update)
@@ -93,6 +95,8 @@ json::Value Summary(const RunResult& result, const FlightLog& log);
 
 /// Writes trajectory.tum, states.csv, timing.csv, summary.json and config.yaml into
 /// `out_dir`, all or nothing: a temporary sibling folder is filled, then swapped in.
+/// trajectory.tum and states.csv hold `frames` (for a smoother, its smoothed states);
+/// a smoother's online estimates go to trajectory_online.tum beside them.
 void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
                     const std::filesystem::path& out_dir);
 

@@ -3,10 +3,12 @@
 /// The sliding-window smoother (and full batch) in Ceres, on the same core models
 /// as the EKF through the factors of factors/.
 ///
-/// Graph. Vehicle states ("nodes", 19 numbers, StateManifold) at IMU stamps (every
-/// `state_stride`-th) and at image stamps; between consecutive nodes a ProcessFactor
-/// over the IMU steps in between; GyroFactor and AccelDragFactor on each IMU-stamp node
-/// (drag model); reprojection factors from each image's node to inverse-depth features
+/// Graph. Vehicle states ("nodes", 19 numbers, StateManifold) at image stamps and,
+/// with `state_stride` n > 0, at every n-th IMU stamp; between consecutive nodes an
+/// InertialIntervalFactor over the IMU steps in between, which also carries the gyro
+/// and accel-drag readings at the IMU stamps inside the interval (drag model), so no
+/// reading is thrown away at any state rate; GyroFactor and AccelDragFactor on each
+/// node at an IMU stamp; reprojection factors from each image's node to inverse-depth features
 /// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes); a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
@@ -16,6 +18,12 @@
 /// the prior keeps its linearisation point (first-estimate Jacobians). Batch mode
 /// never marginalises: older nodes are held constant online and everything is solved
 /// together in Finish().
+///
+/// Outputs. Current() is the newest (online) state with its marginal covariance.
+/// Smoothed() is the fixed-lag smoother's output: every image node as it leaves the
+/// window (so smoothed by the `window_frames - 1` images after it), with its marginal
+/// covariance at that moment, and the nodes still in the window at Finish(); in batch
+/// mode, every image node of the final solve.
 ///
 /// Filter-equivalent mode: one Gauss-Newton iteration per measurement step, no robust
 /// loss, and every node but the newest marginalised after each step; the smoother then
@@ -33,6 +41,7 @@
 
 #include "vif/core/config.h"
 #include "vif/core/feature_models.h"
+#include "vif/factors/inertial_interval_factor.h"
 #include "vif/factors/process_factor.h"
 #include "vif/factors/state_manifold.h"
 #include "vif/pipeline/estimator.h"
@@ -43,7 +52,7 @@ struct SmootherOptions {
   bool batch = false;              ///< full batch over the whole log
   bool filter_equivalent = false;  ///< the EKF-equivalent configuration (see file comment)
   bool vision = true;
-  double sigma_anchor_m = 1e-5;    ///< anchor residual σ of inverse-depth features (m)
+  double sigma_anchor_m = 1e-4;    ///< anchor residual σ of inverse-depth features (m); smaller is stiffer and slower to converge
 };
 
 /// What the smoother folded, dropped or noticed (summary.json).
@@ -52,9 +61,10 @@ struct SmootherCounters {
   int64_t iterations = 0;
   int64_t nodes_marginalized = 0;
   int64_t features_marginalized = 0;
-  int64_t imu_measurements_skipped_by_stride = 0;  ///< gyro/accel samples between kept states
+  int64_t imu_readings_in_intervals = 0;  ///< gyro/accel readings folded into interval factors
   int64_t observations_not_projectable = 0;        ///< behind the camera at creation: not added
   int64_t prior_rank_deficiencies = 0;             ///< marginal priors that were rank-deficient
+  int64_t covariance_failures = 0;                 ///< marginal covariances not computable (last kept)
 };
 
 class Smoother : public Estimator {
@@ -70,6 +80,8 @@ class Smoother : public Estimator {
   StateEstimate Current() const override;
   void Finish() override;
   std::vector<StateEstimate> Smoothed() const override;
+  std::vector<FeaturePrediction> PredictFeatures() override;
+  std::vector<std::pair<std::string, int64_t>> Counters() const override;
 
   /// Adds a known Euclidean landmark with a prior (equivalence tests, known maps).
   void AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X);
@@ -89,13 +101,22 @@ class Smoother : public Estimator {
   Node& AddNode(int64_t t_ns, bool is_frame);
   /// A new node at t from the newest one and the pending IMU steps (process factor).
   Node& AddNodeFromPending(int64_t t_ns, bool is_frame);
+  /// GyroFactor and AccelDragFactor on one node (drag model).
+  void AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B);
   double* BlockData(const BlockRef& b);
   void AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
                    std::vector<BlockRef> blocks);
-  void Solve(int max_iterations);
+  void Solve(int max_iterations, double function_tolerance);
+  /// Features in the window (the max_in_state cap): all of them, or in batch mode
+  /// those observed by a node not yet held constant.
+  int ActiveFeatureCount() const;
   void MarginalizeOldNodes();
   void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_ids);
   void UpdateCovariance() const;
+  /// Records the image nodes among `serials` (about to be marginalised) in history_,
+  /// with their marginal covariances; also refreshes the newest node's covariance.
+  void RecordLeavingFrames(const std::vector<int64_t>& serials);
+  const Node& NodeBySerial(int64_t serial) const;
 
   Config config_;
   SmootherOptions options_;
@@ -109,13 +130,14 @@ class Smoother : public Estimator {
   std::map<int64_t, std::unique_ptr<Feature>> features_;  ///< by feature id
   std::vector<std::unique_ptr<Residual>> residuals_;
   std::vector<ImuStep> pending_;  ///< IMU steps since the newest node
+  std::vector<IntervalReading> pending_readings_;  ///< readings at the stamps inside pending_
   int imu_since_node_ = 0;
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
   mutable TangentMatrix newest_covariance_ = TangentMatrix::Zero();
   mutable bool covariance_stale_ = false;  ///< computed on demand in Current()
-  std::vector<StateEstimate> history_;  ///< batch: every image node, filled in Finish()
-  SmootherCounters counters_;
+  std::vector<StateEstimate> history_;  ///< smoothed image nodes (see Outputs above)
+  mutable SmootherCounters counters_;  ///< mutable: covariance failures are counted in Current()
 };
 
 }  // namespace vif

@@ -71,6 +71,9 @@ struct AffineFit {
   Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  ///< template offset -> image offset
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();     ///< image position of the template centre (px)
   double rms = 0;  ///< RMS photometric residual after the fit (gray levels)
+  /// NCC of the template with the image warped by the fitted (A, uv), \f$ I(u + A x) \f$
+  /// against \f$ T(x) \f$ (see the file comment); −1 when not converged.
+  double ncc = -1;
 };
 
 /// Refines the affine warp of `patch` (CV_32F, odd side n, centre c) in the 8-bit gray
@@ -78,10 +81,15 @@ struct AffineFit {
 /// \f$ \min_{A, u, \alpha, \beta} \sum_x \big(I(u + A x) - \alpha T(x) - \beta\big)^2 + w \|A - A_0\|_F^2 \f$
 /// over the template pixels x (offsets from c, px), with bilinear I and its central-difference
 /// gradient; α, β absorb gain and offset; the prior weight is \f$ w = \f$ `prior_weight`
-/// \f$ \cdot \sum_x |\nabla I|^2 \f$ (keeps A determined along straight edges). Converged when
-/// a step moves u by less than 0.01 px and A by less than 1e-3 within `iterations`; not
-/// converged when a warped pixel leaves the image or the system is singular.
+/// \f$ \cdot \sum_x |\nabla I|^2 \f$ (keeps A determined along straight edges). With
+/// `fit_shape` false, A stays A0 and only u, α, β are fitted (a translation refinement of the
+/// warped template). Converged when a step moves u by less than 0.01 px and A by less than
+/// 1e-3 within `iterations`, or when the last of the `iterations` steps still moved u by less
+/// than 0.05 px and A by less than 5e-3 (bilinear interpolation can keep the iteration
+/// dithering at that level); not converged when a warped pixel leaves the image or the
+/// system is singular.
 AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::Matrix2d& A0,
-                       const Eigen::Vector2d& uv0, double prior_weight = 0.1, int iterations = 20);
+                       const Eigen::Vector2d& uv0, double prior_weight = 0.1, int iterations = 20,
+                       bool fit_shape = true);
 
 }  // namespace vif::frontend

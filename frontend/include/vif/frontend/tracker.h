@@ -42,7 +42,7 @@ struct FrameTrackStats {
   int known = 0;      ///< predictions of features this front end holds a descriptor of
   int matched = 0;    ///< predictions found in the image
   int clipped = 0;    ///< searches whose σ ellipse exceeded frontend.max_search_radius_px
-  int low_score = 0;  ///< searches whose best score was below frontend.min_ncc (or off the region)
+  int low_score = 0;  ///< searches without a confirmed match: best score too low, off the region, or not confirmed
   int ambiguous = 0;  ///< searches with two peaks of nearly equal score
   int fallback = 0;   ///< matches found with the patch of the last match (warping only)
   int wanted = 0;     ///< new features asked for
@@ -111,13 +111,18 @@ class ImageFrontend : public ObservationSource {
 ///   \f$ w_i = 1 / (1 + \mathrm{tr}(S_i)/2) \f$, is the predicted image rotation (about the
 ///   optical axis; its scale s is not used, as parallax makes it unreliable), and every
 ///   feature's shape becomes \f$ A \leftarrow R A \f$;
-/// - after each match the shape and position are refined by RefineAffine on the
-///   first-sight patch (so the descriptor stays the first sight and tracks do not drift);
-///   the match is that refined position when the fit is kept, else the NCC peak;
+/// - the search (SearchPatch) returns the best NCC peak as a candidate down to 0.2 below
+///   `frontend.min_ncc` (appearance changes faster than the shape is predicted); Confirm
+///   refines it on the first-sight patch (so the descriptor stays the first sight and
+///   tracks do not drift): RefineAffine of shape and position, else of the position alone
+///   with the shape kept; the first fit that converged within 1.5 px of the peak, with a
+///   sane shape and a warped-template NCC of at least `frontend.min_ncc`, is the match
+///   (and a full fit's shape is kept); else the NCC peak itself is the match when it scored
+///   at least `frontend.min_ncc` (e.g. at the image edge, where the fit cannot run);
+///   else there is no match;
 /// - when the first-sight patch is not found, the patch around the feature's last match
-///   (turned by the predicted rotation since) is searched as a fallback, and the
-///   first-sight shape is re-fitted from there (when that fit fails, the position is
-///   refined on the last-match patch).
+///   (turned by the predicted rotation since) is searched as a fallback, and its peak is
+///   confirmed in the same way on the first-sight patch.
 /// Without warping, the first-sight patch is searched as it is (NCC + parabola only).
 ///
 /// New features: the `new_wanted` the estimator asks for, and at least enough to bring the
@@ -150,6 +155,8 @@ class PatchTracker : public ImageFrontend {
   cv::Mat Template(const Track& t) const;
   /// The predicted image rotation from the previous matches to the current predictions.
   Eigen::Matrix2d PredictedRotation(const std::vector<FeaturePrediction>& predictions) const;
+  /// Whether the candidate `r` of track `t` is a match, and its pixel `uv` (see the class comment).
+  bool Confirm(const cv::Mat& image, const SearchResult& r, Track* t, Eigen::Vector2d* uv) const;
 
   SearchOptions search_;
   std::unordered_map<int64_t, Track> tracks_;
