@@ -42,6 +42,7 @@ vif_test_split_realdata(test_simulator LIBS vif_core)
 vif_test_split_realdata(test_config LIBS vif_core)
 vif_test_split_realdata(test_euroc_io LIBS vif_core)
 vif_test(test_ekf LIBS vif_core)
+vif_test(test_ekf_realdata LIBS vif_core LABELS realdata)
 # --- smoother factors (Ceres) ---
 vif_test(test_factors LIBS vif_factors)
 

@@ -170,8 +170,8 @@ TEST(Ekf, VisionOffKeepsRollPitchAndVelocityDriftFree) {
   std::cout << "\n";
 }
 
-TEST(Ekf, NeesOverSeededMonteCarloRunsRegressionGuard) {
-  // Mean NEES over 20 seeds of a 12 s flight, averaged over the frames after 2 s.
+TEST(Ekf, MeanNeesOverSeededMonteCarloRunsLiesInTheChiSquareBand) {
+  // Mean NEES over 20 seeds of a 15 s flight, averaged over the frames after 2 s.
   constexpr int kRuns = 20;
   double nees_p = 0, nees_att = 0, nees_vehicle = 0;
   Eigen::Matrix<double, 6, 1> nees_block = Eigen::Matrix<double, 6, 1>::Zero();  // p v θ ω bg ba
@@ -179,7 +179,7 @@ TEST(Ekf, NeesOverSeededMonteCarloRunsRegressionGuard) {
   for (int seed = 1; seed <= kRuns; ++seed) {
     // A proper Monte-Carlo run: the true biases and the initial estimate's error are
     // both draws from the filter's prior.
-    Config sc = test::SimConfig(12.0, 100 + seed);
+    Config sc = test::SimConfig(15.0, 100 + seed);
     std::mt19937_64 rng(seed);
     std::normal_distribution<double> n01(0, 1);
     for (int k = 0; k < 3; ++k) {
@@ -227,16 +227,22 @@ TEST(Ekf, NeesOverSeededMonteCarloRunsRegressionGuard) {
   nees_block /= n;
   std::cout << "mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << nees_block.transpose() << "\n";
   // The 95% band of the Monte-Carlo mean of kRuns NEES values with d dof is
-  // χ²(kRuns·d)/kRuns; the filter is not yet inside it (position and attitude are
-  // overconfident, see the EKF issue's note). Until the tuning is fixed this guards
-  // against regressions: NEES must stay below the values measured today, 10x the band.
-  const auto upper = [&](int d) { return Chi2Quantile(0.975, kRuns * d) / kRuns; };
-  std::cout << "mean NEES: position " << nees_p << " (band upper " << upper(3) << "), attitude "
-            << nees_att << ", vehicle " << nees_vehicle << " (band upper " << upper(15) << ")\n";
-  EXPECT_LT(nees_p, 10 * upper(3));
-  EXPECT_LT(nees_att, 10 * upper(3));
-  EXPECT_LT(nees_vehicle, 10 * upper(15));
-  EXPECT_GT(nees_p, 0.5);
+  // χ²(kRuns·d)/kRuns at 0.025 and 0.975. The flight starts with ~1.8 s of hover (no
+  // parallax): an inverse-depth prior that admits ρ ≤ 0 within 1σ (min depth 0.3 m,
+  // σ_ρ = 1.42 /m) let the first updates push features to infinity instead of correcting
+  // the velocity drawn from the prior (position NEES ~21); min depth 0.8 m fixed it.
+  const auto band = [&](int d) {
+    return std::make_pair(Chi2Quantile(0.025, kRuns * d) / kRuns, Chi2Quantile(0.975, kRuns * d) / kRuns);
+  };
+  std::cout << "mean NEES: position " << nees_p << " attitude " << nees_att << " (3-dof band "
+            << band(3).first << " .. " << band(3).second << "), vehicle " << nees_vehicle
+            << " (15-dof band " << band(15).first << " .. " << band(15).second << ")\n";
+  EXPECT_GT(nees_p, band(3).first);
+  EXPECT_LT(nees_p, band(3).second);
+  EXPECT_GT(nees_att, band(3).first);
+  EXPECT_LT(nees_att, band(3).second);
+  EXPECT_GT(nees_vehicle, band(15).first);
+  EXPECT_LT(nees_vehicle, band(15).second);
 }
 
 TEST(Ekf, DeterministicForTheSameInputAndSeed) {

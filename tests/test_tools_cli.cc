@@ -63,7 +63,7 @@ TEST_F(ToolsCli, CompareUsageErrorsExitTwo) {
       {"compare --config x --out y", "missing required flag '--log'"},
       {"compare --config x --log y", "missing required flag '--out'"},
       {"compare" + base + " --align best", "flag '--align' wants none, se3, sim3 or posyaw, got 'best'"},
-      {"compare" + base + " --variants ekf_drag,ukf", "unknown variant 'ukf' (known: ekf_drag, ekf_strapdown, ekf_drag_no_vision, or all)"},
+      {"compare" + base + " --variants ekf_drag,ukf", "unknown variant 'ukf' (known: ekf_drag, smoother_drag, batch_drag, ekf_strapdown, smoother_strapdown, ekf_drag_no_vision, or all)"},
       {"compare" + base + " --variants ekf_drag,ekf_drag", "lists 'ekf_drag' twice"},
       {"compare" + base + " --duration -3", "flag '--duration' wants a positive number of seconds"},
       {"compare" + base + " --duration soon", "flag '--duration' wants a number, got 'soon'"},

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <numeric>
+#include <stdexcept>
 
 #include "support/test_support.h"
 #include "vif/core/config.h"
@@ -50,7 +51,7 @@ sim::Simulation* CompareTest::sim_ = nullptr;
 TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
   const fs::path out = dir_ / "cmp";
   const CompareResult r = Compare(sim_->config, sim_->log, Options(), out);
-  ASSERT_EQ(r.variants.size(), 3u);
+  ASSERT_EQ(r.variants.size(), 6u);
   for (const auto& v : r.variants) {
     ASSERT_TRUE(v.ok()) << v.variant.name << ": " << v.error;
     for (const char* f : {"trajectory.tum", "states.csv", "summary.json", "config.yaml"})
@@ -58,13 +59,22 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
     EXPECT_EQ(v.evaluation.pairs, v.run.frames.size());
     EXPECT_GT(v.evaluation.coverage, 0.95);
     ASSERT_TRUE(v.evaluation.nees.has_value());
+    // The batch has no marginal covariances (documented): its NEES counts nothing.
+    if (v.variant.estimator == "batch") EXPECT_EQ(v.evaluation.nees->count, 0u) << v.variant.name;
+    else EXPECT_GT(v.evaluation.nees->count, 0u) << v.variant.name;
   }
+  const auto by_name = [&](const std::string& n) -> const VariantResult& {
+    for (const auto& v : r.variants)
+      if (v.variant.name == n) return v;
+    throw std::runtime_error("no variant " + n);
+  };
   // The paper's point: vision + drag beats drag alone by far.
-  EXPECT_LT(r.variants[0].evaluation.ate_m.rmse, 0.5 * r.variants[2].evaluation.ate_m.rmse);
+  EXPECT_LT(by_name("ekf_drag").evaluation.ate_m.rmse, 0.5 * by_name("ekf_drag_no_vision").evaluation.ate_m.rmse);
 
   const json::Value m = json::ReadFile(out / "metrics.json");
-  ASSERT_EQ(m.size(), 3u);
-  for (const char* name : {"ekf_drag", "ekf_strapdown", "ekf_drag_no_vision"}) {
+  ASSERT_EQ(m.size(), 6u);
+  for (const char* name : {"ekf_drag", "smoother_drag", "batch_drag", "ekf_strapdown", "smoother_strapdown",
+                           "ekf_drag_no_vision"}) {
     const json::Value& e = m[name];
     for (const char* key : {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m",
                             "rms_xyz_m", "rot_rmse_deg", "scale", "rpe", "nees", "timing"})
@@ -76,7 +86,8 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
 
   const std::string report = test::ReadFile(out / "report.md");
   for (const char* s : {"| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | rot (deg) | ms/image median",
-                        "| ekf_drag | ", "| ekf_strapdown | ", "| ekf_drag_no_vision | ", "## Consistency",
+                        "| ekf_drag | ", "| smoother_drag | ", "| batch_drag | ", "| ekf_strapdown | ",
+                        "| smoother_strapdown | ", "| ekf_drag_no_vision | ", "## Consistency",
                         "## Provenance", "- config: config/test.yaml", "- log: /simulated/flight",
                         "- alignment: none", "- initialisation: from ground truth", "\nGenerated 2000-01-01T00:00:00Z\n"})
     EXPECT_NE(report.find(s), std::string::npos) << "report.md lacks: " << s << "\n" << report;
@@ -86,10 +97,10 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
     for (const char* q : {"position", "velocity", "attitude"})
       EXPECT_TRUE(fs::exists(out / "plots" / (v.variant.name + "_" + q + ".gp")));
   }
-  EXPECT_EQ(r.plots.scripts.size(), 11u);
+  EXPECT_EQ(r.plots.scripts.size(), 20u);
   if (!GnuplotAvailable()) GTEST_SKIP() << "gnuplot not installed: PNGs not checked";
   ASSERT_TRUE(r.plots.rendered) << r.plots.message;
-  ASSERT_EQ(r.plots.pngs.size(), 11u);
+  ASSERT_EQ(r.plots.pngs.size(), 20u);
   for (const auto& png : r.plots.pngs) {
     const std::string bytes = test::ReadFile(out / "plots" / png);
     ASSERT_GT(bytes.size(), 10000u) << png;

@@ -106,12 +106,13 @@ void Ekf::FlushCrossTerms() {
     // Feature means take the inertial updates' share: y_f += P⁰_fv a.
     const Eigen::VectorXd dy = Pvf0.transpose() * a_;
     for (auto& f : features_) f.param.head(f.dim()) += dy.segment(f.offset - 18, f.dim());
-    Eigen::MatrixXd Pff = P_.bottomRightCorner(n, n);
-    Pff.noalias() -= Pvf0.transpose() * (B_ * Pvf0);
-    P_.bottomRightCorner(n, n) = 0.5 * (Pff + Pff.transpose());
-    const Eigen::MatrixXd Pvf = Phi_ * Pvf0;
-    P_.topRightCorner(18, n) = Pvf;
-    P_.bottomLeftCorner(n, 18) = Pvf.transpose();
+    // P_ff -= P⁰_fv B P⁰_vf on the lower triangle only (B is symmetric), then mirrored.
+    const Eigen::MatrixXd BPvf0 = B_ * Pvf0;
+    auto Pff = P_.bottomRightCorner(n, n);
+    Pff.triangularView<Eigen::Lower>() -= Pvf0.transpose() * BPvf0;
+    Pff.triangularView<Eigen::StrictlyUpper>() = Pff.transpose();
+    P_.topRightCorner(18, n).noalias() = Phi_ * Pvf0;
+    P_.bottomLeftCorner(n, 18) = P_.topRightCorner(18, n).transpose();
   }
   Phi_.setIdentity();
   B_.setZero();

@@ -18,7 +18,24 @@ struct Ekf::Prediction {
   Eigen::Matrix<double, 2, 6> H_f = Eigen::Matrix<double, 2, 6>::Zero();
   int offset = 0;
   int dim = 0;
+  /// P Hᵀ (N x 2) at the covariance the prediction was gated with; empty when not computed.
+  Eigen::Matrix<double, Eigen::Dynamic, 2> pht;
 };
+
+namespace {
+
+/// The pixel of a feature (parameters `param` of kind `kind`) seen from `x`, without
+/// Jacobians (RANSAC support counting). False when behind the camera.
+bool PredictPixel(const State& x, const CameraExtrinsics& ext, const CameraIntrinsics& cam,
+                  FeatureKind kind, const Eigen::Matrix<double, 6, 1>& param, Eigen::Vector2d* uv) {
+  const Eigen::Vector3d h =
+      kind == FeatureKind::kInverseDepth
+          ? InverseDepthPointInCamera<double>(x, ext, param)
+          : EuclideanPointInCamera<double>(x, ext, Eigen::Vector3d(param.head<3>()));
+  return Project<double>(cam, h, uv) && uv->allFinite();
+}
+
+}  // namespace
 
 bool Ekf::Predict(const MapFeature& f, Prediction* out) const {
   Eigen::Matrix<double, 3, 18> dh_dx;
@@ -88,7 +105,10 @@ bool Ekf::VisionUpdate(const std::vector<Prediction>& preds, const std::vector<E
   Eigen::MatrixXd PHt_all(n, m);
   Eigen::VectorXd nu(m);
   for (size_t i = 0; i < preds.size(); ++i) {
-    PHt_all.middleCols<2>(2 * i) = PHt(P_, preds[i]);
+    if (preds[i].pht.rows() == n)
+      PHt_all.middleCols<2>(2 * i) = preds[i].pht;
+    else
+      PHt_all.middleCols<2>(2 * i) = PHt(P_, preds[i]);
     nu.segment<2>(2 * i) = z[i] - preds[i].uv;
   }
   Eigen::MatrixXd S(m, m);
@@ -140,15 +160,15 @@ FrameReport Ekf::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>
     }
     attempted[fi] = true;
     ++report.matched;
-    const Eigen::Matrix<double, Eigen::Dynamic, 2> pht = PHt(P_, p);
-    Eigen::Matrix2d S = HTimes(p, pht);
+    p.pht = PHt(P_, p);
+    Eigen::Matrix2d S = HTimes(p, p.pht);
     S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
     const Eigen::Vector2d nu = obs[it->second].uv - p.uv;
     if (nu.dot(S.ldlt().solve(nu)) > gate_2dof_) {
       ++report.rejected_gate;
       continue;
     }
-    cand.push_back(p);
+    cand.push_back(std::move(p));
     cand_obs.push_back(it->second);
   }
 
@@ -160,23 +180,23 @@ FrameReport Ekf::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::shuffle(order.begin(), order.end(), rng_);
     const size_t hyps = std::min<size_t>(order.size(), config_.ekf.ransac_iterations);
-    const State x_saved = x_;
-    const std::vector<MapFeature> f_saved = features_;
     for (size_t h = 0; h < hyps; ++h) {
       const Prediction& p = cand[order[h]];
-      const Eigen::Matrix<double, Eigen::Dynamic, 2> pht = PHt(P_, p);
-      Eigen::Matrix2d S = HTimes(p, pht);
+      Eigen::Matrix2d S = HTimes(p, p.pht);
       S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
-      const Eigen::VectorXd dx = pht * S.ldlt().solve(obs[cand_obs[order[h]]].uv - p.uv);
-      ApplyCorrection(dx);
+      const Eigen::VectorXd dx = p.pht * S.ldlt().solve(obs[cand_obs[order[h]]].uv - p.uv);
+      // The hypothesis state x ⊞ dx, evaluated feature by feature (nothing is copied).
+      const State x_h = x_.Plus(dx.head<18>());
       std::vector<size_t> support;
       for (size_t j = 0; j < cand.size(); ++j) {
-        Prediction q;
-        if (Predict(features_[cand[j].index], &q) && (q.uv - obs[cand_obs[j]].uv).squaredNorm() < thr2)
+        const MapFeature& f = features_[cand[j].index];
+        Eigen::Matrix<double, 6, 1> param_h = f.param;
+        param_h.head(f.dim()) += dx.segment(f.offset, f.dim());
+        Eigen::Vector2d uv;
+        if (PredictPixel(x_h, extrinsics_, cam, f.kind, param_h, &uv) &&
+            (uv - obs[cand_obs[j]].uv).squaredNorm() < thr2)
           support.push_back(j);
       }
-      x_ = x_saved;
-      features_ = f_saved;
       if (support.size() > inliers.size()) inliers = support;
     }
     if (inliers.size() < 2) {

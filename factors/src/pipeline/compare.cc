@@ -439,7 +439,10 @@ Trajectory GroundTruthTrajectory(const FlightLog& log) {
 
 std::vector<Variant> DefaultVariants() {
   return {{"ekf_drag", "ekf", ProcessModelKind::kDrag, true},
+          {"smoother_drag", "smoother", ProcessModelKind::kDrag, true},
+          {"batch_drag", "batch", ProcessModelKind::kDrag, true},
           {"ekf_strapdown", "ekf", ProcessModelKind::kStrapdown, true},
+          {"smoother_strapdown", "smoother", ProcessModelKind::kStrapdown, true},
           {"ekf_drag_no_vision", "ekf", ProcessModelKind::kDrag, false}};
 }
 

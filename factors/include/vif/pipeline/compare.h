@@ -102,8 +102,10 @@ struct CompareResult {
 /// The IMU-frame ground-truth trajectory of a log (empty when it has none).
 Trajectory GroundTruthTrajectory(const FlightLog& log);
 
-/// The variants the estimators offer: EKF drag (the paper), EKF strapdown (the ablation
-/// without the dynamic model) and EKF drag without vision.
+/// The variants the estimators offer: EKF, sliding-window smoother and full batch with
+/// the drag model (the paper's), EKF and smoother strapdown (the ablation without the
+/// dynamic model), and EKF drag without vision. The batch has no covariance (marginals
+/// of a whole-log problem are not computed), so its NEES and ±3σ bands are absent.
 std::vector<Variant> DefaultVariants();
 
 /// Runs every variant and writes `out_dir` (see the file comment), all or nothing:
