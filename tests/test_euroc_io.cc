@@ -363,9 +363,9 @@ TEST(EurocWrite, RoundTripIsBitExact) {
     EXPECT_EQ(back.landmarks[i].id, log.landmarks[i].id);
     EXPECT_EQ(back.landmarks[i].p_W, log.landmarks[i].p_W);
   }
-  // Only the warning about the image files that do not exist.
-  ASSERT_EQ(back.warnings.size(), 1u) << JoinWarnings(back.warnings);
-  EXPECT_TRUE(Contains(back.warnings[0], "20 of 20 image files are missing"));
+  // No cam0/data folder: the image list is stamps only, and that is no warning.
+  EXPECT_TRUE(back.warnings.empty()) << JoinWarnings(back.warnings);
+  EXPECT_EQ(back.images.size(), log.images.size());
 
   // Rewriting with fewer streams removes the stale files, and the bytes are deterministic.
   const std::string imu_text = test::ReadFile(dir.path() / "mav0" / "imu0" / "data.csv");

@@ -2,6 +2,8 @@
 // accuracy of the sliding window, and the window approaching the full batch.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
 #include <set>
 
@@ -38,11 +40,12 @@ Pair RunBoth(const sim::Simulation& s, Config c, bool vision,
 
 // Largest relative difference of state (tangent, against the covariance scale) and
 // covariance over all frames.
-void ExpectEquivalent(const Pair& p, double tol, const std::string& what) {
+void ExpectEquivalent(const Pair& p, double tol, const std::string& what, size_t frames = SIZE_MAX) {
   ASSERT_EQ(p.ekf.frames.size(), p.smoother.frames.size());
-  ASSERT_GT(p.ekf.frames.size(), 5u);
+  frames = std::min(frames, p.ekf.frames.size());
+  ASSERT_GT(frames, 5u);
   double worst_x = 0, worst_P = 0;
-  for (size_t i = 0; i < p.ekf.frames.size(); ++i) {
+  for (size_t i = 0; i < frames; ++i) {
     const StateEstimate& a = p.ekf.frames[i];
     const StateEstimate& b = p.smoother.frames[i];
     ASSERT_EQ(a.t_ns, b.t_ns);
@@ -79,10 +82,50 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
       if (auto* sm = dynamic_cast<Smoother*>(&e)) sm->AddEuclideanLandmark(l.id, l.p_W, P_X);
     }
   };
-  // Known gap (the smoother issue stays open on it): with vision the two agree only to
-  // ~0.2 σ today, not to 1e-8; the inertial-only case above is exact. Guarded at the
-  // measured level so it cannot get worse unnoticed.
-  ExpectEquivalent(RunBoth(s, c, true, add), 0.3, "known Euclidean landmarks");
+  // Tolerance 5e-8 relative (measured ~8e-9): exact, because the filter-equivalent
+  // smoother keeps each vision Jacobian at the predicted state, as the EKF does.
+  ExpectEquivalent(RunBoth(s, c, true, add), 5e-8, "known Euclidean landmarks");
+}
+
+// Inverse-depth features, initialised undelayed by both. Formulation difference: the
+// EKF's anchor is exactly the camera centre at first sight (a deterministic function
+// of the state), the smoother's is a parameter tied to it by a residual of σ_anchor
+// (1e-6 m here). Measured: 5.7e-4 σ and 6.4e-4 relative covariance over the images
+// where both keep the same features; a 100x stiffer anchor gives the same 5.7e-4, so
+// the spring is not what remains, and the rest is not explained yet (the smoother issue
+// stays open on it). Tolerance 1e-3. Aligned for the test: no gating, no RANSAC, no
+// Euclidean conversion (the smoother keeps inverse depth), one failed match deletes.
+TEST(SmootherEquivalence, InverseDepthFeaturesAgreeWithTheEkfUpToTheAnchorStiffness) {
+  const sim::Simulation s = SimulateFlight(3.0, 13);
+  Config c = s.config;
+  c.features.max_failed_associations = 1;
+  c.features.convert_to_euclidean = false;
+  c.ekf.ransac = false;
+  c.ekf.chi2_probability = 1 - 1e-12;
+  EkfOptions eo;
+  Ekf ekf(c, eo);
+  SmootherOptions so;
+  so.filter_equivalent = true;
+  so.sigma_anchor_m = 1e-6;
+  Smoother sm(c, so);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  Pair p;
+  p.ekf = RunEstimator(ekf, s.log, c, ro);
+  p.smoother = RunEstimator(sm, s.log, c, ro);
+  // Compared up to the first image where the two keep different features (the EKF
+  // counts a failed match only for a feature predicted inside the image).
+  size_t same = 0;
+  while (same < p.ekf.reports.size()) {
+    const auto& a = p.ekf.reports[same];
+    const auto& b = p.smoother.reports[same];
+    if (a.initialised != b.initialised || a.inliers != b.inliers || a.in_state != b.in_state) break;
+    ++same;
+  }
+  std::cout << "inverse-depth features: same feature bookkeeping for " << same << " of " << p.ekf.reports.size()
+            << " images\n";
+  ASSERT_GE(same, 10u);
+  ExpectEquivalent(p, 1e-3, "inverse-depth features", same);
 }
 
 // RMS position difference between two runs' frame estimates (same stamps).

@@ -320,7 +320,10 @@ std::vector<ImageStamp> ReadImageCsv(const fs::path& file, std::vector<std::stri
       if (missing++ == 0) first_missing_line = rows[i].line;
     }
   }
-  if (missing > 0 && warnings) {
+  // Without a data/ folder at all the list is stamps only (what `vif simulate` writes
+  // without --images): nothing to warn about until someone wants the pixels.
+  std::error_code dir_ec;
+  if (missing > 0 && warnings && fs::is_directory(data_dir, dir_ec)) {
     warnings->push_back(InputError::Format(file.string(), first_missing_line,
                                            std::to_string(missing) + " of " + std::to_string(rows.size()) +
                                                " image files are missing under " + data_dir.string() +

@@ -35,6 +35,7 @@ struct Smoother::Feature {
   int dim = 6;  ///< 6 inverse depth, 3 Euclidean
   Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
   std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
+  int failed = 0;                 ///< filter-equivalent: consecutive images without a match
 };
 
 struct Smoother::Residual {
@@ -92,6 +93,45 @@ void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost,
   r->loss = std::move(loss);
   r->blocks = std::move(blocks);
   residuals_.push_back(std::move(r));
+}
+
+void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
+                                 std::unique_ptr<ceres::LossFunction> loss, std::vector<BlockRef> blocks) {
+  if (!options_.filter_equivalent) {
+    AddResidual(std::move(cost), std::move(loss), std::move(blocks));
+    return;
+  }
+  // The EKF linearises a measurement once, at the predicted state, and keeps that
+  // Jacobian in its covariance: the residual becomes its linearisation here.
+  std::vector<double*> params;
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J_amb;
+  std::vector<double*> jac;
+  const int rows = cost->num_residuals();
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    params.push_back(BlockData(blocks[k]));
+    J_amb.emplace_back(rows, cost->parameter_block_sizes()[k]);
+  }
+  for (auto& J : J_amb) jac.push_back(J.data());
+  Eigen::VectorXd r(rows);
+  if (!cost->Evaluate(params.data(), r.data(), jac.data()))
+    throw EstimatorError("smoother: a vision residual is not defined at the predicted state");
+  std::vector<PriorBlock> prior_blocks;
+  std::vector<Eigen::MatrixXd> J_t;
+  int cols = 0;
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    if (blocks[k].kind == BlockKind::kNode) {
+      prior_blocks.push_back(PriorBlock::StateBlock(Eigen::Map<const AmbientVector<double>>(params[k])));
+      J_t.push_back(J_amb[k] * PlusJacobian(State::FromAmbient(params[k])));
+    } else {
+      const int d = features_.at(blocks[k].key)->dim;
+      prior_blocks.push_back(PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(params[k], d)));
+      J_t.push_back(J_amb[k]);
+    }
+    cols += static_cast<int>(J_t.back().cols());
+  }
+  Eigen::MatrixXd J(rows, cols);
+  for (size_t k = 0, c = 0; k < J_t.size(); c += J_t[k].cols(), ++k) J.middleCols(c, J_t[k].cols()) = J_t[k];
+  AddResidual(std::make_unique<MarginalizationPriorFactor>(prior_blocks, J, r), nullptr, std::move(blocks));
 }
 
 void Smoother::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
@@ -192,6 +232,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   };
 
   std::vector<bool> tracked(obs.size(), false);
+  std::vector<int64_t> initialised_now;
   if (options_.vision) {
     for (size_t i = 0; i < obs.size(); ++i) {
       const auto it = features_.find(obs[i].id);
@@ -210,7 +251,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         ++counters_.observations_not_projectable;
         continue;
       }
-      AddResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.id}});
+      AddVisionResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.id}});
       f.observed_by.insert(node.serial);
       tracked[i] = true;
       ++report.inliers;
@@ -233,14 +274,27 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       const int64_t id = f->id;
       f->observed_by.insert(node.serial);
       features_[id] = std::move(f);
-      AddResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
-                                                             options_.sigma_anchor_m),
-                  nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
-      AddResidual(std::make_unique<ReprojectionInverseDepthFactor>(obs[pick].uv, cam, extrinsics_, sigma_px),
-                  nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
+      AddVisionResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
+                                                                   options_.sigma_anchor_m),
+                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
+      AddVisionResidual(std::make_unique<ReprojectionInverseDepthFactor>(obs[pick].uv, cam, extrinsics_, sigma_px),
+                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
       ++report.initialised;
       ++n_tracked;
       ++n_active;
+      initialised_now.push_back(id);
+    }
+  }
+  if (options_.filter_equivalent && options_.vision) {
+    // As the EKF: a feature not matched in max_failed_associations images is deleted
+    // (here marginalised, after this image's update).
+    std::set<int64_t> seen(initialised_now.begin(), initialised_now.end());
+    for (size_t i = 0; i < obs.size(); ++i)
+      if (tracked[i]) seen.insert(obs[i].id);
+    for (auto& [id, f] : features_) {
+      if (f->dim != 6) continue;
+      f->failed = seen.count(id) ? 0 : f->failed + 1;
+      if (f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(id);
     }
   }
   report.vision_update = report.inliers > 0;
@@ -251,6 +305,12 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     Solve(options_.filter_equivalent ? 1 : config_.smoother.max_iterations, config_.smoother.function_tolerance);
     covariance_stale_ = true;
     MarginalizeOldNodes();
+  }
+  if (!leaving_features_.empty()) {
+    report.deleted += static_cast<int>(leaving_features_.size());
+    Marginalize({}, leaving_features_);
+    leaving_features_.clear();
+    covariance_stale_ = true;
   }
   report.in_state = static_cast<int>(features_.size());
   return report;
@@ -342,7 +402,8 @@ void Smoother::MarginalizeOldNodes() {
   for (const auto& [id, f] : features_) {
     bool any_kept = false;
     for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
-    if (!any_kept && f->dim == 6) feature_ids.push_back(id);
+    // Filter-equivalent: features live as in the EKF, until their failed matches.
+    if (!any_kept && f->dim == 6 && !options_.filter_equivalent) feature_ids.push_back(id);
   }
   if (!options_.filter_equivalent) RecordLeavingFrames(serials);
   Marginalize(serials, feature_ids);
@@ -452,18 +513,16 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
       else
         blocks.push_back(PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(d, tangent_size(blk))));
     }
-    auto prior = std::make_unique<MarginalizationPriorFactor>(blocks, tail.leftCols(n - m), tail.col(n - m));
-    if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
-    // Remove the folded residuals and the leaving blocks, then add the new prior.
-    std::vector<std::unique_ptr<Residual>> kept;
-    std::vector<bool> fold(residuals_.size(), false);
-    for (size_t ri : res_idx) fold[ri] = true;
-    for (size_t i = 0; i < residuals_.size(); ++i) {
-      if (fold[i]) problem_->RemoveResidualBlock(residuals_[i]->id);
-      else kept.push_back(std::move(residuals_[i]));
+    // Nothing left for the kept blocks (the leaving ones absorbed every row): no prior.
+    std::unique_ptr<MarginalizationPriorFactor> prior;
+    if (tail.rows() > 0 && tail.leftCols(n - m).cwiseAbs().maxCoeff() > 0) {
+      prior = std::make_unique<MarginalizationPriorFactor>(blocks, tail.leftCols(n - m), tail.col(n - m));
+      if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
     }
-    residuals_ = std::move(kept);
-    AddResidual(std::move(prior), nullptr, keep_blocks);
+    RemoveResiduals(res_idx);
+    if (prior) AddResidual(std::move(prior), nullptr, keep_blocks);
+  } else {
+    RemoveResiduals(res_idx);
   }
   for (int64_t id : feature_ids) {
     problem_->RemoveParameterBlock(features_.at(id)->y.data());
@@ -477,6 +536,17 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
     nodes_.erase(it);
     ++counters_.nodes_marginalized;
   }
+}
+
+void Smoother::RemoveResiduals(const std::vector<size_t>& indices) {
+  std::vector<bool> fold(residuals_.size(), false);
+  for (size_t ri : indices) fold[ri] = true;
+  std::vector<std::unique_ptr<Residual>> kept;
+  for (size_t i = 0; i < residuals_.size(); ++i) {
+    if (fold[i]) problem_->RemoveResidualBlock(residuals_[i]->id);
+    else kept.push_back(std::move(residuals_[i]));
+  }
+  residuals_ = std::move(kept);
 }
 
 void Smoother::UpdateCovariance() const {

@@ -55,7 +55,8 @@ void WriteFlightLog(const FlightLog& log, const std::filesystem::path& root);
 std::vector<ImuSample> ReadImuCsv(const std::filesystem::path& file, double max_gap_s,
                                   std::vector<std::string>* warnings);
 
-/// Reads one cam0/data.csv. \throws InputError.
+/// Reads one cam0/data.csv. Listed files missing from an existing data/ folder are a
+/// warning; with no data/ folder the list is stamps only (no warning). \throws InputError.
 std::vector<ImageStamp> ReadImageCsv(const std::filesystem::path& file,
                                      std::vector<std::string>* warnings);
 

@@ -26,8 +26,9 @@
 /// mode, every image node of the final solve.
 ///
 /// Filter-equivalent mode: one Gauss-Newton iteration per measurement step, no robust
-/// loss, and every node but the newest marginalised after each step; the smoother then
-/// computes the EKF's linear algebra in information form.
+/// loss, every node but the newest marginalised after each step, and each vision
+/// residual linearised once at the predicted values (as the EKF linearises its
+/// measurement); the smoother then computes the EKF's linear algebra in information form.
 ///
 /// One persistent ceres::Problem; blocks and residuals are added and removed as the
 /// window slides.
@@ -101,6 +102,10 @@ class Smoother : public Estimator {
   Node& AddNode(int64_t t_ns, bool is_frame);
   /// A new node at t from the newest one and the pending IMU steps (process factor).
   Node& AddNodeFromPending(int64_t t_ns, bool is_frame);
+  /// A vision residual; in the filter-equivalent mode replaced by its linearisation at
+  /// the current (predicted) values, as the EKF linearises it once.
+  void AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
+                         std::vector<BlockRef> blocks);
   /// GyroFactor and AccelDragFactor on one node (drag model).
   void AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B);
   double* BlockData(const BlockRef& b);
@@ -113,6 +118,8 @@ class Smoother : public Estimator {
   void MarginalizeOldNodes();
   void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_ids);
   void UpdateCovariance() const;
+  /// Removes residuals_[i] for the given indices from the problem and the list.
+  void RemoveResiduals(const std::vector<size_t>& indices);
   /// Records the image nodes among `serials` (about to be marginalised) in history_,
   /// with their marginal covariances; also refreshes the newest node's covariance.
   void RecordLeavingFrames(const std::vector<int64_t>& serials);
@@ -131,6 +138,7 @@ class Smoother : public Estimator {
   std::vector<std::unique_ptr<Residual>> residuals_;
   std::vector<ImuStep> pending_;  ///< IMU steps since the newest node
   std::vector<IntervalReading> pending_readings_;  ///< readings at the stamps inside pending_
+  std::vector<int64_t> leaving_features_;  ///< filter-equivalent: failed too often, marginalised after the update
   int imu_since_node_ = 0;
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
