@@ -33,10 +33,10 @@ model:
   kind: drag                      # drag | strapdown | constvel
   k1: 0.3                         # rotor drag (1/s)
   gravity: 9.81                   # m/s^2
-  drag_accel_density: 0.15         # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
+  drag_accel_density: 0.03        # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate (sim drag is exact: covers discretisation only)
   angular_accel_density: 1.0      # rad/s^2/sqrt(Hz), random walk of the angular velocity state
   position_integration_density: 1.0e-3   # m/sqrt(s)
-  attitude_integration_density: 6.0e-3
+  attitude_integration_density: 5.0e-4
   accel_xy_sigma: 0.1             # m/s^2 per sample, accel-x/y drag measurement
   constvel_accel_density: 2.0     # m/s^2/sqrt(Hz), constant-velocity model only
 

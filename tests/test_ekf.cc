@@ -159,10 +159,9 @@ TEST(Ekf, VisionOffKeepsRollPitchAndVelocityDriftFree) {
   for (int w = 0; w < 6; ++w) window_rms[w] = std::sqrt(window_rms[w] / count[w]);
   const double first_half = (window_rms[0] + window_rms[1] + window_rms[2]) / 3;
   const double second_half = (window_rms[3] + window_rms[4] + window_rms[5]) / 3;
-  // The issue asks for max < 1 deg; the built-in flight (up to ~240 deg/s) peaks at ~1.9 deg
-  // today. RMS < 1 deg holds; the max is guarded at its measured level until fixed.
+  // The issue's acceptance: roll and pitch within 1 deg over the 60 s flight (up to ~280 deg/s).
   EXPECT_LT(rms_tilt, 1.0) << "roll/pitch error RMS (deg)";
-  EXPECT_LT(max_tilt, 2.5) << "roll/pitch error max (deg)";
+  EXPECT_LT(max_tilt, 1.0) << "roll/pitch error max (deg)";
   EXPECT_LT(*std::max_element(window_rms.begin(), window_rms.end()), 0.5) << "body velocity RMS (m/s)";
   EXPECT_LT(second_half, 1.5 * first_half + 0.02) << "velocity error grows";
   std::cout << "no-vision: tilt RMS " << rms_tilt << " max " << max_tilt << " deg; body-velocity RMS per 10 s:";

@@ -1176,6 +1176,43 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
   EXPECT_GT((info_naive - info_ok).norm() / info_ok.norm(), 1e-3);
 }
 
+// With more reading rows than 36 the readings' part is compressed by a QR: 29 steps and
+// 28 readings give 18 + 36 rows instead of 18 + 140, and at x_i = x_lin the cost plus the
+// dropped constant is the full ½ eᵀ Σ⁻¹ e, e computed here from the models directly.
+TEST(InertialIntervalFactor, CompressesManyReadingsWithoutChangingTheCostAtTheLinearisationPoint) {
+  std::mt19937 rng(55);
+  StateManifold manifold;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const IntervalReadingNoise rn = TestReadingNoise();
+  const std::vector<ImuStep> steps = Steps(29, 0.005);
+  std::vector<int> after;
+  for (int s = 0; s < 28; ++s) after.push_back(s);
+  const State x_i = test::RandomState(rng);
+  const std::vector<IntervalReading> readings = ReadingsAlong(m, steps, x_i, after, 1.0, rng);
+  const InertialIntervalFactor f(m, steps, readings, rn, x_i);
+  EXPECT_EQ(f.num_residuals(), 18 + 36);
+  EXPECT_EQ(f.covariance().rows(), 18 + 5 * 28);
+  const State x_j = f.Predict(x_i).Plus(RandomTangent(rng, 0.01));
+  Eigen::VectorXd e(18 + 5 * 28);
+  e.head<18>() = x_j.Minus(f.Predict(x_i));
+  State x = x_i;
+  for (int s = 0, q = 0; s < 29; ++s) {
+    x = PropagateState<double>(m, x, steps[s].u, steps[s].dt);
+    if (q < 28 && readings[q].after_step == s) {
+      e.segment<3>(18 + 5 * q) = readings[q].w_B - GyroMeasurement<double>(x);
+      e.segment<2>(21 + 5 * q) = readings[q].a_xy_B - AccelDragMeasurement<double>(x, rn.k1);
+      ++q;
+    }
+  }
+  const double full_cost = 0.5 * e.dot(f.covariance().ldlt().solve(e));
+  Blocks b;
+  b.AddState(x_i, &manifold);
+  b.AddState(x_j, &manifold);
+  const double cost = 0.5 * Residual(f, b).squaredNorm();
+  EXPECT_GT(f.dropped_cost(), 1.0);  // 104 dropped unit-variance rows carry ~52
+  EXPECT_NEAR(cost + f.dropped_cost(), full_cost, 1e-8 * full_cost);
+}
+
 // MarginalCovariance (one sparse Cholesky, targets ordered last) against
 // ceres::Covariance (dense SVD) on a small chain with a prior, process and readings.
 // The information spans ~12 decades (tight process noise next to a loose prior), so

@@ -1,6 +1,7 @@
 #include "vif/factors/inertial_interval_factor.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <cmath>
 #include <string>
 
@@ -29,10 +30,11 @@ Eigen::Matrix<double, kReadingRows, 1> ReadingModel(const State& x, double k1,
 InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params, std::vector<ImuStep> steps,
                                                std::vector<IntervalReading> readings,
                                                const IntervalReadingNoise& noise, const State& x_lin)
-    : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), noise_(noise) {
+    : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), x_lin_(x_lin) {
+  constexpr int n = Tangent::kDim;
   const int k = static_cast<int>(steps_.size());
   if (k == 0) throw EstimatorError("InertialIntervalFactor: no IMU steps between the two states");
-  if (!readings_.empty() && (!(noise_.gyro_sigma_rad_s > 0) || !(noise_.accel_xy_sigma_m_s2 > 0)))
+  if (!readings_.empty() && (!(noise.gyro_sigma_rad_s > 0) || !(noise.accel_xy_sigma_m_s2 > 0)))
     throw EstimatorError("InertialIntervalFactor: reading sigmas must be > 0");
   for (size_t m = 0; m < readings_.size(); ++m) {
     const int s = readings_[m].after_step;
@@ -42,16 +44,18 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
                            "-step interval, in increasing order");
   }
   const int M = static_cast<int>(readings_.size());
-  const int rows = Tangent::kDim + kReadingRows * M;
-  set_num_residuals(rows);
-  mutable_parameter_block_sizes()->assign({Ambient::kDim, Ambient::kDim});
+  const int nz = kReadingRows * M;
 
+  // Σ, and the readings' error e_z0 with its Jacobian J_z = -H_m Φ_m, along x_lin.
   Eigen::Matrix<double, kReadingRows, kReadingRows> R = Eigen::Matrix<double, kReadingRows, kReadingRows>::Zero();
-  R.diagonal() << Eigen::Vector3d::Constant(noise_.gyro_sigma_rad_s * noise_.gyro_sigma_rad_s),
-      Eigen::Vector2d::Constant(noise_.accel_xy_sigma_m_s2 * noise_.accel_xy_sigma_m_s2);
+  R.diagonal() << Eigen::Vector3d::Constant(noise.gyro_sigma_rad_s * noise.gyro_sigma_rad_s),
+      Eigen::Vector2d::Constant(noise.accel_xy_sigma_m_s2 * noise.accel_xy_sigma_m_s2);
   TangentMatrix P = TangentMatrix::Zero();
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(Tangent::kDim, kReadingRows * M);  // cov(δx_s, ν_<m)
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(kReadingRows * M, kReadingRows * M);  // cov(ν, ν)
+  TangentMatrix Phi = TangentMatrix::Identity();
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n, nz);   // cov(δx_s, ν_<m)
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(nz, nz);  // cov(ν, ν)
+  Eigen::MatrixXd J_z(nz, n);
+  Eigen::VectorXd e_z0(nz);
   State x = x_lin;
   int m = 0;
   for (int s = 0; s < k; ++s) {
@@ -62,13 +66,17 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
     }
     ProcessJacobian F, G;
     x = PropagateState<double>(params_, x, steps_[s].u, dt, &F, &G);
+    Phi = (F * Phi).eval();
     P = F * P * F.transpose() + ProcessNoiseCovariance(params_, dt, G);
     P = 0.5 * (P + P.transpose()).eval();
     const int filled = kReadingRows * m;
     if (filled > 0) C.leftCols(filled) = (F * C.leftCols(filled)).eval();
     if (m < M && readings_[m].after_step == s) {
-      Eigen::Matrix<double, kReadingRows, Tangent::kDim> H;
-      ReadingModel(x, noise_.k1, &H);
+      Eigen::Matrix<double, kReadingRows, n> H;
+      Eigen::Matrix<double, kReadingRows, 1> z;
+      z << readings_[m].w_B, readings_[m].a_xy_B;
+      e_z0.segment<kReadingRows>(filled) = z - ReadingModel(x, noise.k1, &H);
+      J_z.middleRows<kReadingRows>(filled) = -H * Phi;
       S.block<kReadingRows, kReadingRows>(filled, filled) = H * P * H.transpose() + R;
       if (filled > 0) {
         S.block(filled, 0, kReadingRows, filled) = H * C.leftCols(filled);
@@ -78,12 +86,40 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
       ++m;
     }
   }
-  covariance_.resize(rows, rows);
+  covariance_.resize(n + nz, n + nz);
   covariance_ << P, C, C.transpose(), S;
-  const Eigen::LLT<Eigen::MatrixXd> llt(covariance_);
-  if (llt.info() != Eigen::Success || !covariance_.allFinite())
-    throw EstimatorError("InertialIntervalFactor: the interval's noise covariance is not positive definite");
-  sqrt_information_ = llt.matrixL().solve(Eigen::MatrixXd::Identity(rows, rows));
+  const std::string not_pd = "InertialIntervalFactor: the interval's noise covariance is not positive definite";
+  if (!covariance_.allFinite()) throw EstimatorError(not_pd);
+
+  // Block Cholesky Σ = [L_x 0; Wᵀ L_z][L_x 0; Wᵀ L_z]ᵀ.
+  const Eigen::LLT<TangentMatrix> llt_x(P);
+  if (llt_x.info() != Eigen::Success) throw EstimatorError(not_pd);
+  sqrt_information_x_ = llt_x.matrixL().solve(TangentMatrix::Identity());
+  const Eigen::MatrixXd W = llt_x.matrixL().solve(C);
+  const Eigen::MatrixXd S_cond = S - W.transpose() * W;
+  const Eigen::LLT<Eigen::MatrixXd> llt_z(S_cond);
+  if (nz > 0 && llt_z.info() != Eigen::Success) throw EstimatorError(not_pd);
+
+  // r_z = A [δ_i; r_x] + c, compressed to at most 36 rows.
+  Eigen::MatrixXd A(nz, 2 * n);
+  A << J_z, -W.transpose();
+  Eigen::VectorXd c = e_z0;
+  if (nz > 0) {
+    llt_z.matrixL().solveInPlace(A);
+    llt_z.matrixL().solveInPlace(c);
+  }
+  if (nz > 2 * n) {
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+    reading_jacobian_ = qr.matrixQR().topRows(2 * n).triangularView<Eigen::Upper>();
+    const Eigen::VectorXd Qt_c = qr.householderQ().transpose() * c;
+    reading_offset_ = Qt_c.head(2 * n);
+    dropped_cost_ = 0.5 * Qt_c.tail(nz - 2 * n).squaredNorm();
+  } else {
+    reading_jacobian_ = A;
+    reading_offset_ = c;
+  }
+  set_num_residuals(n + static_cast<int>(reading_offset_.size()));
+  mutable_parameter_block_sizes()->assign({Ambient::kDim, Ambient::kDim});
 }
 
 State InertialIntervalFactor::Predict(const State& x_i) const {
@@ -92,52 +128,50 @@ State InertialIntervalFactor::Predict(const State& x_i) const {
   return x;
 }
 
-void InertialIntervalFactor::Error(const State& x_i, const State& x_j, Eigen::VectorXd* e,
-                                   Eigen::MatrixXd* d_e_d_xi, Eigen::MatrixXd* d_e_d_xj) const {
-  const int rows = num_residuals();
-  e->resize(rows);
-  if (d_e_d_xi) d_e_d_xi->setZero(rows, Tangent::kDim);
-  if (d_e_d_xj) d_e_d_xj->setZero(rows, Tangent::kDim);
-  const bool chain = d_e_d_xi != nullptr;
-  State x = x_i;
-  TangentMatrix Phi = TangentMatrix::Identity();
-  ProcessJacobian F;
-  size_t m = 0;
-  for (size_t s = 0; s < steps_.size(); ++s) {
-    x = PropagateState<double>(params_, x, steps_[s].u, steps_[s].dt, chain ? &F : nullptr);
-    if (chain) Phi = (F * Phi).eval();
-    if (m < readings_.size() && readings_[m].after_step == static_cast<int>(s)) {
-      Eigen::Matrix<double, kReadingRows, 1> z;
-      z << readings_[m].w_B, readings_[m].a_xy_B;
-      Eigen::Matrix<double, kReadingRows, Tangent::kDim> H;
-      const int row = Tangent::kDim + kReadingRows * static_cast<int>(m);
-      e->segment<kReadingRows>(row) = z - ReadingModel(x, noise_.k1, chain ? &H : nullptr);
-      if (chain) d_e_d_xi->middleRows<kReadingRows>(row) = -H * Phi;
-      ++m;
-    }
-  }
-  TangentMatrix d_ex_d_pred, d_ex_d_xj;
-  e->head<Tangent::kDim>() = MinusWithJacobians(x_j, x, d_e_d_xj ? &d_ex_d_xj : nullptr,
-                                                chain ? &d_ex_d_pred : nullptr);
-  if (chain) d_e_d_xi->topRows<Tangent::kDim>() = d_ex_d_pred * Phi;
-  if (d_e_d_xj) d_e_d_xj->topRows<Tangent::kDim>() = d_ex_d_xj;
-}
-
 bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* residuals,
                                       double** jacobians) const {
+  constexpr int n = Tangent::kDim;
   using AmbientJacobian = Eigen::Matrix<double, Eigen::Dynamic, Ambient::kDim, Eigen::RowMajor>;
   const int rows = num_residuals();
+  const int nz = rows - n;
   const State x_i = State::FromAmbient(parameters[0]);
   const State x_j = State::FromAmbient(parameters[1]);
   const bool want_i = jacobians && jacobians[0];
   const bool want_j = jacobians && jacobians[1];
-  Eigen::VectorXd e;
-  Eigen::MatrixXd d_e_d_xi, d_e_d_xj;
-  Error(x_i, x_j, &e, want_i ? &d_e_d_xi : nullptr, want_j ? &d_e_d_xj : nullptr);
-  const auto L_inv = sqrt_information_.triangularView<Eigen::Lower>();
-  Eigen::Map<Eigen::VectorXd>(residuals, rows) = L_inv * e;
-  if (want_i) Eigen::Map<AmbientJacobian>(jacobians[0], rows, Ambient::kDim) = L_inv * (d_e_d_xi * MinusJacobian(x_i));
-  if (want_j) Eigen::Map<AmbientJacobian>(jacobians[1], rows, Ambient::kDim) = L_inv * (d_e_d_xj * MinusJacobian(x_j));
+
+  State x_pred = x_i;
+  TangentMatrix Phi = TangentMatrix::Identity();
+  ProcessJacobian F;
+  for (const ImuStep& s : steps_) {
+    x_pred = PropagateState<double>(params_, x_pred, s.u, s.dt, want_i ? &F : nullptr);
+    if (want_i) Phi = (F * Phi).eval();
+  }
+  TangentMatrix d_ex_d_pred, d_ex_d_xj, d_delta_d_xi;
+  const TangentVector<double> e_x =
+      MinusWithJacobians(x_j, x_pred, want_j ? &d_ex_d_xj : nullptr, want_i ? &d_ex_d_pred : nullptr);
+  const TangentVector<double> delta_i = MinusWithJacobians(x_i, x_lin_, want_i ? &d_delta_d_xi : nullptr, nullptr);
+  const auto L_x_inv = sqrt_information_x_.triangularView<Eigen::Lower>();
+  const TangentVector<double> r_x = L_x_inv * e_x;
+  const auto A_delta = reading_jacobian_.leftCols<n>();
+  const auto A_r = reading_jacobian_.rightCols<n>();
+
+  Eigen::Map<Eigen::VectorXd> r(residuals, rows);
+  r.head<n>() = r_x;
+  r.tail(nz) = A_delta * delta_i + A_r * r_x + reading_offset_;
+  if (want_i) {
+    const TangentMatrix d_rx_d_xi = L_x_inv * (d_ex_d_pred * Phi);
+    const Eigen::Matrix<double, n, Ambient::kDim> to_ambient = MinusJacobian(x_i);
+    Eigen::Map<AmbientJacobian> J(jacobians[0], rows, Ambient::kDim);
+    J.topRows<n>() = d_rx_d_xi * to_ambient;
+    J.bottomRows(nz) = (A_delta * d_delta_d_xi + A_r * d_rx_d_xi) * to_ambient;
+  }
+  if (want_j) {
+    const TangentMatrix d_rx_d_xj = L_x_inv * d_ex_d_xj;
+    const Eigen::Matrix<double, n, Ambient::kDim> to_ambient = MinusJacobian(x_j);
+    Eigen::Map<AmbientJacobian> J(jacobians[1], rows, Ambient::kDim);
+    J.topRows<n>() = d_rx_d_xj * to_ambient;
+    J.bottomRows(nz) = (A_r * d_rx_d_xj) * to_ambient;
+  }
   return true;
 }
 

@@ -628,9 +628,8 @@ std::vector<StateEstimate> Smoother::Smoothed() const { return history_; }
 
 std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   std::vector<FeaturePrediction> out;
-  if (!pending_.empty()) return out;  // the runner asks at an image stamp, after UpdateImu
   const Node& newest = *nodes_.back();
-  const State x = State::FromAmbient(newest.x.data());
+  State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
   std::vector<const Feature*> feats;
   for (const auto& [id, f] : features_) {
@@ -642,6 +641,21 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   if (!P) {
     ++counters_.covariance_failures;
     return out;
+  }
+  // The runner asks at the image stamp, before UpdateFrame: predict the newest node
+  // over the pending IMU steps, P_xx <- F P_xx Fᵀ + Q and P_xf <- F P_xf (features static).
+  Eigen::MatrixXd P_joint = *P;
+  for (const ImuStep& st : pending_) {
+    ProcessJacobian F, G;
+    x = PropagateState<double>(model_, x, st.u, st.dt, &F, &G);
+    const int nf = static_cast<int>(P_joint.cols()) - Tangent::kDim;
+    const TangentMatrix P_xx = P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>();
+    P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>() =
+        F * P_xx * F.transpose() + ProcessNoiseCovariance(model_, st.dt, G);
+    if (nf > 0) {
+      P_joint.topRightCorner(Tangent::kDim, nf) = (F * P_joint.topRightCorner(Tangent::kDim, nf)).eval();
+      P_joint.bottomLeftCorner(nf, Tangent::kDim) = P_joint.topRightCorner(Tangent::kDim, nf).transpose();
+    }
   }
   const CameraIntrinsics& cam = config_.camera.intrinsics;
   const double r = config_.camera.pixel_sigma * config_.camera.pixel_sigma;
@@ -665,13 +679,13 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
     if (ok && cam.InImage(uv.x(), uv.y())) {
       Eigen::Matrix<double, 2, Eigen::Dynamic> H(2, Tangent::kDim + d);
       H << d_uv_d_x, d_uv_d_y.leftCols(d);
-      Eigen::MatrixXd P_joint(Tangent::kDim + d, Tangent::kDim + d);
-      P_joint << P->topLeftCorner<Tangent::kDim, Tangent::kDim>(), P->block(0, offset, Tangent::kDim, d),
-          P->block(offset, 0, d, Tangent::kDim), P->block(offset, offset, d, d);
+      Eigen::MatrixXd P_xf(Tangent::kDim + d, Tangent::kDim + d);
+      P_xf << P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>(), P_joint.block(0, offset, Tangent::kDim, d),
+          P_joint.block(offset, 0, d, Tangent::kDim), P_joint.block(offset, offset, d, d);
       FeaturePrediction fp;
       fp.id = f->id;
       fp.uv = uv;
-      fp.S = H * P_joint * H.transpose();
+      fp.S = H * P_xf * H.transpose();
       fp.S = 0.5 * (fp.S + fp.S.transpose()).eval();
       fp.S.diagonal().array() += r;
       out.push_back(fp);

@@ -91,10 +91,10 @@ struct ModelConfig {
   ProcessModelKind kind = ProcessModelKind::kDrag;
   double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
   double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
-  double drag_accel_density = 0.15;           ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
+  double drag_accel_density = 0.03;           ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
   double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
   double position_integration_density = 1e-3;  ///< process noise on ṗ (m/√s)
-  double attitude_integration_density = 6e-3;  ///< process noise on q̇ (rad/√s)
+  double attitude_integration_density = 5e-4;  ///< process noise on q̇ (rad/√s)
   double accel_xy_sigma = 0.1;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
   double constvel_accel_density = 2.0;  ///< acceleration noise of the const-velocity model (m/s²/√Hz)
 };

@@ -17,21 +17,35 @@
 ///   \f$ \omega \f$ block just carries \f$ \bar\omega \f$ (the gyro is an input, not a measurement);
 /// - constvel (Civera's vision-only model): \f$ a_B = 0 \f$, no gravity, \f$ \bar\omega = \omega \f$.
 ///
-/// Discretisation over \f$ \Delta t \f$ (one IMU interval), zero-order hold on u and
-/// \f$ \bar\omega \f$; a second-order Taylor step in p (using \f$ \ddot p = R a_B + g_W \f$,
-/// in which the Coriolis term cancels), first order in v, exact exponential map on q:
-/// \f[ p' = p + \Delta t\, R v + \tfrac12 \Delta t^2 (R a_B + g_W),\qquad
-///     v' = v + \Delta t\,(a_B + R^\top g_W - \bar\omega\times v),\qquad
-///     q' = q \otimes \mathrm{Exp}(\bar\omega \Delta t) \f]
-/// biases constant (random walks). Jacobians are with respect to the right-perturbed
-/// 18-dimensional error state of state.h.
+/// Discretisation over \f$ \Delta t \f$ (one IMU interval): zero-order hold on u, on
+/// \f$ \bar\omega \f$ and on \f$ a_B \f$ (taken at the start state), body rotation
+/// \f$ E = \mathrm{Exp}(\phi) \f$, \f$ \phi = \bar\omega\Delta t \f$, applied exactly. Writing
+/// the velocity in W (no Coriolis there) and rotating into \f$ B_{k+1} \f$:
+/// \f[ v' = E^\top (v + \Delta t\, R^\top g_W) + \Delta t\,\Gamma_1(\phi)\, a_B,\qquad
+///     p' = p + R\,(\Delta t\, v + \Delta t^2\,\Gamma_2(\phi)\, a_B) + \tfrac12 \Delta t^2 g_W,\qquad
+///     q' = q \otimes \mathrm{Exp}(\phi) \f]
+/// with \f$ \Gamma_1 = \int_0^1 \mathrm{Exp}(-s\phi)\,ds = J_r(\phi) \approx I - \tfrac12[\phi]_\times
+/// + \tfrac16[\phi]_\times^2 \f$ and \f$ \Gamma_2 = \int_0^1 (1-s)\,\mathrm{Exp}(s\phi)\,ds \approx
+/// \tfrac12 I + \tfrac16[\phi]_\times \f$ (series to \f$ O(\phi^3), O(\phi^2) \f$). Gravity, the
+/// rotation of v and the rotating thrust are exact for constant inputs; only the change
+/// of \f$ a_B \f$ within the step (drag, \f$ O(k_1\Delta t) \f$) is first order. Compared with the
+/// Euler step \f$ v' = v + \Delta t(a_B + R^\top g_W - \bar\omega\times v) \f$ this removes the
+/// half-step attitude lag of the gravity direction (≈ 0.4° at 3 rad/s, 200 Hz).
+/// Biases constant (random walks). Jacobians are with respect to the right-perturbed
+/// 18-dimensional error state of state.h and are the exact derivatives of this map.
 ///
 /// Noise: an 18-vector \f$ n = [n_a, n_\omega, n_p, n_\theta, n_{bg}, n_{ba}] \f$ held
-/// over the interval, with \f$ n_a \f$ (m/s², body) entering v by \f$ \Delta t \f$ and p by
-/// \f$ \tfrac12 \Delta t^2 R \f$; \f$ n_\omega \f$ the ω random walk (drag, constvel) or the gyro
-/// white noise (strapdown, entering θ through \f$ J_r \Delta t \f$); \f$ n_p, n_\theta \f$ a small
-/// integration noise that keeps \f$ Q \f$ full rank (so the smoother can whiten the
-/// process residual with the very Q the EKF uses); bias random walks.
+/// over the interval, with \f$ n_a \f$ (m/s², body) added to \f$ a_B \f$ (entering v by
+/// \f$ \Delta t\,\Gamma_1 \f$, p by \f$ \Delta t^2 R\,\Gamma_2 \f$); \f$ n_\omega \f$ the gyro white noise
+/// (strapdown: added to \f$ \bar\omega \f$) or the increment of the ω random walk (drag,
+/// constvel: \f$ \omega' = \omega + n_\omega \f$). The increment is a ramp over the interval, so the
+/// body turns by \f$ (\omega + \tfrac12 n_\omega)\Delta t \f$: Q then correlates θ' with ω'
+/// (\f$ \mathrm{Cov}(\delta\theta', \delta\omega') \approx \tfrac12\Delta t\,\sigma_\omega^2\Delta t \f$), and the
+/// gyro update at the end of the interval moves the attitude by half a step of the rate
+/// change — the trapezoidal rotation, without which the attitude lags by
+/// \f$ \tfrac12\Delta t\,\omega \f$. \f$ n_p, n_\theta \f$ are a small integration noise that keeps
+/// \f$ Q \f$ full rank (so the smoother can whiten the process residual with the very Q the
+/// EKF uses); bias random walks.
 
 #include <Eigen/Core>
 
@@ -114,23 +128,35 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
       a_B.setZero();
       break;
   }
-  Vec3<T> w_bar = strapdown ? Vec3<T>(u.w_B - x.b_g) : x.w_B;
+  // ω̄ carried into the next state, and the rate the interval rotates with: n_ω is
+  // the held gyro noise (strapdown) or the ω random-walk increment, taken as a ramp
+  // over the interval, so its mean ½n_ω rotates the body (drag, constvel).
+  const Vec3<T> w_bar = strapdown ? Vec3<T>(u.w_B - x.b_g) : x.w_B;
+  const T n_w_gain(strapdown ? 1.0 : 0.5);  // ∂w_rot/∂n_ω
+  Vec3<T> w_rot = w_bar;
   if (noise) {
     a_B += noise->template segment<3>(N::kA);
-    if (strapdown) w_bar += noise->template segment<3>(N::kW);
+    w_rot += n_w_gain * noise->template segment<3>(N::kW);
   }
-  const Vec3<T> phi = w_bar * h;
+  const Vec3<T> phi = w_rot * h;
+  const M3 W_phi = Hat<T>(phi);
+  const M3 E_T = ExpMat<T>(phi).transpose();  // R_{B_k+1 B_k}
+  // Γ1 ≈ ∫₀¹ Exp(-sφ) ds = J_r(φ) and Γ2 ≈ ∫₀¹ (1-s) Exp(sφ) ds, to O(φ³) and O(φ²).
+  const M3 Gamma1 = M3::Identity() - T(0.5) * W_phi + (T(1) / T(6)) * W_phi * W_phi;
+  const M3 Gamma2 = T(0.5) * M3::Identity() + (T(1) / T(6)) * W_phi;
+  const Vec3<T> g_B = R.transpose() * g_W;
+  const Vec3<T> v_end = E_T * (x.v_B + h * g_B);  // start velocity and Δt·g, in B_{k+1}
 
   VehicleState<T> y;
-  const Vec3<T> body_step = h * x.v_B + T(0.5) * h * h * a_B;  // Δt v + ½Δt² a_B
+  const Vec3<T> body_step = h * x.v_B + h * h * (Gamma2 * a_B);  // Δt v + Δt² Γ2 a_B
   y.p_W_B = x.p_W_B + R * body_step + T(0.5) * h * h * g_W;
-  y.v_B = x.v_B + h * (a_B + R.transpose() * g_W - w_bar.cross(x.v_B));
+  y.v_B = v_end + h * (Gamma1 * a_B);
   y.q_W_B = (x.q_W_B * ExpQuat<T>(phi)).normalized();
   y.w_B = w_bar;
   y.b_g = x.b_g;
   y.b_a = x.b_a;
   if (noise) {
-    if (!strapdown) y.w_B += noise->template segment<3>(N::kW);
+    y.w_B += noise->template segment<3>(N::kW);
     y.p_W_B += noise->template segment<3>(N::kP);
     y.q_W_B = (y.q_W_B * ExpQuat<T>(Vec3<T>(noise->template segment<3>(N::kTheta)))).normalized();
     y.b_g += noise->template segment<3>(N::kBg);
@@ -143,22 +169,30 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
     // ∂w̄/∂ω and ∂w̄/∂b_g.
     const M3 Wbar_w = strapdown ? M3::Zero() : I;
     const M3 Wbar_bg = strapdown ? M3(-I) : M3::Zero();
-    const M3 V_wbar = h * Hat<T>(x.v_B);  // ∂(-w̄ × v)Δt/∂w̄ = Δt [v]×
+    // ∂v'/∂w̄ and ∂p'/∂w̄ (through φ = w̄Δt): ∂(Eᵀx)/∂φ = [Eᵀx]× J_r(φ),
+    // ∂(Γ1 a)/∂φ = ½[a]× - ⅙([φ×a]× + [φ]×[a]×), ∂(Γ2 a)/∂φ = -⅙[a]×.
+    const M3 A_hat = Hat<T>(a_B);
+    const M3 dGamma1a_dphi =
+        T(0.5) * A_hat - (T(1) / T(6)) * (Hat<T>(Vec3<T>(phi.cross(a_B))) + W_phi * A_hat);
+    const M3 V_wbar = h * (Hat<T>(v_end) * Jr + h * dGamma1a_dphi);
+    const M3 P_wbar = (-h * h * h / T(6)) * R * A_hat;
     if (d_next_d_curr) {
       auto& F = *d_next_d_curr;
       F.setZero();
       const int P = Tangent::kP, V = Tangent::kV, Q = Tangent::kTheta, W = Tangent::kW,
                 BG = Tangent::kBg, BA = Tangent::kBa;
       F.template block<3, 3>(P, P) = I;
-      F.template block<3, 3>(P, V) = R * (h * I + T(0.5) * h * h * A_v);
+      F.template block<3, 3>(P, V) = R * (h * I + h * h * Gamma2 * A_v);
       F.template block<3, 3>(P, Q) = -R * Hat<T>(body_step);
-      F.template block<3, 3>(P, BA) = T(0.5) * h * h * R * A_ba;
-      F.template block<3, 3>(V, V) = I + h * (A_v - Hat<T>(w_bar));
-      F.template block<3, 3>(V, Q) = h * Hat<T>(Vec3<T>(R.transpose() * g_W));
+      F.template block<3, 3>(P, W) = P_wbar * Wbar_w;
+      F.template block<3, 3>(P, BG) = P_wbar * Wbar_bg;
+      F.template block<3, 3>(P, BA) = h * h * R * Gamma2 * A_ba;
+      F.template block<3, 3>(V, V) = E_T + h * Gamma1 * A_v;
+      F.template block<3, 3>(V, Q) = h * E_T * Hat<T>(g_B);
       F.template block<3, 3>(V, W) = V_wbar * Wbar_w;
       F.template block<3, 3>(V, BG) = V_wbar * Wbar_bg;
-      F.template block<3, 3>(V, BA) = h * A_ba;
-      F.template block<3, 3>(Q, Q) = ExpMat<T>(phi).transpose();
+      F.template block<3, 3>(V, BA) = h * Gamma1 * A_ba;
+      F.template block<3, 3>(Q, Q) = E_T;
       F.template block<3, 3>(Q, W) = h * Jr * Wbar_w;
       F.template block<3, 3>(Q, BG) = h * Jr * Wbar_bg;
       F.template block<3, 3>(W, W) = Wbar_w;
@@ -169,15 +203,12 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
     if (d_next_d_noise) {
       auto& G = *d_next_d_noise;
       G.setZero();
-      G.template block<3, 3>(Tangent::kP, N::kA) = T(0.5) * h * h * R;
-      G.template block<3, 3>(Tangent::kV, N::kA) = h * I;
-      if (strapdown) {
-        G.template block<3, 3>(Tangent::kTheta, N::kW) = h * Jr;
-        G.template block<3, 3>(Tangent::kV, N::kW) = V_wbar;
-        G.template block<3, 3>(Tangent::kW, N::kW) = I;
-      } else {
-        G.template block<3, 3>(Tangent::kW, N::kW) = I;
-      }
+      G.template block<3, 3>(Tangent::kP, N::kA) = h * h * R * Gamma2;
+      G.template block<3, 3>(Tangent::kV, N::kA) = h * Gamma1;
+      G.template block<3, 3>(Tangent::kP, N::kW) = n_w_gain * P_wbar;
+      G.template block<3, 3>(Tangent::kV, N::kW) = n_w_gain * V_wbar;
+      G.template block<3, 3>(Tangent::kTheta, N::kW) = n_w_gain * h * Jr;
+      G.template block<3, 3>(Tangent::kW, N::kW) = I;
       G.template block<3, 3>(Tangent::kP, N::kP) = I;
       G.template block<3, 3>(Tangent::kTheta, N::kTheta) = I;
       G.template block<3, 3>(Tangent::kBg, N::kBg) = I;
