@@ -4,6 +4,7 @@
 
 #include "support/test_support.h"
 #include "vif/core/config.h"
+#include "vif/io/json.h"
 #include "vif/sim/simulator.h"
 
 namespace vif {
@@ -31,6 +32,17 @@ TEST_F(CliRun, GoodRunWritesTheRunFolder) {
   for (const char* f : {"trajectory.tum", "states.csv", "timing.csv", "summary.json", "config.yaml"})
     EXPECT_TRUE(std::filesystem::exists(dir_ / "run" / f)) << f;
   EXPECT_EQ(test::ReadFile(dir_ / "run" / "trajectory.tum").find("nan"), std::string::npos);
+}
+
+TEST_F(CliRun, DurationCutsTheLogAndTheSummaryCountsWhatWasUsed) {
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
+                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
+                        " --init-from-gt --duration 2 --quiet");
+  ASSERT_EQ(r.exit_status, 0) << r.output;
+  const json::Value s = json::ReadFile(dir_ / "run" / "summary.json");
+  EXPECT_EQ(s["counts"]["imu_samples"].AsInt(), 400);          // 2 s at 200 Hz
+  EXPECT_EQ(s["counts"]["imu_samples_in_log"].AsInt(), 1201);  // the whole 6 s log
+  EXPECT_EQ(s["counts"]["frames"].AsInt(), 13);                // 2 s at 7 Hz
 }
 
 TEST_F(CliRun, UsageErrorsExitTwo) {

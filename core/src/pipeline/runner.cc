@@ -324,7 +324,8 @@ json::Value Summary(const RunResult& r, const FlightLog& log) {
   s.Set("estimator", r.estimator);
   s.Set("log", log.root.string());
   json::Value counts = json::Value::Object();
-  counts.Set("imu_samples", static_cast<int64_t>(log.imu.size()));
+  counts.Set("imu_samples", static_cast<int64_t>(r.imu_seconds.size()));  // used (--duration may cut the log)
+  counts.Set("imu_samples_in_log", static_cast<int64_t>(log.imu.size()));
   counts.Set("frames", static_cast<int64_t>(r.frames.size()));
   FrameReport tot;
   int vision_updates = 0;
