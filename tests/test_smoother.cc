@@ -82,7 +82,7 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
       if (auto* sm = dynamic_cast<Smoother*>(&e)) sm->AddEuclideanLandmark(l.id, l.p_W, P_X);
     }
   };
-  // Tolerance 5e-8 relative (measured ~8e-9): exact, because the filter-equivalent
+  // Tolerance 5e-8 relative (measured 2.8e-8 σ, 9.7e-9 covariance): exact, because the filter-equivalent
   // smoother keeps each vision Jacobian at the predicted state, as the EKF does.
   ExpectEquivalent(RunBoth(s, c, true, add), 5e-8, "known Euclidean landmarks");
 }
@@ -90,8 +90,9 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
 // Inverse-depth features, initialised undelayed by both. Formulation difference: the
 // EKF's anchor is exactly the camera centre at first sight (a deterministic function
 // of the state), the smoother's is a parameter tied to it by a residual of σ_anchor
-// (1e-6 m here). Measured: 5.7e-4 σ and 6.4e-4 relative covariance over the images
-// where both keep the same features; a 100x stiffer anchor gives the same 5.7e-4, so
+// (1e-6 m here). Measured: 1.7e-4 σ and 3e-5 relative covariance over the images
+// where both keep the same features (before the exact-rotation process model: 5.7e-4,
+// and a 100x stiffer anchor gave the same), so
 // the spring is not what remains, and the rest is not explained yet (the smoother issue
 // stays open on it). Tolerance 1e-3. Aligned for the test: no gating, no RANSAC, no
 // Euclidean conversion (the smoother keeps inverse depth), one failed match deletes.

@@ -78,9 +78,7 @@ Smoother::Node& Smoother::AddNode(int64_t t_ns, bool is_frame) {
 
 double* Smoother::BlockData(const BlockRef& b) {
   if (b.kind == BlockKind::kFeature) return features_.at(b.key)->y.data();
-  for (auto& n : nodes_)
-    if (n->serial == b.key) return n->x.data();
-  throw EstimatorError("smoother: internal error, node " + std::to_string(b.key) + " is not in the window");
+  return const_cast<double*>(NodeBySerial(b.key).x.data());
 }
 
 void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost,
@@ -103,35 +101,46 @@ void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
   }
   // The EKF linearises a measurement once, at the predicted state, and keeps that
   // Jacobian in its covariance: the residual becomes its linearisation here.
+  Eigen::VectorXd r;
+  std::vector<Eigen::MatrixXd> J_t;
+  if (!LinearizeAtCurrent(*cost, blocks, &r, &J_t))
+    throw EstimatorError("smoother: a vision residual is not defined at the predicted state");
+  std::vector<PriorBlock> prior_blocks;
+  int cols = 0;
+  for (size_t k = 0; k < blocks.size(); ++k) {
+    prior_blocks.push_back(PriorBlockAt(blocks[k]));
+    cols += static_cast<int>(J_t[k].cols());
+  }
+  Eigen::MatrixXd J(r.size(), cols);
+  for (size_t k = 0, c = 0; k < J_t.size(); c += J_t[k].cols(), ++k) J.middleCols(c, J_t[k].cols()) = J_t[k];
+  AddResidual(std::make_unique<MarginalizationPriorFactor>(prior_blocks, J, r), nullptr, std::move(blocks));
+}
+
+bool Smoother::LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks,
+                                  Eigen::VectorXd* r, std::vector<Eigen::MatrixXd>* J_t) {
+  const int rows = cost.num_residuals();
   std::vector<double*> params;
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J_amb;
   std::vector<double*> jac;
-  const int rows = cost->num_residuals();
   for (size_t k = 0; k < blocks.size(); ++k) {
     params.push_back(BlockData(blocks[k]));
-    J_amb.emplace_back(rows, cost->parameter_block_sizes()[k]);
+    J_amb.emplace_back(rows, cost.parameter_block_sizes()[k]);
   }
   for (auto& J : J_amb) jac.push_back(J.data());
-  Eigen::VectorXd r(rows);
-  if (!cost->Evaluate(params.data(), r.data(), jac.data()))
-    throw EstimatorError("smoother: a vision residual is not defined at the predicted state");
-  std::vector<PriorBlock> prior_blocks;
-  std::vector<Eigen::MatrixXd> J_t;
-  int cols = 0;
+  r->resize(rows);
+  if (!cost.Evaluate(params.data(), r->data(), jac.data())) return false;
+  J_t->clear();
   for (size_t k = 0; k < blocks.size(); ++k) {
-    if (blocks[k].kind == BlockKind::kNode) {
-      prior_blocks.push_back(PriorBlock::StateBlock(Eigen::Map<const AmbientVector<double>>(params[k])));
-      J_t.push_back(J_amb[k] * PlusJacobian(State::FromAmbient(params[k])));
-    } else {
-      const int d = features_.at(blocks[k].key)->dim;
-      prior_blocks.push_back(PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(params[k], d)));
-      J_t.push_back(J_amb[k]);
-    }
-    cols += static_cast<int>(J_t.back().cols());
+    if (blocks[k].kind == BlockKind::kNode) J_t->push_back(J_amb[k] * PlusJacobian(State::FromAmbient(params[k])));
+    else J_t->push_back(J_amb[k]);
   }
-  Eigen::MatrixXd J(rows, cols);
-  for (size_t k = 0, c = 0; k < J_t.size(); c += J_t[k].cols(), ++k) J.middleCols(c, J_t[k].cols()) = J_t[k];
-  AddResidual(std::make_unique<MarginalizationPriorFactor>(prior_blocks, J, r), nullptr, std::move(blocks));
+  return true;
+}
+
+PriorBlock Smoother::PriorBlockAt(const BlockRef& b) {
+  const double* d = BlockData(b);
+  if (b.kind == BlockKind::kNode) return PriorBlock::StateBlock(Eigen::Map<const AmbientVector<double>>(d));
+  return PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(d, features_.at(b.key)->dim));
 }
 
 void Smoother::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
@@ -451,24 +460,14 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
   for (size_t ri : res_idx) {
     const Residual& r = *residuals_[ri];
     const int rows = r.cost->num_residuals();
-    std::vector<double*> params;
-    std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J_amb;
-    std::vector<double*> jac_ptrs;
-    for (size_t k = 0; k < r.blocks.size(); ++k) {
-      params.push_back(BlockData(r.blocks[k]));
-      J_amb.emplace_back(rows, r.cost->parameter_block_sizes()[k]);
-    }
-    for (auto& J : J_amb) jac_ptrs.push_back(J.data());
-    Eigen::VectorXd res(rows);
-    if (!r.cost->Evaluate(params.data(), res.data(), jac_ptrs.data())) continue;
+    Eigen::VectorXd res;
+    std::vector<Eigen::MatrixXd> J_t;
+    if (!LinearizeAtCurrent(*r.cost, r.blocks, &res, &J_t)) continue;
     Eigen::MatrixXd J_all = Eigen::MatrixXd::Zero(rows, n);
     for (size_t k = 0; k < r.blocks.size(); ++k) {
       size_t pos = 0;
       while (!(order[pos].kind == r.blocks[k].kind && order[pos].key == r.blocks[k].key)) ++pos;
-      Eigen::MatrixXd J_t = J_amb[k];
-      if (r.blocks[k].kind == BlockKind::kNode)
-        J_t = J_amb[k] * PlusJacobian(State::FromAmbient(params[k]));
-      J_all.middleCols(offset[pos], J_t.cols()) = J_t;
+      J_all.middleCols(offset[pos], J_t[k].cols()) = J_t[k];
     }
     if (r.loss) {
       // IRLS weight of the robust loss at the current residual.
@@ -506,13 +505,7 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
       tail = (qr2.householderQ().transpose() * tail).topRows(n - m).eval();
     }
     std::vector<PriorBlock> blocks;
-    for (const auto& blk : keep_blocks) {
-      const double* d = BlockData(blk);
-      if (blk.kind == BlockKind::kNode)
-        blocks.push_back(PriorBlock::StateBlock(Eigen::Map<const AmbientVector<double>>(d)));
-      else
-        blocks.push_back(PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(d, tangent_size(blk))));
-    }
+    for (const auto& blk : keep_blocks) blocks.push_back(PriorBlockAt(blk));
     // Nothing left for the kept blocks (the leaving ones absorbed every row): no prior.
     std::unique_ptr<MarginalizationPriorFactor> prior;
     if (tail.rows() > 0 && tail.leftCols(n - m).cwiseAbs().maxCoeff() > 0) {

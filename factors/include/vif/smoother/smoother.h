@@ -43,6 +43,7 @@
 #include "vif/core/config.h"
 #include "vif/core/feature_models.h"
 #include "vif/factors/inertial_interval_factor.h"
+#include "vif/factors/marginalization_prior_factor.h"
 #include "vif/factors/process_factor.h"
 #include "vif/factors/state_manifold.h"
 #include "vif/pipeline/estimator.h"
@@ -109,6 +110,12 @@ class Smoother : public Estimator {
   /// GyroFactor and AccelDragFactor on one node (drag model).
   void AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B);
   double* BlockData(const BlockRef& b);
+  /// Residual and tangent Jacobians (one per block) of `cost` at the blocks' current
+  /// values; false where the cost is not defined there.
+  bool LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks,
+                          Eigen::VectorXd* r, std::vector<Eigen::MatrixXd>* J_t);
+  /// A block's current value as a PriorBlock (its linearisation point).
+  PriorBlock PriorBlockAt(const BlockRef& b);
   void AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
                    std::vector<BlockRef> blocks);
   void Solve(int max_iterations, double function_tolerance);
