@@ -54,6 +54,13 @@ init:
   static_window_s: 1.0
   static_max_gyro_std: 0.05       # rad/s
   static_max_accel_std: 0.5       # m/s^2
+  # The simulated flight starts hovering, not on the ground: no zero-velocity updates
+  # (the standstill detector cannot tell a hover from the ground; pipeline/standstill.h).
+  standstill_zero_velocity: false
+  standstill_window_s: 0.2
+  standstill_max_accel_change: 0.25  # m/s^2
+  standstill_max_gyro_change: 0.03   # rad/s
+  standstill_sigma_v: 0.01           # m/s
   sigma_p: 0.01                   # m
   sigma_v: 0.1                    # m/s
   sigma_roll_pitch_deg: 2.0

@@ -14,6 +14,10 @@ imu:
           0.0025988140623257614, -0.99999662307703296,    0,
           0.94098785586717493,   0.0024454607304378864,  -0.33843149208120799]
   max_gap_s: 0.02
+  # Rotor vibration, not the datasheet's 1.7e-4: high-passed gyro std in V1_01's flight is
+  # 0.02-0.05 rad/s at 200 Hz (0.003 rad/s/sqrt(Hz)). With the datasheet value the drag
+  # model's gyro rows claim 15x too much, and the chi2 gate refused 69 % of the readings.
+  gyro_noise_density: 0.003
 
 camera:
   sensor_yaml: $LOG/mav0/cam0/sensor.yaml   # 752x480, radtan, 20 Hz, T_BS = T_I_C
@@ -21,6 +25,7 @@ camera:
 
 model:
   kind: drag
+  accel_xy_sigma: 0.6            # vif calibrate-drag's residual sigma per raw sample on V1_01 (0.63, 0.51 m/s^2)
   k1: 0.2                        # 1/s; a fit on this kind of flight gives 0.1 - 0.25
   drag_accel_density: 0.15       # real rotor drag is not the exact -k1 v of the simulator (R^2 ~0.4 on V1_01)
   attitude_integration_density: 0.006
@@ -38,3 +43,8 @@ init:
   # 0.08 rad/s and accel std up to 1.1 m/s^2 (vibration)
   static_max_gyro_std: 0.15
   static_max_accel_std: 1.5
+  # V1_01 stands on the ground for 5.1 s before take-off: zero-velocity updates until the
+  # 0.2 s means of accel / gyro leave their start values by 0.25 m/s^2 / 0.03 rad/s (on the
+  # ground they stay within 0.14 / 0.01). Without them the smoother explains the drag
+  # model's ground-contact readings as slow motion and puts every feature at infinity.
+  standstill_zero_velocity: true

@@ -41,10 +41,11 @@ vif_test_split_realdata(test_evaluate LIBS vif_core)
 vif_test_split_realdata(test_simulator LIBS vif_core)
 vif_test_split_realdata(test_config LIBS vif_core)
 vif_test_split_realdata(test_euroc_io LIBS vif_core)
+vif_test_split_realdata(test_standstill LIBS vif_core)
 vif_test(test_ekf LIBS vif_core)
-vif_test(test_ekf_realdata LIBS vif_core LABELS realdata)
 # --- smoother factors (Ceres) ---
 vif_test(test_factors LIBS vif_factors)
+vif_test(test_estimators_realdata LIBS vif_factors LABELS realdata)
 
 # --- install + consume: installs this build into a temporary prefix, then configures,
 # builds (-j2) and runs tests/downstream, a stand-alone project using find_package(vif) ---

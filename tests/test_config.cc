@@ -270,8 +270,10 @@ TEST(RealDataConfig, ShippedEurocConfigLoadsWithTheLogFolder) {
   EXPECT_EQ(k.cx, 367.215);
   EXPECT_EQ(k.cy, 248.375);
   EXPECT_EQ(c.camera.rate_hz, 20.0);
-  EXPECT_EQ(c.imu.gyro_noise_density, 1.6968e-04);
-  EXPECT_EQ(c.imu.accel_noise_density, 2.0e-3);
+  EXPECT_EQ(c.imu.gyro_noise_density, 0.003);   // the rig file's vibration figure overrides sensor.yaml's 1.6968e-04
+  EXPECT_EQ(c.imu.accel_noise_density, 2.0e-3);  // from sensor.yaml
+  EXPECT_EQ(c.imu.gyro_random_walk, 1.9393e-05);  // from sensor.yaml
+  EXPECT_TRUE(c.init.standstill_zero_velocity);
   EXPECT_EQ(c.model.k1, 0.2);
 
   // The hover specific force (mean over the flight) is along +z_B.

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "ekf_test_util.h"
+#include "vif/core/zero_velocity.h"
 #include "vif/core/chi2.h"
 #include "vif/core/imu_models.h"
 
@@ -18,7 +19,8 @@ using test::RunEkf;
 using test::SimulateFlight;
 
 // A plain full-state EKF on the same models (dense P, dense F), for checking the
-// filter's deferred cross terms: vehicle + Euclidean landmarks, inertial steps only.
+// filter's deferred cross terms: vehicle + Euclidean landmarks, inertial steps and
+// zero-velocity updates.
 struct DenseReferenceEkf {
   State x;
   std::vector<Eigen::Vector3d> X;
@@ -35,19 +37,29 @@ struct DenseReferenceEkf {
     P = Ff * P * Ff.transpose() + Qf;
   }
   void UpdateImu(const Config& c, const BodyImu<double>& u) {
-    const int n = static_cast<int>(P.rows());
     Eigen::Matrix<double, 3, 18> Hg;
     Eigen::Matrix<double, 2, 18> Ha;
     Eigen::VectorXd nu(5);
     nu.head<3>() = u.w_B - GyroMeasurement<double>(x, &Hg);
     nu.tail<2>() = u.a_B.head<2>() - AccelDragMeasurement<double>(x, c.model.k1, &Ha);
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(5, n);
-    H.block(0, 0, 3, 18) = Hg;
-    H.block(3, 0, 2, 18) = Ha;
+    Eigen::MatrixXd H(5, 18);
+    H << Hg, Ha;
     const double sg = c.imu.gyro_noise_density * std::sqrt(c.imu.rate_hz);
     Eigen::VectorXd r(5);
     r << sg * sg, sg * sg, sg * sg, c.model.accel_xy_sigma * c.model.accel_xy_sigma,
         c.model.accel_xy_sigma * c.model.accel_xy_sigma;
+    Update(nu, H, r);
+  }
+  void UpdateStandstill(double sigma_v) {
+    Eigen::Matrix<double, 3, 18> H;
+    const Eigen::VectorXd nu = -ZeroVelocityMeasurement<double>(x, &H);
+    Update(nu, H, Eigen::Vector3d::Constant(sigma_v * sigma_v));
+  }
+  // A measurement of the vehicle state: innovation, H (rows x 18), noise variances.
+  void Update(const Eigen::VectorXd& nu, const Eigen::MatrixXd& H_vehicle, const Eigen::VectorXd& r) {
+    const int n = static_cast<int>(P.rows());
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nu.size(), n);
+    H.leftCols(18) = H_vehicle;
     const Eigen::MatrixXd S = H * P * H.transpose() + Eigen::MatrixXd(r.asDiagonal());
     const Eigen::MatrixXd K = P * H.transpose() * S.inverse();
     const Eigen::VectorXd dx = K * nu;
@@ -103,6 +115,10 @@ TEST(Ekf, DeferredCrossTermsEqualTheDenseFullStateFilter) {
     ekf.UpdateImu(un);
     ref.Propagate(m, u, dt);
     ref.UpdateImu(c, un);
+    if (k % 7 == 6) {  // zero-velocity updates go the same deferred way
+      ekf.UpdateStandstill(0.01);
+      ref.UpdateStandstill(0.01);
+    }
   }
   const Eigen::MatrixXd P = ekf.FullCovariance();
   // Tolerance: the two orders of floating-point operations differ; 1e-9 relative.

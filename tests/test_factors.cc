@@ -36,6 +36,7 @@
 #include "vif/factors/robust_loss.h"
 #include "vif/factors/state_manifold.h"
 #include "vif/factors/state_prior_factor.h"
+#include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
 
 namespace vif {
@@ -426,6 +427,26 @@ TEST(GyroFactor, ResidualIsTheWhitenedNoiseAndJacobiansCheck) {
     CheckJacobians("GyroFactor", f, b, 1e-7, 1e-7);
   }
   EXPECT_THROW(GyroFactor(Eigen::Vector3d::Zero(), 0.0), EstimatorError);
+}
+
+TEST(ZeroVelocityFactor, ResidualIsTheWhitenedVelocityAndJacobiansCheck) {
+  std::mt19937 rng(40);
+  StateManifold manifold;
+  const double sigma = 0.01;
+  for (int trial = 0; trial < 3; ++trial) {
+    State x = test::RandomState(rng);
+    const ZeroVelocityFactor f(sigma);
+    Blocks b;
+    b.AddState(x, &manifold);
+    EXPECT_LT((Residual(f, b) + x.v_B / sigma).norm(), 1e-9);
+    CheckJacobians("ZeroVelocityFactor", f, b, 1e-7, 1e-7);
+    // At rest (the truth of a standstill) the residual is zero.
+    x.v_B.setZero();
+    Blocks rest;
+    rest.AddState(x, &manifold);
+    EXPECT_EQ(Residual(f, rest).norm(), 0.0);
+  }
+  EXPECT_THROW(ZeroVelocityFactor(0.0), EstimatorError);
 }
 
 TEST(AccelDragFactor, ResidualIsTheWhitenedNoiseAndJacobiansCheck) {

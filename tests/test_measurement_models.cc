@@ -1,12 +1,14 @@
 #include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "model_test_util.h"
 #include "support/test_support.h"
 #include "vif/core/feature_models.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/zero_velocity.h"
 
 namespace vif {
 namespace {
@@ -48,6 +50,43 @@ TEST(ImuModels, GyroAndAccelDragJacobians) {
       return AccelDragMeasurement<double>(x.Plus(d.head<18>()), 0.3) - ha;
     };
     test::ExpectJacobianNear(Ja, test::NumericJacobian(fa, 18), 1e-8, "h_a");
+  }
+}
+
+TEST(ImuModels, ReadingPredictionStacksGyroAndDragRowsWithTheirNoise) {
+  std::mt19937 rng(22);
+  const State x = test::RandomState(rng);
+  Eigen::Matrix<double, 18, 18> A = Eigen::Matrix<double, 18, 18>::Random();
+  const Eigen::Matrix<double, 18, 18> P = 1e-3 * A * A.transpose() + 1e-4 * Eigen::Matrix<double, 18, 18>::Identity();
+  const Eigen::Vector3d w(0.1, -0.2, 0.3);
+  const Eigen::Vector2d a(0.4, -0.5);
+  const ImuReadingPrediction p = PredictImuReading(x, P, w, a, 0.3, 0.002, 0.1);
+  Eigen::Matrix<double, 3, 18> Hg;
+  Eigen::Matrix<double, 2, 18> Ha;
+  EXPECT_LT((p.nu.head<3>() - (w - GyroMeasurement<double>(x, &Hg))).norm(), 1e-15);
+  EXPECT_LT((p.nu.tail<2>() - (a - AccelDragMeasurement<double>(x, 0.3, &Ha))).norm(), 1e-15);
+  EXPECT_EQ(p.H.topRows<3>(), Hg);
+  EXPECT_EQ(p.H.bottomRows<2>(), Ha);
+  Eigen::Matrix<double, 5, 5> S = p.H * P * p.H.transpose();
+  S.diagonal() += (Eigen::Matrix<double, 5, 1>() << 4e-6, 4e-6, 4e-6, 0.01, 0.01).finished();
+  EXPECT_LT((p.S - S).norm(), 1e-12 * S.norm());
+  EXPECT_NEAR(p.Mahalanobis(), p.nu.dot(S.inverse() * p.nu), 1e-9 * p.Mahalanobis());
+  ImuReadingPrediction bad = p;
+  bad.S.setZero();
+  EXPECT_TRUE(std::isinf(bad.Mahalanobis()));
+}
+
+TEST(ZeroVelocityModel, MeasuresBodyVelocityWithAnExactJacobian) {
+  std::mt19937 rng(23);
+  for (int i = 0; i < 5; ++i) {
+    const State x = test::RandomState(rng);
+    Eigen::Matrix<double, 3, 18> J;
+    const Eigen::Vector3d h = ZeroVelocityMeasurement<double>(x, &J);
+    EXPECT_EQ(h, x.v_B);
+    const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
+      return ZeroVelocityMeasurement<double>(x.Plus(d.head<18>())) - h;
+    };
+    test::ExpectJacobianNear(J, test::NumericJacobian(f, 18), 1e-8, "h_z");
   }
 }
 

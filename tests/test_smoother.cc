@@ -64,6 +64,23 @@ TEST(SmootherEquivalence, InertialAndDragOnlyMatchesTheEkfExactly) {
   ExpectEquivalent(RunBoth(s, s.config, /*vision=*/false), 1e-8, "inertial + drag");
 }
 
+// Zero-velocity updates while the flight's initial 1.5 s rest lasts (off in the
+// simulator's config, whose flight starts hovering): 11 updates. Measured: 1.5e-8 σ and
+// 1.1e-7 relative covariance with σ_z = 0.01 m/s (both sides apply the same linear
+// update; the rest is round-off: the velocity then is known to 3 mm/s, next to attitude
+// process noise of 3.5e-5 rad per step, and the smoother's covariance comes from a
+// Cholesky factor of that information). Tolerance 5e-7.
+TEST(SmootherEquivalence, ZeroVelocityUpdatesAtRestMatchTheEkf) {
+  const sim::Simulation s = SimulateFlight(3.0, 11);
+  Config c = s.config;
+  c.init.standstill_zero_velocity = true;
+  c.init.standstill_sigma_v = 0.01;
+  const Pair p = RunBoth(s, c, /*vision=*/false);
+  ASSERT_GT(p.ekf.events.size(), 0u);
+  EXPECT_EQ(p.ekf.events.front().kind, "standstill");
+  ExpectEquivalent(p, 5e-7, "zero-velocity updates");
+}
+
 TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
   const sim::Simulation s = SimulateFlight(3.0, 12);
   Config c = s.config;

@@ -100,7 +100,8 @@ Command RunCommand() {
     // --- end front end ---
     WriteRunFolder(result, log, config, out);
     for (const auto& w : result.warnings) std::cerr << "warning: " << w << "\n";
-    for (const auto& e : result.events) std::cerr << "degraded: " << e.kind << ": " << e.detail << "\n";
+    for (const auto& e : result.events)
+      std::cerr << (e.kind == "standstill" ? "note: " : "degraded: ") << e.kind << ": " << e.detail << "\n";
     std::cout << "vif run: " << estimator << " on " << log_dir.string() << ": " << result.frames.size()
               << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
               << " s; wrote " << out.string() << "\n";

@@ -419,7 +419,9 @@ void ReadInit(Reader& r, const YAML::Node& root, InitConfig* in) {
   const std::string p = "init";
   const YAML::Node m = r.Value(root, "", p);
   if (!r.Map(m, p,
-             {"from_ground_truth", "static_window_s", "static_max_gyro_std", "static_max_accel_std", "sigma_p",
+             {"from_ground_truth", "static_window_s", "static_max_gyro_std", "static_max_accel_std",
+              "standstill_zero_velocity", "standstill_window_s", "standstill_max_accel_change",
+              "standstill_max_gyro_change", "standstill_sigma_v", "sigma_p",
               "sigma_v", "sigma_roll_pitch_deg", "sigma_yaw_deg", "sigma_w", "sigma_bg", "sigma_ba"})) {
     return;
   }
@@ -427,6 +429,11 @@ void ReadInit(Reader& r, const YAML::Node& root, InitConfig* in) {
   r.Double(m, p, "static_window_s", &in->static_window_s);
   r.Double(m, p, "static_max_gyro_std", &in->static_max_gyro_std);
   r.Double(m, p, "static_max_accel_std", &in->static_max_accel_std);
+  r.Bool(m, p, "standstill_zero_velocity", &in->standstill_zero_velocity);
+  r.Double(m, p, "standstill_window_s", &in->standstill_window_s);
+  r.Double(m, p, "standstill_max_accel_change", &in->standstill_max_accel_change);
+  r.Double(m, p, "standstill_max_gyro_change", &in->standstill_max_gyro_change);
+  r.Double(m, p, "standstill_sigma_v", &in->standstill_sigma_v);
   r.Double(m, p, "sigma_p", &in->sigma_p);
   r.Double(m, p, "sigma_v", &in->sigma_v);
   r.Double(m, p, "sigma_roll_pitch_deg", &in->sigma_roll_pitch_deg);
@@ -457,7 +464,7 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   if (!r.Map(m, p,
              {"window_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
               "batch_max_iterations", "batch_function_tolerance",
-              "loss", "loss_scale_px"})) {
+              "loss", "loss_scale_px", "imu_gate_probability"})) {
     return;
   }
   r.Int(m, p, "window_frames", &s->window_frames);
@@ -470,6 +477,7 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   r.Double(m, p, "batch_function_tolerance", &s->batch_function_tolerance);
   r.String(m, p, "loss", &s->loss);
   r.Double(m, p, "loss_scale_px", &s->loss_scale_px);
+  r.Double(m, p, "imu_gate_probability", &s->imu_gate_probability);
 }
 
 void ReadFrontend(Reader& r, const YAML::Node& root, FrontendConfig* f) {
@@ -690,6 +698,10 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.Positive(in.static_window_s, "init.static_window_s");
   v.Positive(in.static_max_gyro_std, "init.static_max_gyro_std");
   v.Positive(in.static_max_accel_std, "init.static_max_accel_std");
+  v.Positive(in.standstill_window_s, "init.standstill_window_s");
+  v.Positive(in.standstill_max_accel_change, "init.standstill_max_accel_change");
+  v.Positive(in.standstill_max_gyro_change, "init.standstill_max_gyro_change");
+  v.Positive(in.standstill_sigma_v, "init.standstill_sigma_v");
   v.Positive(in.sigma_p, "init.sigma_p");
   v.Positive(in.sigma_v, "init.sigma_v");
   v.Positive(in.sigma_roll_pitch_deg, "init.sigma_roll_pitch_deg");
@@ -716,6 +728,8 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.Positive(s.batch_function_tolerance, "smoother.batch_function_tolerance");
   v.OneOf(s.loss, {"huber", "cauchy", "none"}, "smoother.loss");
   v.Positive(s.loss_scale_px, "smoother.loss_scale_px");
+  v.Check(std::isfinite(s.imu_gate_probability) && s.imu_gate_probability > 0 && s.imu_gate_probability <= 1,
+          "smoother.imu_gate_probability", "must lie in (0, 1] (got " + Num(s.imu_gate_probability) + ")");
 
   const FrontendConfig& fe = c.frontend;
   v.OneOf(fe.matcher, {"patch", "orb"}, "frontend.matcher");
@@ -817,6 +831,11 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "static_window_s", Num(in.static_window_s));
   Line(os, 2, "static_max_gyro_std", Num(in.static_max_gyro_std));
   Line(os, 2, "static_max_accel_std", Num(in.static_max_accel_std));
+  Line(os, 2, "standstill_zero_velocity", Bool(in.standstill_zero_velocity));
+  Line(os, 2, "standstill_window_s", Num(in.standstill_window_s));
+  Line(os, 2, "standstill_max_accel_change", Num(in.standstill_max_accel_change));
+  Line(os, 2, "standstill_max_gyro_change", Num(in.standstill_max_gyro_change));
+  Line(os, 2, "standstill_sigma_v", Num(in.standstill_sigma_v));
   Line(os, 2, "sigma_p", Num(in.sigma_p));
   Line(os, 2, "sigma_v", Num(in.sigma_v));
   Line(os, 2, "sigma_roll_pitch_deg", Num(in.sigma_roll_pitch_deg));
@@ -844,6 +863,7 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "batch_function_tolerance", Num(s.batch_function_tolerance));
   Line(os, 2, "loss", Quoted(s.loss));
   Line(os, 2, "loss_scale_px", Num(s.loss_scale_px));
+  Line(os, 2, "imu_gate_probability", Num(s.imu_gate_probability));
   const FrontendConfig& fe = c.frontend;
   os << "frontend:\n";
   Line(os, 2, "matcher", Quoted(fe.matcher));

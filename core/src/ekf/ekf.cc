@@ -7,6 +7,7 @@
 
 #include "vif/core/chi2.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/zero_velocity.h"
 
 namespace vif {
 
@@ -49,34 +50,46 @@ void Ekf::Propagate(const BodyImu<double>& u, double dt) {
   t_ns_ += static_cast<int64_t>(std::llround(dt * 1e9));
 }
 
+std::vector<std::pair<std::string, int64_t>> Ekf::Counters() const {
+  return {{"imu_readings_gated", imu_readings_gated_},
+          {"standstill_updates", standstill_updates_},
+          {"covariance_repairs", covariance_repairs_}};
+}
+
 void Ekf::UpdateImu(const BodyImu<double>& u) {
   if (model_.kind != ProcessModelKind::kDrag) return;  // strapdown: gyro is an input; constvel: no IMU
-  Eigen::Matrix<double, 5, 18> H;
-  Eigen::Matrix<double, 5, 1> nu;
-  Eigen::Matrix<double, 3, 18> Hg;
-  Eigen::Matrix<double, 2, 18> Ha;
-  nu.head<3>() = u.w_B - GyroMeasurement<double>(x_, &Hg);
-  nu.tail<2>() = u.a_B.head<2>() - AccelDragMeasurement<double>(x_, model_.k1, &Ha);
-  H << Hg, Ha;
-  Eigen::Matrix<double, 5, 1> r_var;
-  r_var << Eigen::Vector3d::Constant(gyro_sigma_ * gyro_sigma_),
-      Eigen::Vector2d::Constant(config_.model.accel_xy_sigma * config_.model.accel_xy_sigma);
+  const ImuReadingPrediction pred = PredictImuReading(x_, P_.topLeftCorner<18, 18>(), u.w_B, u.a_B.head<2>(),
+                                                      model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
+  const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(pred.S);
+  if (llt.info() != Eigen::Success || pred.nu.dot(llt.solve(pred.nu)) > gate_imu_) {  // χ² gate (5 dof)
+    ++imu_readings_gated_;
+    return;
+  }
+  UpdateVehicle<5>(pred.nu, pred.H, pred.PHt, llt);
+}
 
-  const TangentMatrix Pvv = P_.topLeftCorner<18, 18>();
-  const Eigen::Matrix<double, 18, 5> PHt = Pvv * H.transpose();
-  Eigen::Matrix<double, 5, 5> S = H * PHt;
-  S.diagonal() += r_var;
-  const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(S);
+void Ekf::UpdateStandstill(double sigma_v_m_s) {
+  Eigen::Matrix<double, 3, 18> H;
+  const Eigen::Vector3d nu = -ZeroVelocityMeasurement<double>(x_, &H);
+  const Eigen::Matrix<double, 18, 3> PHt = P_.topLeftCorner<18, 18>() * H.transpose();
+  Eigen::Matrix3d S = H * PHt;
+  S.diagonal().array() += sigma_v_m_s * sigma_v_m_s;
+  const Eigen::LLT<Eigen::Matrix3d> llt(S);
   if (llt.info() != Eigen::Success) return;
-  const Eigen::Matrix<double, 5, 1> Sinv_nu = llt.solve(nu);
-  if (nu.dot(Sinv_nu) > gate_imu_) return;  // χ² gate (5 dof)
+  UpdateVehicle<3>(nu, H, PHt, llt);
+  ++standstill_updates_;
+}
 
-  const Eigen::Matrix<double, 18, 5> K = llt.solve(PHt.transpose()).transpose();
+template <int M>
+void Ekf::UpdateVehicle(const Eigen::Matrix<double, M, 1>& nu, const Eigen::Matrix<double, M, 18>& H,
+                        const Eigen::Matrix<double, 18, M>& PHt, const Eigen::LLT<Eigen::Matrix<double, M, M>>& llt) {
+  const Eigen::Matrix<double, M, 1> Sinv_nu = llt.solve(nu);
+  const Eigen::Matrix<double, 18, M> K = llt.solve(PHt.transpose()).transpose();
   const TangentVector<double> dx = K * nu;
   // Error-state reset (see ResetJacobian): the new error is Γ times the old one.
   const Eigen::Matrix3d Gamma = RightJacobian<double>(Eigen::Vector3d(dx.segment<3>(Tangent::kTheta)));
   if (!features_.empty()) {
-    const Eigen::Matrix<double, 18, 5> PhiTHt = Phi_.transpose() * H.transpose();
+    const Eigen::Matrix<double, 18, M> PhiTHt = Phi_.transpose() * H.transpose();
     a_ += PhiTHt * Sinv_nu;
     B_ += PhiTHt * llt.solve(PhiTHt.transpose());
     Phi_ = (TangentMatrix::Identity() - K * H) * Phi_;
@@ -84,8 +97,8 @@ void Ekf::UpdateImu(const BodyImu<double>& u) {
     pending_ = true;
   }
   x_ = x_.Plus(dx);
-  const Eigen::Matrix<double, 18, 5> L = PHt * llt.matrixU().solve(Eigen::Matrix<double, 5, 5>::Identity());
-  TangentMatrix Pnew = Pvv - L * L.transpose();
+  const Eigen::Matrix<double, 18, M> L = PHt * llt.matrixU().solve(Eigen::Matrix<double, M, M>::Identity());
+  TangentMatrix Pnew = P_.topLeftCorner<18, 18>() - L * L.transpose();
   Pnew.middleRows<3>(Tangent::kTheta) = Gamma * Pnew.middleRows<3>(Tangent::kTheta);
   Pnew.middleCols<3>(Tangent::kTheta) = Pnew.middleCols<3>(Tangent::kTheta) * Gamma.transpose();
   P_.topLeftCorner<18, 18>() = 0.5 * (Pnew + Pnew.transpose());

@@ -10,6 +10,7 @@
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
 #include "vif/io/trajectory_io.h"
+#include "vif/pipeline/standstill.h"
 
 namespace vif {
 namespace {
@@ -182,6 +183,16 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
 
   estimator.Initialize(init.t_ns, init.x, init.P);
   if (options.after_initialize) options.after_initialize(estimator);
+
+  // The initial standstill: zero-velocity updates at the images before it ends. A log
+  // whose ground truth already moves at the start (faster than 5 cm/s) has none.
+  int64_t rest_end = init.t_ns;
+  if (config.init.standstill_zero_velocity) {
+    const bool moving = !log.ground_truth.empty() &&
+                        InterpolateGroundTruth(log.ground_truth, init.t_ns).v_W.norm() > 0.05;
+    if (!moving) rest_end = InitialStandstillEnd(log.imu, init.t_ns, config.init);
+  }
+  int standstill_frames = 0;
   const double nominal_dt = 1.0 / config.imu.rate_hz;
   const double camera_period_s = 1.0 / config.camera.rate_hz;
 
@@ -252,6 +263,10 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
                                      " s before " + Seconds(fr.t_ns - init.t_ns)});
       }
       last_frame_t = fr.t_ns;
+      if (fr.t_ns < rest_end) {
+        estimator.UpdateStandstill(config.init.standstill_sigma_v);
+        ++standstill_frames;
+      }
       const std::vector<FeatureObservation>* obs = fr.obs;
       std::vector<FeatureObservation> tracked;
       if (options.observations && fr.image) {
@@ -288,6 +303,11 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
       check_finite(t_b);
       result.imu_rate.push_back(estimator.Current());
     }
+  }
+  if (standstill_frames > 0) {
+    result.events.push_back({"standstill", init.t_ns,
+                             "at rest until " + Seconds(rest_end - init.t_ns) + ": zero-velocity updates at " +
+                                 std::to_string(standstill_frames) + " image(s)"});
   }
   for (const auto& [kind, open] : open_condition)
     result.events.push_back({kind, open.first,

@@ -5,11 +5,14 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <set>
 
+#include "vif/core/chi2.h"
 #include "vif/core/error.h"
 #include "vif/core/feature_selection.h"
+#include "vif/core/imu_models.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
 #include "vif/factors/inverse_depth_anchor_factor.h"
@@ -18,6 +21,7 @@
 #include "vif/factors/reprojection_inverse_depth_factor.h"
 #include "vif/factors/robust_loss.h"
 #include "vif/factors/state_prior_factor.h"
+#include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
 
 namespace vif {
@@ -50,6 +54,9 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
   extrinsics_.R_B_C = config.camera.q_B_C.normalized().toRotationMatrix();
   extrinsics_.p_B_C = config.camera.p_B_C;
   gyro_sigma_ = config.imu.gyro_noise_density * std::sqrt(config.imu.rate_hz);
+  imu_gate_ = config.smoother.imu_gate_probability < 1
+                  ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
+                  : std::numeric_limits<double>::infinity();
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -71,6 +78,8 @@ Smoother::Node& Smoother::AddNode(int64_t t_ns, bool is_frame) {
   n->t_ns = t_ns;
   n->is_frame = is_frame;
   nodes_.push_back(std::move(n));
+  prediction_.valid = false;
+  covariance_stale_ = true;
   Node& node = *nodes_.back();
   problem_->AddParameterBlock(node.x.data(), Ambient::kDim, &manifold_);
   return node;
@@ -149,6 +158,7 @@ void Smoother::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0
   x0.ToAmbient(n.x.data());
   AddResidual(StatePriorFactor::FromCovariance(x0, P0), nullptr, {{BlockKind::kNode, n.serial}});
   newest_covariance_ = P0;
+  covariance_stale_ = false;
 }
 
 void Smoother::Propagate(const BodyImu<double>& u, double dt) {
@@ -204,8 +214,9 @@ void Smoother::UpdateImu(const BodyImu<double>& u) {
   const int stride = config_.smoother.state_stride;
   ++imu_since_node_;
   const bool new_node = options_.filter_equivalent || (stride > 0 && imu_since_node_ >= stride);
+  const bool use = drag && AcceptReading(u);
   if (!new_node || pending_.empty()) {
-    if (!drag) return;
+    if (!use) return;
     if (pending_.empty()) {
       AddReadingFactors(nodes_.back()->serial, u.w_B, u.a_B.head<2>());
     } else {
@@ -215,8 +226,23 @@ void Smoother::UpdateImu(const BodyImu<double>& u) {
   }
   const Node& node = AddNodeFromPending(t_ns_, false);
   imu_since_node_ = 0;
-  if (drag) AddReadingFactors(node.serial, u.w_B, u.a_B.head<2>());
+  if (use) AddReadingFactors(node.serial, u.w_B, u.a_B.head<2>());
   if (options_.filter_equivalent) {
+    Solve(1, config_.smoother.function_tolerance);
+    covariance_stale_ = true;
+    MarginalizeOldNodes();
+  }
+}
+
+void Smoother::UpdateStandstill(double sigma_v_m_s) {
+  if (!pending_.empty()) {
+    AddNodeFromPending(t_ns_, false);
+    imu_since_node_ = 0;
+  }
+  AddResidual(std::make_unique<ZeroVelocityFactor>(sigma_v_m_s), nullptr, {{BlockKind::kNode, nodes_.back()->serial}});
+  ++counters_.standstill_updates;
+  if (options_.filter_equivalent) {
+    // The EKF applies it as its own update.
     Solve(1, config_.smoother.function_tolerance);
     covariance_stale_ = true;
     MarginalizeOldNodes();
@@ -370,9 +396,15 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
     o.max_trust_region_radius = 1e16;
     o.min_lm_diagonal = 1e-32;
     o.jacobi_scaling = false;
+    // Always the step: no convergence test may end the solve before it (a zero-velocity
+    // update on a filter already at rest has a tiny gradient).
+    o.function_tolerance = 0;
+    o.gradient_tolerance = 0;
+    o.parameter_tolerance = 0;
   }
   ceres::Solver::Summary s;
   ceres::Solve(o, problem_.get(), &s);
+  prediction_.valid = false;
   ++counters_.solves;
   counters_.iterations += static_cast<int64_t>(s.iterations.size()) - 1;
 }
@@ -619,6 +651,34 @@ void Smoother::Finish() {
 
 std::vector<StateEstimate> Smoother::Smoothed() const { return history_; }
 
+void Smoother::UpdatePrediction() {
+  if (!prediction_.valid) {
+    UpdateCovariance();
+    prediction_.x = State::FromAmbient(nodes_.back()->x.data());
+    prediction_.P = newest_covariance_;
+    prediction_.steps = 0;
+    prediction_.valid = true;
+  }
+  for (; prediction_.steps < pending_.size(); ++prediction_.steps) {
+    const ImuStep& st = pending_[prediction_.steps];
+    ProcessJacobian F, G;
+    prediction_.x = PropagateState<double>(model_, prediction_.x, st.u, st.dt, &F, &G);
+    prediction_.P = F * prediction_.P * F.transpose() + ProcessNoiseCovariance(model_, st.dt, G);
+  }
+}
+
+bool Smoother::AcceptReading(const BodyImu<double>& u) {
+  // The batch keeps every reading: online, its old nodes are held constant, so the newest
+  // node's covariance is conditional on them and too small to gate with.
+  if (std::isinf(imu_gate_) || options_.batch) return true;
+  UpdatePrediction();
+  const ImuReadingPrediction pred = PredictImuReading(prediction_.x, prediction_.P, u.w_B, u.a_B.head<2>(),
+                                                      model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
+  if (pred.Mahalanobis() <= imu_gate_) return true;
+  ++counters_.imu_readings_gated;
+  return false;
+}
+
 std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   std::vector<FeaturePrediction> out;
   const Node& newest = *nodes_.back();
@@ -696,7 +756,9 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"imu_readings_in_intervals", counters_.imu_readings_in_intervals},
           {"observations_not_projectable", counters_.observations_not_projectable},
           {"prior_rank_deficiencies", counters_.prior_rank_deficiencies},
-          {"covariance_failures", counters_.covariance_failures}};
+          {"covariance_failures", counters_.covariance_failures},
+          {"imu_readings_gated", counters_.imu_readings_gated},
+          {"standstill_updates", counters_.standstill_updates}};
 }
 
 }  // namespace vif

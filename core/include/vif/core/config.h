@@ -116,6 +116,15 @@ struct InitConfig {
   double static_window_s = 1.0;       ///< length of the static window for bias/attitude init (s)
   double static_max_gyro_std = 0.05;  ///< largest gyro std per axis to call a window static (rad/s)
   double static_max_accel_std = 0.5;  ///< largest accel std per axis to call a window static (m/s²)
+  /// Zero-velocity updates at each image while the log's initial standstill lasts
+  /// (pipeline/standstill.h): a log that starts at rest stays at rest until the window
+  /// means of accel or gyro leave their starting values by these margins. For logs that
+  /// start on the ground (EuRoC); off by default, as the simulator's flight starts hovering.
+  bool standstill_zero_velocity = false;
+  double standstill_window_s = 0.2;          ///< averaging window (s)
+  double standstill_max_accel_change = 0.25;  ///< m/s²
+  double standstill_max_gyro_change = 0.03;   ///< rad/s
+  double standstill_sigma_v = 0.01;           ///< σ of the zero-velocity measurement per axis (m/s)
   double sigma_p = 0.01;              ///< position (m)
   double sigma_v = 0.1;               ///< body velocity (m/s)
   double sigma_roll_pitch_deg = 2.0;  ///< roll and pitch (deg)
@@ -149,6 +158,9 @@ struct SmootherConfig {
   double batch_function_tolerance = 1e-6;  ///< ... and its stopping rule
   std::string loss = "huber";   ///< | cauchy | none
   double loss_scale_px = 2.0;   ///< robust loss scale (px)
+  /// χ² gate on each IMU reading (gyro + accel-drag, 5 dof) against its prediction,
+  /// as the EKF gates it; 1 would accept every reading. In (0, 1].
+  double imu_gate_probability = 0.999;
 };
 
 /// The image front end (frontend/, paper §4): FAST detection spread over a grid, a

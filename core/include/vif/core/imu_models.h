@@ -40,4 +40,22 @@ Eigen::Matrix<T, 2, 1> AccelDragMeasurement(const VehicleState<T>& x, double k1,
   return Eigen::Matrix<T, 2, 1>(T(-k1) * x.v_B.x() + x.b_a.x(), T(-k1) * x.v_B.y() + x.b_a.y());
 }
 
+/// One IMU reading as a measurement of the drag model: the stacked gyro and accel-drag
+/// rows \f$ z = [\omega_{B,meas};\ a_{B,xy,meas}] \f$ (rad/s, m/s²) with white noise
+/// \f$ R = \mathrm{diag}(\sigma_g^2 I_3, \sigma_a^2 I_2) \f$.
+struct ImuReadingPrediction {
+  Eigen::Matrix<double, 5, 1> nu;     ///< innovation \f$ \nu = z - h(x) \f$
+  Eigen::Matrix<double, 5, 18> H;     ///< \f$ \partial h / \partial \delta x \f$
+  Eigen::Matrix<double, 18, 5> PHt;   ///< \f$ P H^\top \f$
+  Eigen::Matrix<double, 5, 5> S;      ///< \f$ H P H^\top + R \f$
+  /// Mahalanobis distance \f$ \nu^\top S^{-1} \nu \f$; +inf where S is not positive definite.
+  double Mahalanobis() const;
+};
+
+/// The reading's innovation and its covariance at the state x with covariance P (18x18,
+/// tangent): what the EKF update and the smoother's χ² gate on IMU readings both use.
+ImuReadingPrediction PredictImuReading(const VehicleState<double>& x, const Eigen::Matrix<double, 18, 18>& P,
+                                       const Vec3<double>& w_B, const Eigen::Vector2d& a_xy_B, double k1,
+                                       double gyro_sigma, double accel_xy_sigma);
+
 }  // namespace vif

@@ -28,6 +28,7 @@
 /// by construction and equal to the Joseph form for the optimal gain; a health check
 /// reports any non-positive diagonal.
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cstdint>
 #include <random>
@@ -72,6 +73,10 @@ class Ekf : public Estimator {
   StateEstimate Current() const override;
   /// Features in the state that project into the image, with pixel and S = H P Hᵀ + R.
   std::vector<FeaturePrediction> PredictFeatures() override;
+  void UpdateStandstill(double sigma_v_m_s) override;
+  /// imu_readings_gated (gyro + accel-drag readings the χ² gate refused), standstill_updates
+  /// and covariance_repairs.
+  std::vector<std::pair<std::string, int64_t>> Counters() const override;
 
   /// The whole covariance (vehicle + features), with pending cross terms applied.
   Eigen::MatrixXd FullCovariance();
@@ -93,6 +98,11 @@ class Ekf : public Estimator {
   void ApplyCorrection(const Eigen::VectorXd& dx);
   /// \f$ P \leftarrow \Gamma P \Gamma^\top \f$, \f$ \Gamma = J_r(\delta\theta) \f$ on the rotation rows (cross terms flushed).
   void ResetRotationCovariance(const Eigen::Vector3d& dtheta);
+  /// Update with an M-row measurement of the vehicle state only: innovation ν, H (M x 18),
+  /// P_vv Hᵀ and the Cholesky factor of S; features follow through the deferred cross terms.
+  template <int M>
+  void UpdateVehicle(const Eigen::Matrix<double, M, 1>& nu, const Eigen::Matrix<double, M, 18>& H,
+                     const Eigen::Matrix<double, 18, M>& PHt, const Eigen::LLT<Eigen::Matrix<double, M, M>>& llt);
   void ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs,
                       const std::vector<bool>& tracked, FrameReport* report);
   void AddInverseDepthFeature(int64_t t_ns, const FeatureObservation& ob);
@@ -122,6 +132,8 @@ class Ekf : public Estimator {
 
   std::mt19937_64 rng_;
   int covariance_repairs_ = 0;
+  int64_t imu_readings_gated_ = 0;
+  int64_t standstill_updates_ = 0;
 };
 
 }  // namespace vif

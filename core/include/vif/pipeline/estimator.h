@@ -60,6 +60,9 @@ class Estimator {
   virtual void Propagate(const BodyImu<double>& u, double dt) = 0;
   /// Gyro and accel-drag measurement update with the sample at the current stamp.
   virtual void UpdateImu(const BodyImu<double>& u) = 0;
+  /// Zero-velocity update at the current time: the vehicle stands still (the runner's
+  /// initial-standstill detection, pipeline/standstill.h); σ per body axis (m/s).
+  virtual void UpdateStandstill(double sigma_v_m_s) = 0;
   /// Vision update with one image's feature observations (distorted pixels).
   virtual FrameReport UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) = 0;
   /// The newest estimate.

@@ -27,7 +27,7 @@ namespace vif {
 
 /// One thing the run noticed and went on from (also written to summary.json).
 struct RunEvent {
-  std::string kind;  ///< imu_gap | dropped_image | no_features | all_outliers | ...
+  std::string kind;  ///< imu_gap | dropped_image | no_features | all_outliers | standstill | ...
   int64_t t_ns = 0;
   std::string detail;
 };

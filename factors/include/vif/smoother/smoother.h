@@ -8,7 +8,7 @@
 /// InertialIntervalFactor over the IMU steps in between, which also carries the gyro
 /// and accel-drag readings at the IMU stamps inside the interval (drag model), so no
 /// reading is thrown away at any state rate; GyroFactor and AccelDragFactor on each
-/// node at an IMU stamp; reprojection factors from each image's node to inverse-depth features
+/// node at an IMU stamp; a ZeroVelocityFactor on nodes while the vehicle stands still; reprojection factors from each image's node to inverse-depth features
 /// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes); a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
@@ -67,6 +67,8 @@ struct SmootherCounters {
   int64_t observations_not_projectable = 0;        ///< behind the camera at creation: not added
   int64_t prior_rank_deficiencies = 0;             ///< marginal priors that were rank-deficient
   int64_t covariance_failures = 0;                 ///< marginal covariances not computable (last kept)
+  int64_t imu_readings_gated = 0;                  ///< readings refused by the χ² gate (not added)
+  int64_t standstill_updates = 0;                  ///< zero-velocity factors added
 };
 
 class Smoother : public Estimator {
@@ -78,6 +80,8 @@ class Smoother : public Estimator {
   void Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) override;
   void Propagate(const BodyImu<double>& u, double dt) override;
   void UpdateImu(const BodyImu<double>& u) override;
+  /// A ZeroVelocityFactor on a node at the current time (made from the pending steps).
+  void UpdateStandstill(double sigma_v_m_s) override;
   FrameReport UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) override;
   StateEstimate Current() const override;
   void Finish() override;
@@ -131,6 +135,12 @@ class Smoother : public Estimator {
   /// with their marginal covariances; also refreshes the newest node's covariance.
   void RecordLeavingFrames(const std::vector<int64_t>& serials);
   const Node& NodeBySerial(int64_t serial) const;
+  /// Brings prediction_ up to the end of pending_: the newest node's estimate and
+  /// marginal covariance propagated over the pending IMU steps.
+  void UpdatePrediction();
+  /// The χ² gate on one reading (drag model) at the end of pending_, against
+  /// prediction_: true to use it.
+  bool AcceptReading(const BodyImu<double>& u);
 
   Config config_;
   SmootherOptions options_;
@@ -149,6 +159,13 @@ class Smoother : public Estimator {
   int imu_since_node_ = 0;
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
+  double imu_gate_ = 0;  ///< χ² (5 dof) bound of smoother.imu_gate_probability
+  struct Prediction {
+    State x;
+    TangentMatrix P = TangentMatrix::Zero();
+    size_t steps = 0;  ///< pending_ steps applied
+    bool valid = false;
+  } prediction_;
   mutable TangentMatrix newest_covariance_ = TangentMatrix::Zero();
   mutable bool covariance_stale_ = false;  ///< computed on demand in Current()
   std::vector<StateEstimate> history_;  ///< smoothed image nodes (see Outputs above)

@@ -1,0 +1,108 @@
+// The estimators on a semi-real flight: EuRoC V1_01_easy's real IMU and ground truth
+// with synthetic vision (`vif simulate --from-log`), run start to end from the first
+// ground-truth pose; the error is checked against ground truth after a 4-DoF
+// (position + yaw) alignment.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "support/test_support.h"
+#include "vif/core/config.h"
+#include "vif/ekf/ekf.h"
+#include "vif/eval/alignment.h"
+#include "vif/pipeline/runner.h"
+#include "vif/sim/simulator.h"
+#include "vif/smoother/smoother.h"
+
+namespace vif {
+namespace {
+
+namespace fs = std::filesystem;
+
+const sim::Simulation& V101FromLog() {
+  static const sim::Simulation s = [] {
+    const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
+    const Config rig = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
+    sim::SimulationRequest request;
+    request.from_log = log_dir;
+    return sim::Simulate(rig, request);
+  }();
+  return s;
+}
+
+struct Ate {
+  double rmse = 0, max = 0;
+};
+
+// Runs `estimator` start to end and returns its ATE after a position + yaw alignment.
+Ate RunStartToEnd(Estimator& estimator, RunResult* out) {
+  const sim::Simulation& s = V101FromLog();
+  const Config& c = s.config;
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  const RunResult r = RunEstimator(estimator, s.log, c, ro);
+
+  // Start to end: every image of the log after the initial pose is processed.
+  const int64_t t_first = s.log.ground_truth.front().t_ns;
+  const int64_t t_last = std::min(s.log.imu.back().t_ns, s.log.ground_truth.back().t_ns);
+  size_t images_in_span = 0;
+  for (const auto& im : s.log.images) images_in_span += im.t_ns > t_first && im.t_ns <= t_last ? 1 : 0;
+  EXPECT_GT(r.frames.size(), 1000u);
+  EXPECT_GE(r.frames.size(), images_in_span - 1);
+  EXPECT_GT(r.log_seconds, 140.0);
+  // The ground phase is found and bridged with zero-velocity updates.
+  EXPECT_TRUE(std::any_of(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "standstill"; }));
+
+  // IMU positions of the estimate and of the ground truth at the image stamps.
+  const Trajectory est = ToImuTrajectory(r.frames, c);
+  Eigen::Matrix3Xd p_E(3, est.poses.size()), p_G(3, est.poses.size());
+  for (size_t i = 0; i < est.poses.size(); ++i) {
+    EXPECT_TRUE(r.frames[i].x.ToAmbient().allFinite() && r.frames[i].P.allFinite()) << "frame " << i;
+    const auto g = sim::InterpolateGroundTruth(s.log.ground_truth, r.frames[i].t_ns);
+    EXPECT_TRUE(g.has_value());
+    p_E.col(static_cast<Eigen::Index>(i)) = est.poses[i].p;
+    p_G.col(static_cast<Eigen::Index>(i)) = g->p_W_I;
+  }
+  const eval::Similarity3 T = eval::AlignPositionYaw(p_E, p_G);
+  Ate a;
+  double ss = 0;
+  for (Eigen::Index i = 0; i < p_E.cols(); ++i) {
+    const double e = (T.Apply(Eigen::Vector3d(p_E.col(i))) - p_G.col(i)).norm();
+    ss += e * e;
+    a.max = std::max(a.max, e);
+  }
+  a.rmse = std::sqrt(ss / static_cast<double>(p_E.cols()));
+  std::cout << "V1_01_easy from-log " << estimator.Name() << ": " << r.frames.size() << " images over "
+            << r.log_seconds << " s, ATE (posyaw) " << a.rmse << " m, max " << a.max << " m\n";
+  if (out) *out = r;
+  return a;
+}
+
+// Bounds for all: a diverged run is metres off in this 3 x 3 m room.
+TEST(RealDataEkf, FromLogV101RunsStartToEndWithinTheErrorBound) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+  Ekf ekf(V101FromLog().config);
+  const Ate a = RunStartToEnd(ekf, nullptr);
+  // Measured 0.049 m ATE and 0.12 m max.
+  EXPECT_LT(a.rmse, 0.10);
+  EXPECT_LT(a.max, 0.40);
+}
+
+TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+  Smoother smoother(V101FromLog().config);
+  RunResult r;
+  const Ate a = RunStartToEnd(smoother, &r);
+  // Measured 0.064 m ATE and 0.15 m max. Before the standstill's zero-velocity updates
+  // it diverged (8.6 km): on the ground the drag model's readings looked like 0.1 m/s of
+  // motion and, without parallax, the smoother put every feature at infinity.
+  EXPECT_LT(a.rmse, 0.10);
+  EXPECT_LT(a.max, 0.40);
+  for (const auto& [name, count] : r.estimator_counters)
+    if (name == "prior_rank_deficiencies") EXPECT_EQ(count, 0);
+}
+
+}  // namespace
+}  // namespace vif
