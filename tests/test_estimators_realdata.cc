@@ -104,5 +104,16 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
     if (name == "prior_rank_deficiencies") EXPECT_EQ(count, 0);
 }
 
+TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+  SmootherOptions options;
+  options.batch = true;
+  Smoother batch(V101FromLog().config, options);
+  const Ate a = RunStartToEnd(batch, nullptr);
+  // Measured 0.043 m ATE and 0.086 m max (EKF 0.049 / 0.12, window 0.064 / 0.15).
+  EXPECT_LT(a.rmse, 0.08);
+  EXPECT_LT(a.max, 0.30);
+}
+
 }  // namespace
 }  // namespace vif

@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <optional>
 #include <set>
@@ -31,11 +32,11 @@ struct Smoother::Node {
   int64_t t_ns = 0;
   AmbientVector<double> x;
   bool is_frame = false;
-  bool constant = false;  ///< batch: held constant online
 };
 
 struct Smoother::Feature {
-  int64_t id = 0;
+  int64_t key = 0;  ///< unique over the run (a track id can come back after its feature left)
+  int64_t id = 0;   ///< the observations' track id
   int dim = 6;  ///< 6 inverse depth, 3 Euclidean
   Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
   std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
@@ -47,6 +48,7 @@ struct Smoother::Residual {
   std::unique_ptr<ceres::CostFunction> cost;
   std::unique_ptr<ceres::LossFunction> loss;
   std::vector<BlockRef> blocks;
+  bool summary = false;  ///< a marginalisation prior: summarises folded factors (not in the batch's final solve)
 };
 
 Smoother::Smoother(const Config& config, const SmootherOptions& options)
@@ -57,12 +59,16 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
   imu_gate_ = config.smoother.imu_gate_probability < 1
                   ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
                   : std::numeric_limits<double>::infinity();
+  problem_ = MakeProblem();
+}
+
+std::unique_ptr<ceres::Problem> Smoother::MakeProblem() {
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   po.enable_fast_removal = true;
-  problem_ = std::make_unique<ceres::Problem>(po);
+  return std::make_unique<ceres::Problem>(po);
 }
 
 Smoother::~Smoother() = default;
@@ -270,9 +276,9 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   std::vector<int64_t> initialised_now;
   if (options_.vision) {
     for (size_t i = 0; i < obs.size(); ++i) {
-      const auto it = features_.find(obs[i].id);
-      if (it == features_.end()) continue;
-      Feature& f = *it->second;
+      const auto it = live_keys_.find(obs[i].id);
+      if (it == live_keys_.end()) continue;
+      Feature& f = *features_.at(it->second);
       ++report.matched;
       std::unique_ptr<ceres::CostFunction> cost;
       if (f.dim == 6)
@@ -286,7 +292,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         ++counters_.observations_not_projectable;
         continue;
       }
-      AddVisionResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.id}});
+      AddVisionResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.key}});
       f.observed_by.insert(node.serial);
       tracked[i] = true;
       ++report.inliers;
@@ -294,30 +300,32 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     // New inverse-depth features when fewer than the minimum are tracked.
     int n_tracked = static_cast<int>(std::count(tracked.begin(), tracked.end(), true));
     std::vector<bool> candidate(obs.size());
-    for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !features_.count(obs[i].id);
+    for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !live_keys_.count(obs[i].id);
     const double rho0 = 1.0 / config_.features.mean_depth_m;
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
-    int n_active = ActiveFeatureCount();
+    int n_active = static_cast<int>(features_.size());
     for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
       if (n_tracked >= config_.features.min_tracked || n_active >= config_.features.max_in_state) break;
       const auto init = InitInverseDepth(x, extrinsics_, cam, obs[pick].uv, rho0);
       if (!init) continue;
       auto f = std::make_unique<Feature>();
+      f->key = next_feature_key_++;
       f->id = obs[pick].id;
       f->y = init->y;
       problem_->AddParameterBlock(f->y.data(), 6);
-      const int64_t id = f->id;
+      const int64_t key = f->key;
       f->observed_by.insert(node.serial);
-      features_[id] = std::move(f);
+      live_keys_[f->id] = key;
+      features_[key] = std::move(f);
       AddVisionResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
                                                                    options_.sigma_anchor_m),
-                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
+                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, key}});
       AddVisionResidual(std::make_unique<ReprojectionInverseDepthFactor>(obs[pick].uv, cam, extrinsics_, sigma_px),
-                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, id}});
+                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, key}});
       ++report.initialised;
       ++n_tracked;
       ++n_active;
-      initialised_now.push_back(id);
+      initialised_now.push_back(obs[pick].id);
     }
   }
   if (options_.filter_equivalent && options_.vision) {
@@ -326,10 +334,10 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     std::set<int64_t> seen(initialised_now.begin(), initialised_now.end());
     for (size_t i = 0; i < obs.size(); ++i)
       if (tracked[i]) seen.insert(obs[i].id);
-    for (auto& [id, f] : features_) {
+    for (auto& [key, f] : features_) {
       if (f->dim != 6) continue;
-      f->failed = seen.count(id) ? 0 : f->failed + 1;
-      if (f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(id);
+      f->failed = seen.count(f->id) ? 0 : f->failed + 1;
+      if (f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(key);
     }
   }
   report.vision_update = report.inliers > 0;
@@ -351,31 +359,21 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   return report;
 }
 
-int Smoother::ActiveFeatureCount() const {
-  if (!options_.batch) return static_cast<int>(features_.size());
-  // Batch: features seen only by nodes held constant are out of the window.
-  std::set<int64_t> variable;
-  for (const auto& n : nodes_)
-    if (!n->constant) variable.insert(n->serial);
-  int active = 0;
-  for (const auto& [id, f] : features_)
-    if (std::any_of(f->observed_by.begin(), f->observed_by.end(), [&](int64_t s) { return variable.count(s) > 0; }))
-      ++active;
-  return active;
-}
-
 void Smoother::AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X) {
   auto f = std::make_unique<Feature>();
+  f->key = next_feature_key_++;
   f->id = id;
   f->dim = 3;
   f->y.head<3>() = X_W;
   problem_->AddParameterBlock(f->y.data(), 3);
-  features_[id] = std::move(f);
+  const int64_t key = f->key;
+  live_keys_[id] = key;
+  features_[key] = std::move(f);
   const Eigen::Matrix3d L = P_X.llt().matrixL();
   const Eigen::Matrix3d S = L.inverse();
   std::vector<PriorBlock> blocks = {PriorBlock::VectorBlock(X_W)};
   AddResidual(std::make_unique<MarginalizationPriorFactor>(blocks, S, Eigen::Vector3d::Zero()), nullptr,
-              {{BlockKind::kFeature, id}});
+              {{BlockKind::kFeature, key}});
 }
 
 void Smoother::Solve(int max_iterations, double function_tolerance) {
@@ -425,35 +423,27 @@ void Smoother::MarginalizeOldNodes() {
     if (frames < config_.smoother.window_frames) return;
   }
   if (keep_from == 0) return;
-  if (options_.batch) {
-    for (size_t i = 0; i < keep_from; ++i)
-      if (!nodes_[i]->constant) {
-        problem_->SetParameterBlockConstant(nodes_[i]->x.data());
-        nodes_[i]->constant = true;
-      }
-    return;
-  }
   std::vector<int64_t> serials;
   std::set<int64_t> leaving;
   for (size_t i = 0; i < keep_from; ++i) {
     serials.push_back(nodes_[i]->serial);
     leaving.insert(nodes_[i]->serial);
   }
-  std::vector<int64_t> feature_ids;
-  for (const auto& [id, f] : features_) {
+  std::vector<int64_t> feature_keys;
+  for (const auto& [key, f] : features_) {
     bool any_kept = false;
     for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
     // Filter-equivalent: features live as in the EKF, until their failed matches.
-    if (!any_kept && f->dim == 6 && !options_.filter_equivalent) feature_ids.push_back(id);
+    if (!any_kept && f->dim == 6 && !options_.filter_equivalent) feature_keys.push_back(key);
   }
   if (!options_.filter_equivalent) RecordLeavingFrames(serials);
-  Marginalize(serials, feature_ids);
+  Marginalize(serials, feature_keys);
 }
 
 void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
-                           const std::vector<int64_t>& feature_ids) {
+                           const std::vector<int64_t>& feature_keys) {
   const auto is_marg = [&](const BlockRef& b) {
-    const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_ids;
+    const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_keys;
     return std::find(v.begin(), v.end(), b.key) != v.end();
   };
   // Residuals touching a leaving block, and the blocks they touch (leaving ones first).
@@ -545,19 +535,25 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
       if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
     }
     RemoveResiduals(res_idx);
-    if (prior) AddResidual(std::move(prior), nullptr, keep_blocks);
+    if (prior) {
+      AddResidual(std::move(prior), nullptr, keep_blocks);
+      residuals_.back()->summary = true;
+    }
   } else {
     RemoveResiduals(res_idx);
   }
-  for (int64_t id : feature_ids) {
-    problem_->RemoveParameterBlock(features_.at(id)->y.data());
-    features_.erase(id);
+  for (int64_t key : feature_keys) {
+    problem_->RemoveParameterBlock(features_.at(key)->y.data());
+    live_keys_.erase(features_.at(key)->id);
+    if (options_.batch) archived_features_[key] = std::move(features_.at(key));
+    features_.erase(key);
     ++counters_.features_marginalized;
   }
   for (int64_t s : node_serials) {
     for (auto& [id, f] : features_) f->observed_by.erase(s);
     const auto it = std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& nd) { return nd->serial == s; });
     problem_->RemoveParameterBlock((*it)->x.data());
+    if (options_.batch) archived_nodes_.push_back(std::move(*it));
     nodes_.erase(it);
     ++counters_.nodes_marginalized;
   }
@@ -568,8 +564,13 @@ void Smoother::RemoveResiduals(const std::vector<size_t>& indices) {
   for (size_t ri : indices) fold[ri] = true;
   std::vector<std::unique_ptr<Residual>> kept;
   for (size_t i = 0; i < residuals_.size(); ++i) {
-    if (fold[i]) problem_->RemoveResidualBlock(residuals_[i]->id);
-    else kept.push_back(std::move(residuals_[i]));
+    if (!fold[i]) {
+      kept.push_back(std::move(residuals_[i]));
+      continue;
+    }
+    problem_->RemoveResidualBlock(residuals_[i]->id);
+    // The batch keeps every original factor for its final solve.
+    if (options_.batch && !residuals_[i]->summary) archived_residuals_.push_back(std::move(residuals_[i]));
   }
   residuals_ = std::move(kept);
 }
@@ -633,11 +634,27 @@ void Smoother::Finish() {
     RecordLeavingFrames(serials);
     return;
   }
-  for (auto& n : nodes_)
-    if (n->constant) {
-      problem_->SetParameterBlockVariable(n->x.data());
-      n->constant = false;
-    }
+  // The full batch: a fresh problem with every original factor (the folded ones and the
+  // window's) from the sliding window's estimates; the marginalisation priors only
+  // summarised the folded factors and are left out.
+  std::move(nodes_.begin(), nodes_.end(), std::back_inserter(archived_nodes_));
+  nodes_ = std::move(archived_nodes_);
+  for (auto& [id, f] : archived_features_) features_[id] = std::move(f);
+  archived_features_.clear();
+  std::vector<std::unique_ptr<Residual>> all = std::move(archived_residuals_);
+  for (auto& r : residuals_)
+    if (!r->summary) all.push_back(std::move(r));
+  residuals_.clear();
+  problem_ = MakeProblem();
+  for (const auto& n : nodes_) problem_->AddParameterBlock(n->x.data(), Ambient::kDim, &manifold_);
+  for (const auto& [key, f] : features_) problem_->AddParameterBlock(f->y.data(), f->dim);
+  // Each inverse-depth feature starts anchored exactly at its first camera: the window
+  // estimated node and feature at different moments, and the anchor residual is stiff.
+  for (const auto& r : all)
+    if (dynamic_cast<const InverseDepthAnchorFactor*>(r->cost.get()))
+      features_.at(r->blocks[1].key)->y.head<3>() =
+          CameraCentre(State::FromAmbient(NodeBySerial(r->blocks[0].key).x.data()), extrinsics_);
+  for (auto& r : all) AddResidual(std::move(r->cost), std::move(r->loss), std::move(r->blocks));
   Solve(config_.smoother.batch_max_iterations, config_.smoother.batch_function_tolerance);
   history_.clear();
   for (const auto& n : nodes_) {
@@ -668,9 +685,7 @@ void Smoother::UpdatePrediction() {
 }
 
 bool Smoother::AcceptReading(const BodyImu<double>& u) {
-  // The batch keeps every reading: online, its old nodes are held constant, so the newest
-  // node's covariance is conditional on them and too small to gate with.
-  if (std::isinf(imu_gate_) || options_.batch) return true;
+  if (std::isinf(imu_gate_)) return true;
   UpdatePrediction();
   const ImuReadingPrediction pred = PredictImuReading(prediction_.x, prediction_.P, u.w_B, u.a_B.head<2>(),
                                                       model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);

@@ -8,16 +8,19 @@
 /// InertialIntervalFactor over the IMU steps in between, which also carries the gyro
 /// and accel-drag readings at the IMU stamps inside the interval (drag model), so no
 /// reading is thrown away at any state rate; GyroFactor and AccelDragFactor on each
-/// node at an IMU stamp; a ZeroVelocityFactor on nodes while the vehicle stands still; reprojection factors from each image's node to inverse-depth features
+/// node at an IMU stamp (readings failing the χ² gate against their prediction are
+/// counted and left out, as the EKF does); a ZeroVelocityFactor on nodes while the vehicle
+/// stands still; reprojection factors from each image's node to inverse-depth features
 /// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes); a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
 /// image node leaves, every node older than the new oldest image node is marginalised
 /// by Schur complement, with every feature that has no observation left in the window;
-/// the prior keeps its linearisation point (first-estimate Jacobians). Batch mode
-/// never marginalises: older nodes are held constant online and everything is solved
-/// together in Finish().
+/// the prior keeps its linearisation point (first-estimate Jacobians). Batch mode runs
+/// the same window online and keeps every factor it folds; Finish() then solves all of
+/// them together (without the marginalisation priors, which only summarised them),
+/// starting from the window's estimates.
 ///
 /// Outputs. Current() is the newest (online) state with its marginal covariance.
 /// Smoothed() is the fixed-lag smoother's output: every image node as it leaves the
@@ -31,7 +34,7 @@
 /// measurement); the smoother then computes the EKF's linear algebra in information form.
 ///
 /// One persistent ceres::Problem; blocks and residuals are added and removed as the
-/// window slides.
+/// window slides (the batch builds one more for its final solve).
 
 #include <ceres/problem.h>
 
@@ -101,9 +104,10 @@ class Smoother : public Estimator {
   enum class BlockKind { kNode, kFeature };
   struct BlockRef {
     BlockKind kind;
-    int64_t key;  ///< node serial or feature id
+    int64_t key;  ///< node serial or Feature::key
   };
 
+  static std::unique_ptr<ceres::Problem> MakeProblem();
   Node& AddNode(int64_t t_ns, bool is_frame);
   /// A new node at t from the newest one and the pending IMU steps (process factor).
   Node& AddNodeFromPending(int64_t t_ns, bool is_frame);
@@ -123,11 +127,8 @@ class Smoother : public Estimator {
   void AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
                    std::vector<BlockRef> blocks);
   void Solve(int max_iterations, double function_tolerance);
-  /// Features in the window (the max_in_state cap): all of them, or in batch mode
-  /// those observed by a node not yet held constant.
-  int ActiveFeatureCount() const;
   void MarginalizeOldNodes();
-  void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_ids);
+  void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys);
   void UpdateCovariance() const;
   /// Removes residuals_[i] for the given indices from the problem and the list.
   void RemoveResiduals(const std::vector<size_t>& indices);
@@ -151,11 +152,17 @@ class Smoother : public Estimator {
   std::unique_ptr<ceres::Problem> problem_;
 
   std::vector<std::unique_ptr<Node>> nodes_;           ///< in time order, the window
-  std::map<int64_t, std::unique_ptr<Feature>> features_;  ///< by feature id
+  std::map<int64_t, std::unique_ptr<Feature>> features_;  ///< by Feature::key
+  std::map<int64_t, int64_t> live_keys_;  ///< track id -> key of the features in the window
+  int64_t next_feature_key_ = 0;
   std::vector<std::unique_ptr<Residual>> residuals_;
   std::vector<ImuStep> pending_;  ///< IMU steps since the newest node
   std::vector<IntervalReading> pending_readings_;  ///< readings at the stamps inside pending_
-  std::vector<int64_t> leaving_features_;  ///< filter-equivalent: failed too often, marginalised after the update
+  std::vector<int64_t> leaving_features_;
+  // Batch: what the window folded, kept for the final solve over everything.
+  std::vector<std::unique_ptr<Node>> archived_nodes_;
+  std::map<int64_t, std::unique_ptr<Feature>> archived_features_;
+  std::vector<std::unique_ptr<Residual>> archived_residuals_;  ///< filter-equivalent: failed too often, marginalised after the update
   int imu_since_node_ = 0;
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
