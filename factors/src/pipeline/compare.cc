@@ -168,7 +168,8 @@ std::string ScriptHead(const std::string& what, const std::string& png, int widt
   return s.str();
 }
 
-/// A 3x2 multiplot: per axis, estimate vs truth (left) and error with ±3σ (right).
+/// A 3x2 multiplot: per axis, estimate vs truth (left) and error with ±3σ (right; the
+/// band only when the variant has a covariance). Keys sit in headroom above the curves.
 struct Quantity {
   std::string key;    ///< file suffix
   std::string title;  ///< e.g. "position (world, aligned)"
@@ -178,14 +179,18 @@ struct Quantity {
 };
 
 std::string QuantityScript(const std::string& variant, const std::string& colour, const Quantity& q,
-                           const std::string& alignment) {
+                           const std::string& alignment, bool has_covariance) {
   const std::string dat = variant + ".dat";
   const std::string png = variant + "_" + q.key + ".png";
   std::ostringstream s;
-  s << ScriptHead(variant + ": " + q.title + " against ground truth, errors with ±3σ", png, 1500, 1000)
-    << "set key top left opaque\n"
+  s << ScriptHead(variant + ": " + q.title + " against ground truth, errors" + (has_covariance ? " with ±3σ" : ""),
+                  png, 1500, 1000)
+    << "set key top left horizontal\n"
+    << "set offsets 0, 0, graph 0.2, 0\n"
     << "set multiplot layout 3,2 title \"" << GnuplotText(variant) << ": " << q.title
-    << ", alignment " << alignment << "; error = estimate - truth, band ±3σ from the estimate's covariance\"\n";
+    << ", alignment " << alignment << "; error = estimate - truth"
+    << (has_covariance ? ", band ±3σ from the estimate's covariance" : " (this estimator writes no covariance)")
+    << "\"\n";
   for (int k = 0; k < 3; ++k) {
     s << (k == 2 ? "set xlabel \"t (s)\"\n" : "unset xlabel\n");
     s << "set ylabel \"" << q.axes[k] << " (" << q.unit << ")\"\n"
@@ -194,9 +199,11 @@ std::string QuantityScript(const std::string& variant, const std::string& colour
       << "     \"\" using 1:" << q.est_col + k << " with lines lw 1.5 lc rgb \"" << colour
       << "\" title \"estimate\"\n";
     s << "set ylabel \"" << q.axes[k] << " error (" << q.unit << ")\"\n"
-      << "plot \"" << dat << "\" using 1:(-3*$" << q.sigma_col + k << "):(3*$" << q.sigma_col + k
-      << ") with filledcurves fc rgb \"#f6c9c4\" fs solid 1.0 noborder title \"±3σ\", \\\n"
-      << "     \"\" using 1:" << q.err_col + k << " with lines lw 1.5 lc rgb \"" << colour
+      << "plot ";
+    if (has_covariance)
+      s << "\"" << dat << "\" using 1:(-3*$" << q.sigma_col + k << "):(3*$" << q.sigma_col + k
+        << ") with filledcurves fc rgb \"#f6c9c4\" fs solid 1.0 noborder title \"±3σ\", \\\n     ";
+    s << "\"" << dat << "\" using 1:" << q.err_col + k << " with lines lw 1.5 lc rgb \"" << colour
       << "\" title \"error\", \\\n"
       << "     0 with lines lw 1 lc rgb \"gray50\" notitle\n";
   }
@@ -208,10 +215,11 @@ std::string NeesScript(const std::vector<std::string>& variants) {
   const double lo = Chi2Quantile(0.025, 3), hi = Chi2Quantile(0.975, 3);
   std::ostringstream s;
   s << ScriptHead("NEES per frame of every variant (3 DoF each)", "nees.png", 1400, 1100)
-    << "set key top left horizontal opaque\n"
+    << "set key top left horizontal\n"
     << "set logscale y\n"
     << "set format y \"%g\"\n"
     << "set yrange [1e-3:*]\n"
+    << "set offsets 0, 0, graph 0.15, 0\n"
     << "set multiplot layout 3,1 title \"NEES per frame (ideal mean 3; dotted: 95% band of one chi2(3) sample, ["
     << Fixed(lo, 3) << ", " << Fixed(hi, 2) << "])\"\n";
   const char* names[] = {"position NEES", "velocity NEES", "attitude NEES"};
@@ -261,7 +269,8 @@ std::vector<std::string> WritePlotFiles(const std::vector<VariantResult>& result
     plotted.push_back(r.variant.name);
     for (const Quantity& q : quantities) {
       const std::string name = r.variant.name + "_" + q.key + ".gp";
-      WriteFileAtomically(dir / name, QuantityScript(r.variant.name, kColours[v % std::size(kColours)], q, alignment));
+      WriteFileAtomically(dir / name, QuantityScript(r.variant.name, kColours[v % std::size(kColours)], q, alignment,
+                                                         r.evaluation.nees.has_value()));
       scripts.push_back(name);
     }
   }
@@ -319,11 +328,12 @@ PlotReport RenderPlots(const fs::path& dir, const std::vector<std::string>& scri
 std::string ConsistencyTable(const std::vector<VariantResult>& results) {
   std::ostringstream s;
   s << "| estimator | NEES position (ideal 3) | NEES rotation (ideal 3) | NEES pose (ideal 6) | frames | "
-       "frames with vision update | features initialised | degraded events |\n"
-    << "|---|---|---|---|---|---|---|---|\n";
+       "frames with vision update | features initialised | zero-velocity updates | IMU readings gated | "
+       "degraded events |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : results) {
     if (!r.ok()) {
-      s << "| " << r.variant.name << " | failed | - | - | - | - | - | - |\n";
+      s << "| " << r.variant.name << " | failed | - | - | - | - | - | - | - | - |\n";
       continue;
     }
     int updates = 0, initialised = 0;
@@ -331,11 +341,18 @@ std::string ConsistencyTable(const std::vector<VariantResult>& results) {
       updates += rep.vision_update ? 1 : 0;
       initialised += rep.initialised;
     }
+    const auto counter = [&](const std::string& name) -> std::string {
+      for (const auto& [k, v] : r.run.estimator_counters)
+        if (k == name) return std::to_string(v);
+      return "-";
+    };
+    const auto degraded = std::count_if(r.run.events.begin(), r.run.events.end(),
+                                        [](const RunEvent& e) { return e.kind != "standstill"; });
     const auto& n = r.evaluation.nees;
     s << "| " << r.variant.name << " | " << (n ? Fixed(n->position_mean, 2) : "-") << " | "
       << (n ? Fixed(n->rotation_mean, 2) : "-") << " | " << (n ? Fixed(n->pose_mean, 2) : "-") << " | "
-      << r.run.frames.size() << " | " << updates << " | " << initialised << " | " << r.run.events.size()
-      << " |\n";
+      << r.run.frames.size() << " | " << updates << " | " << initialised << " | " << counter("standstill_updates")
+      << " | " << counter("imu_readings_gated") << " | " << degraded << " |\n";
   }
   return s.str();
 }
