@@ -100,8 +100,11 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   // motion and, without parallax, the smoother put every feature at infinity.
   EXPECT_LT(a.rmse, 0.10);
   EXPECT_LT(a.max, 0.40);
-  for (const auto& [name, count] : r.estimator_counters)
-    if (name == "prior_rank_deficiencies") EXPECT_EQ(count, 0);
+  for (const auto& [name, count] : r.estimator_counters) {
+    if (name == "prior_rank_deficiencies") {
+      EXPECT_EQ(count, 0);
+    }
+  }
 }
 
 TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {

@@ -1260,7 +1260,8 @@ TEST(MarginalCovariance, MatchesCeresCovariance) {
       problem.AddResidualBlock(f.release(), nullptr, x[i].data(), x[i + 1].data());
     }
   }
-  const auto P = MarginalCovariance(problem, {x[3].data(), x[1].data()});
+  const auto P = MarginalCovariance(problem, {x[0].data(), x[1].data(), x[2].data(), x[3].data()},
+                                    {x[3].data(), x[1].data()});
   ASSERT_TRUE(P.has_value());
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;

@@ -194,5 +194,29 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
   EXPECT_GT(sm.counters().nodes_marginalized, 0);
 }
 
+// Same input, same output, bit for bit: single-threaded solves, no wall-time cap,
+// for the window (fixed-lag and online outputs, covariances) and the batch.
+TEST(Smoother, DeterministicForTheSameInput) {
+  const sim::Simulation s = SimulateFlight(6.0, 4);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  for (const bool batch : {false, true}) {
+    SmootherOptions so;
+    so.batch = batch;
+    Smoother first(s.config, so), second(s.config, so);
+    const RunResult a = RunEstimator(first, s.log, s.config, ro);
+    const RunResult b = RunEstimator(second, s.log, s.config, ro);
+    ASSERT_EQ(a.frames.size(), b.frames.size());
+    ASSERT_EQ(a.online.size(), b.online.size());
+    ASSERT_GT(a.frames.size(), 30u);
+    for (size_t i = 0; i < a.frames.size(); ++i) {
+      EXPECT_EQ(a.frames[i].x.ToAmbient(), b.frames[i].x.ToAmbient()) << (batch ? "batch" : "window") << " frame " << i;
+      EXPECT_EQ(a.frames[i].P, b.frames[i].P) << (batch ? "batch" : "window") << " frame " << i;
+    }
+    for (size_t i = 0; i < a.online.size(); ++i) EXPECT_EQ(a.online[i].x.ToAmbient(), b.online[i].x.ToAmbient());
+    EXPECT_EQ(a.estimator_counters, b.estimator_counters);
+  }
+}
+
 }  // namespace
 }  // namespace vif

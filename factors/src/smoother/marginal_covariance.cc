@@ -9,12 +9,11 @@
 
 namespace vif {
 
-std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const std::vector<double*>& targets) {
-  std::vector<double*> all;
-  problem.GetParameterBlocks(&all);
+std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const std::vector<double*>& blocks,
+                                                  const std::vector<double*>& targets) {
   const std::set<double*> is_target(targets.begin(), targets.end());
   std::vector<double*> order;
-  for (double* p : all)
+  for (double* p : blocks)
     if (!is_target.count(p) && !problem.IsParameterBlockConstant(p)) order.push_back(p);
   order.insert(order.end(), targets.begin(), targets.end());
   int k = 0;

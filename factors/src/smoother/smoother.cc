@@ -578,9 +578,16 @@ void Smoother::RemoveResiduals(const std::vector<size_t>& indices) {
 void Smoother::UpdateCovariance() const {
   if (!covariance_stale_) return;
   covariance_stale_ = false;
-  const auto P = MarginalCovariance(*problem_, {nodes_.back()->x.data()});
+  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), {nodes_.back()->x.data()});
   if (P) newest_covariance_ = *P;
   else ++counters_.covariance_failures;  // keeps the last good covariance
+}
+
+std::vector<double*> Smoother::BlocksInOrder() const {
+  std::vector<double*> blocks;
+  for (const auto& n : nodes_) blocks.push_back(const_cast<double*>(n->x.data()));
+  for (const auto& [key, f] : features_) blocks.push_back(const_cast<double*>(f->y.data()));
+  return blocks;
 }
 
 const Smoother::Node& Smoother::NodeBySerial(int64_t serial) const {
@@ -598,7 +605,7 @@ void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials) {
   for (const Node* n : frames) targets.push_back(const_cast<double*>(n->x.data()));
   const bool with_newest = covariance_stale_ && nodes_.back()->serial != frames.back()->serial;
   if (with_newest) targets.push_back(nodes_.back()->x.data());
-  const auto P = MarginalCovariance(*problem_, targets);
+  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
   if (!P) ++counters_.covariance_failures;
   for (size_t i = 0; i < frames.size(); ++i) {
     StateEstimate e;
@@ -705,7 +712,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
     targets.push_back(f->y.data());
   }
   if (feats.empty()) return out;
-  const auto P = MarginalCovariance(*problem_, targets);
+  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
   if (!P) {
     ++counters_.covariance_failures;
     return out;

@@ -21,9 +21,13 @@
 
 namespace vif {
 
-/// Joint marginal covariance of `targets` (tangent space, in the order given; blocks
-/// held constant are excluded from the problem's variables). Empty when the
+/// Joint marginal covariance of `targets` (tangent space, in the order given). `blocks`
+/// lists every parameter block of the problem in the caller's order (the targets among
+/// them are skipped, and so are blocks held constant): the order fixes the floating-point
+/// operations, so it must not come from ceres::Problem::GetParameterBlocks, which orders
+/// by memory address and would make the result differ from run to run. Empty when the
 /// information is not positive definite (the marginal is then undefined).
-std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const std::vector<double*>& targets);
+std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const std::vector<double*>& blocks,
+                                                  const std::vector<double*>& targets);
 
 }  // namespace vif

@@ -136,6 +136,8 @@ class Smoother : public Estimator {
   /// with their marginal covariances; also refreshes the newest node's covariance.
   void RecordLeavingFrames(const std::vector<int64_t>& serials);
   const Node& NodeBySerial(int64_t serial) const;
+  /// Every parameter block of the problem: nodes in time order, then features by key.
+  std::vector<double*> BlocksInOrder() const;
   /// Brings prediction_ up to the end of pending_: the newest node's estimate and
   /// marginal covariance propagated over the pending IMU steps.
   void UpdatePrediction();
