@@ -3,11 +3,16 @@
 // metrics against the simulator's ground truth.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
+#include <functional>
+#include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "support/test_support.h"
+#include "vif/core/chi2.h"
 #include "vif/core/config.h"
 #include "vif/ekf/ekf.h"
 #include "vif/pipeline/runner.h"
@@ -80,6 +85,75 @@ inline Errors ComputeErrors(const RunResult& r, const FlightLog& log, const Conf
     e.rms_v = std::sqrt(e.rms_v / n);
   }
   return e;
+}
+
+/// Mean NEES over seeded Monte-Carlo runs of a flight, over the frames after `skip_s`.
+struct MonteCarloNees {
+  double position = 0, attitude = 0;
+  double vehicle = 0;  ///< 15 dof: the state without ω (not in the ground truth)
+  Eigen::Matrix<double, 6, 1> block = Eigen::Matrix<double, 6, 1>::Zero();  ///< p v θ ω bg ba (ω: 0)
+  int runs = 0;
+  /// The 95% band of the mean of `runs` NEES values of d dof: χ²(runs·d)/runs at 0.025, 0.975.
+  std::pair<double, double> Band(int d) const {
+    return {Chi2Quantile(0.025, runs * d) / runs, Chi2Quantile(0.975, runs * d) / runs};
+  }
+};
+
+/// A proper Monte-Carlo run per seed: the true biases and the initial estimate's error are
+/// both draws from the estimator's prior; `make` builds the estimator for a run's config.
+inline MonteCarloNees MeanNeesOverSeeds(int runs, double duration_s, double skip_s,
+                                        const std::function<std::unique_ptr<Estimator>(const Config&)>& make) {
+  MonteCarloNees m;
+  m.runs = runs;
+  int n = 0;
+  for (int seed = 1; seed <= runs; ++seed) {
+    Config sc = SimConfig(duration_s, 100 + seed);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> n01(0, 1);
+    for (int k = 0; k < 3; ++k) {
+      sc.sim.initial_gyro_bias[k] = sc.init.sigma_bg * n01(rng);
+      sc.sim.initial_accel_bias[k] = sc.init.sigma_ba * n01(rng);
+    }
+    const sim::Simulation s = sim::Simulate(sc);
+    StateEstimate init = InitialEstimate(s.log, s.config, true);
+    const Eigen::LLT<TangentMatrix> L(init.P);
+    TangentVector<double> draw;
+    for (int k = 0; k < 18; ++k) draw[k] = n01(rng);
+    init.x = init.x.Plus((L.matrixL() * draw).eval());
+    const std::unique_ptr<Estimator> estimator = make(s.config);
+    RunOptions ro;
+    ro.initial = init;
+    const RunResult r = RunEstimator(*estimator, s.log, s.config, ro);
+    const int64_t t0 = r.frames.front().t_ns;
+    for (const auto& f : r.frames) {
+      if ((f.t_ns - t0) * 1e-9 < skip_s) continue;
+      const State x = TrueState(s.log, s.config, f.t_ns);
+      const TangentVector<double> e = x.Minus(f.x);
+      std::vector<int> idx;
+      for (int k = 0; k < 18; ++k)
+        if (k < Tangent::kW || k >= Tangent::kW + 3) idx.push_back(k);
+      Eigen::VectorXd e15(15);
+      Eigen::MatrixXd P15(15, 15);
+      for (int a = 0; a < 15; ++a) {
+        e15[a] = e[idx[a]];
+        for (int b = 0; b < 15; ++b) P15(a, b) = f.P(idx[a], idx[b]);
+      }
+      m.position += e.segment<3>(0).dot(f.P.block<3, 3>(0, 0).ldlt().solve(e.segment<3>(0).eval()));
+      m.attitude += e.segment<3>(6).dot(f.P.block<3, 3>(6, 6).ldlt().solve(e.segment<3>(6).eval()));
+      m.vehicle += e15.dot(P15.ldlt().solve(e15));
+      for (int b = 0; b < 6; ++b) {
+        if (b == 3) continue;
+        const Eigen::Vector3d eb = e.segment<3>(3 * b);
+        m.block[b] += eb.dot(f.P.block<3, 3>(3 * b, 3 * b).ldlt().solve(eb));
+      }
+      ++n;
+    }
+  }
+  m.position /= n;
+  m.attitude /= n;
+  m.vehicle /= n;
+  m.block /= n;
+  return m;
 }
 
 }  // namespace vif::test

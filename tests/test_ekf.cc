@@ -186,78 +186,23 @@ TEST(Ekf, VisionOffKeepsRollPitchAndVelocityDriftFree) {
 }
 
 TEST(Ekf, MeanNeesOverSeededMonteCarloRunsLiesInTheChiSquareBand) {
-  // Mean NEES over 20 seeds of a 15 s flight, averaged over the frames after 2 s.
-  constexpr int kRuns = 20;
-  double nees_p = 0, nees_att = 0, nees_vehicle = 0;
-  Eigen::Matrix<double, 6, 1> nees_block = Eigen::Matrix<double, 6, 1>::Zero();  // p v θ ω bg ba
-  int n = 0;
-  for (int seed = 1; seed <= kRuns; ++seed) {
-    // A proper Monte-Carlo run: the true biases and the initial estimate's error are
-    // both draws from the filter's prior.
-    Config sc = test::SimConfig(15.0, 100 + seed);
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> n01(0, 1);
-    for (int k = 0; k < 3; ++k) {
-      sc.sim.initial_gyro_bias[k] = sc.init.sigma_bg * n01(rng);
-      sc.sim.initial_accel_bias[k] = sc.init.sigma_ba * n01(rng);
-    }
-    const sim::Simulation s = sim::Simulate(sc);
-    StateEstimate init = InitialEstimate(s.log, s.config, true);
-    const Eigen::LLT<TangentMatrix> L(init.P);
-    TangentVector<double> draw;
-    for (int k = 0; k < 18; ++k) draw[k] = n01(rng);
-    init.x = init.x.Plus((L.matrixL() * draw).eval());
-    Ekf ekf(s.config);
-    RunOptions ro;
-    ro.initial = init;
-    const RunResult r = RunEstimator(ekf, s.log, s.config, ro);
-    const int64_t t0 = r.frames.front().t_ns;
-    for (const auto& f : r.frames) {
-      if ((f.t_ns - t0) * 1e-9 < 2.0) continue;
-      const State x = test::TrueState(s.log, s.config, f.t_ns);
-      TangentVector<double> e = x.Minus(f.x);
-      // ω is not in the ground truth: use the 15-dim error without the ω block.
-      std::vector<int> idx;
-      for (int k = 0; k < 18; ++k)
-        if (k < Tangent::kW || k >= Tangent::kW + 3) idx.push_back(k);
-      Eigen::VectorXd e15(15);
-      Eigen::MatrixXd P15(15, 15);
-      for (int a = 0; a < 15; ++a) {
-        e15[a] = e[idx[a]];
-        for (int b = 0; b < 15; ++b) P15(a, b) = f.P(idx[a], idx[b]);
-      }
-      nees_p += e.segment<3>(0).dot(f.P.block<3, 3>(0, 0).ldlt().solve(e.segment<3>(0).eval()));
-      nees_att += e.segment<3>(6).dot(f.P.block<3, 3>(6, 6).ldlt().solve(e.segment<3>(6).eval()));
-      nees_vehicle += e15.dot(P15.ldlt().solve(e15));
-      for (int b = 0; b < 6; ++b) {
-        const Eigen::Vector3d eb = e.segment<3>(3 * b);
-        nees_block[b] += eb.dot(f.P.block<3, 3>(3 * b, 3 * b).ldlt().solve(eb));
-      }
-      ++n;
-    }
-  }
-  nees_p /= n;
-  nees_att /= n;
-  nees_vehicle /= n;
-  nees_block /= n;
-  std::cout << "mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << nees_block.transpose() << "\n";
-  // The 95% band of the Monte-Carlo mean of kRuns NEES values with d dof is
-  // χ²(kRuns·d)/kRuns at 0.025 and 0.975. The flight starts with ~1.8 s of hover (no
-  // parallax): an inverse-depth prior that admits ρ ≤ 0 within 1σ (min depth 0.3 m,
-  // σ_ρ = 1.42 /m) let the first updates push features to infinity instead of correcting
-  // the velocity drawn from the prior (position NEES ~21); min depth 0.8 m fixed it.
-  const auto band = [&](int d) {
-    return std::make_pair(Chi2Quantile(0.025, kRuns * d) / kRuns, Chi2Quantile(0.975, kRuns * d) / kRuns);
-  };
-  std::cout << "mean NEES: position " << nees_p << " attitude " << nees_att << " (3-dof band "
-            << band(3).first << " .. " << band(3).second << "), vehicle " << nees_vehicle
-            << " (15-dof band " << band(15).first << " .. " << band(15).second << ")\n";
-  EXPECT_GT(nees_p, band(3).first);
-  EXPECT_LT(nees_p, band(3).second);
-  EXPECT_GT(nees_att, band(3).first);
-  EXPECT_LT(nees_att, band(3).second);
-  EXPECT_GT(nees_vehicle, band(15).first);
-  EXPECT_LT(nees_vehicle, band(15).second);
+  // Mean NEES over 20 seeds of a 15 s flight, averaged over the frames after 2 s. The
+  // flight starts with ~1.8 s of hover (no parallax): an inverse-depth prior that admits
+  // ρ ≤ 0 within 1σ (min depth 0.3 m, σ_ρ = 1.42 /m) let the first updates push features
+  // to infinity instead of correcting the velocity drawn from the prior (position NEES
+  // ~21); min depth 0.8 m fixed it.
+  const test::MonteCarloNees m = test::MeanNeesOverSeeds(
+      20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Ekf>(c); });
+  std::cout << "mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << m.block.transpose() << "\n";
+  std::cout << "mean NEES: position " << m.position << " attitude " << m.attitude << " (3-dof band "
+            << m.Band(3).first << " .. " << m.Band(3).second << "), vehicle " << m.vehicle << " (15-dof band "
+            << m.Band(15).first << " .. " << m.Band(15).second << ")\n";
+  EXPECT_GT(m.position, m.Band(3).first);
+  EXPECT_LT(m.position, m.Band(3).second);
+  EXPECT_GT(m.attitude, m.Band(3).first);
+  EXPECT_LT(m.attitude, m.Band(3).second);
+  EXPECT_GT(m.vehicle, m.Band(15).first);
+  EXPECT_LT(m.vehicle, m.Band(15).second);
 }
 
 TEST(Ekf, DeterministicForTheSameInputAndSeed) {

@@ -70,10 +70,7 @@ TEST(ImuModels, ReadingPredictionStacksGyroAndDragRowsWithTheirNoise) {
   Eigen::Matrix<double, 5, 5> S = p.H * P * p.H.transpose();
   S.diagonal() += (Eigen::Matrix<double, 5, 1>() << 4e-6, 4e-6, 4e-6, 0.01, 0.01).finished();
   EXPECT_LT((p.S - S).norm(), 1e-12 * S.norm());
-  EXPECT_NEAR(p.Mahalanobis(), p.nu.dot(S.inverse() * p.nu), 1e-9 * p.Mahalanobis());
-  ImuReadingPrediction bad = p;
-  bad.S.setZero();
-  EXPECT_TRUE(std::isinf(bad.Mahalanobis()));
+  EXPECT_LT((p.PHt - P * p.H.transpose()).norm(), 1e-12 * p.PHt.norm());
 }
 
 TEST(ZeroVelocityModel, MeasuresBodyVelocityWithAnExactJacobian) {

@@ -194,6 +194,24 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
   EXPECT_GT(sm.counters().nodes_marginalized, 0);
 }
 
+// The fixed-lag output (each frame as it leaves the window, with its marginal
+// covariance then) over the EKF's Monte-Carlo runs. Measured: position 44, attitude 49,
+// vehicle 321 (bands 2.0-4.2 and 12.7-17.5): the window is overconfident by ~15x when the
+// initial state carries the prior's error (with the true initial state, the demo flight's
+// position NEES is 1.3). The acceptance is the band; until it holds this guards
+// against getting worse.
+TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
+  const test::MonteCarloNees m = test::MeanNeesOverSeeds(
+      20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); });
+  std::cout << "smoother mean NEES per 3-dof block p v θ (ω: -) bg ba: " << m.block.transpose() << "\n";
+  std::cout << "smoother mean NEES: position " << m.position << " attitude " << m.attitude << " (3-dof band "
+            << m.Band(3).first << " .. " << m.Band(3).second << "), vehicle " << m.vehicle << " (15-dof band "
+            << m.Band(15).first << " .. " << m.Band(15).second << ")\n";
+  EXPECT_LT(m.position, 60.0);
+  EXPECT_LT(m.attitude, 60.0);
+  EXPECT_LT(m.vehicle, 400.0);
+}
+
 // Same input, same output, bit for bit: single-threaded solves, no wall-time cap,
 // for the window (fixed-lag and online outputs, covariances) and the batch.
 TEST(Smoother, DeterministicForTheSameInput) {

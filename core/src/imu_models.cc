@@ -1,15 +1,6 @@
 #include "vif/core/imu_models.h"
 
-#include <Eigen/Cholesky>
-#include <limits>
-
 namespace vif {
-
-double ImuReadingPrediction::Mahalanobis() const {
-  const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(S);
-  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
-  return nu.dot(llt.solve(nu));
-}
 
 ImuReadingPrediction PredictImuReading(const VehicleState<double>& x, const Eigen::Matrix<double, 18, 18>& P,
                                        const Vec3<double>& w_B, const Eigen::Vector2d& a_xy_B, double k1,

@@ -7,6 +7,7 @@
 
 #include "vif/core/chi2.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/vehicle_update.h"
 #include "vif/core/zero_velocity.h"
 
 namespace vif {
@@ -83,25 +84,18 @@ void Ekf::UpdateStandstill(double sigma_v_m_s) {
 template <int M>
 void Ekf::UpdateVehicle(const Eigen::Matrix<double, M, 1>& nu, const Eigen::Matrix<double, M, 18>& H,
                         const Eigen::Matrix<double, 18, M>& PHt, const Eigen::LLT<Eigen::Matrix<double, M, M>>& llt) {
-  const Eigen::Matrix<double, M, 1> Sinv_nu = llt.solve(nu);
-  const Eigen::Matrix<double, 18, M> K = llt.solve(PHt.transpose()).transpose();
-  const TangentVector<double> dx = K * nu;
-  // Error-state reset (see ResetJacobian): the new error is Γ times the old one.
-  const Eigen::Matrix3d Gamma = RightJacobian<double>(Eigen::Vector3d(dx.segment<3>(Tangent::kTheta)));
+  TangentMatrix P_vv = P_.topLeftCorner<18, 18>();
+  const VehicleUpdate<M> u = UpdateVehicleState<M>(&x_, &P_vv, nu, PHt, llt);
+  P_.topLeftCorner<18, 18>() = P_vv;
   if (!features_.empty()) {
+    // Deferred cross terms (see FlushCrossTerms): the vehicle rows move by Γ (I - K H).
     const Eigen::Matrix<double, 18, M> PhiTHt = Phi_.transpose() * H.transpose();
-    a_ += PhiTHt * Sinv_nu;
+    a_ += PhiTHt * llt.solve(nu);
     B_ += PhiTHt * llt.solve(PhiTHt.transpose());
-    Phi_ = (TangentMatrix::Identity() - K * H) * Phi_;
-    Phi_.middleRows<3>(Tangent::kTheta) = Gamma * Phi_.middleRows<3>(Tangent::kTheta);
+    Phi_ = (TangentMatrix::Identity() - u.K * H) * Phi_;
+    Phi_.middleRows<3>(Tangent::kTheta) = u.Gamma * Phi_.middleRows<3>(Tangent::kTheta);
     pending_ = true;
   }
-  x_ = x_.Plus(dx);
-  const Eigen::Matrix<double, 18, M> L = PHt * llt.matrixU().solve(Eigen::Matrix<double, M, M>::Identity());
-  TangentMatrix Pnew = P_.topLeftCorner<18, 18>() - L * L.transpose();
-  Pnew.middleRows<3>(Tangent::kTheta) = Gamma * Pnew.middleRows<3>(Tangent::kTheta);
-  Pnew.middleCols<3>(Tangent::kTheta) = Pnew.middleCols<3>(Tangent::kTheta) * Gamma.transpose();
-  P_.topLeftCorner<18, 18>() = 0.5 * (Pnew + Pnew.transpose());
 }
 
 void Ekf::ResetRotationCovariance(const Eigen::Vector3d& dtheta) {

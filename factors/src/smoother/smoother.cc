@@ -14,6 +14,7 @@
 #include "vif/core/error.h"
 #include "vif/core/feature_selection.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/vehicle_update.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
 #include "vif/factors/inverse_depth_anchor_factor.h"
@@ -196,8 +197,17 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
     interval = std::move(factor);
   }
   const int64_t prev_serial = prev.serial;
+  // Between solves the running prediction has already taken in the readings it accepted:
+  // a better first value for the node than the bare prediction, and it goes on from here.
+  // (Filter-equivalent: the node starts at the bare prediction, as the EKF linearises.)
+  const bool carry = !options_.filter_equivalent && prediction_.valid && prediction_.steps == pending_.size();
+  const Prediction carried = prediction_;
   Node& node = AddNode(t_ns, is_frame);
-  x_pred.ToAmbient(node.x.data());
+  (carry ? carried.x : x_pred).ToAmbient(node.x.data());
+  if (carry) {
+    prediction_ = carried;
+    prediction_.steps = 0;
+  }
   AddResidual(std::move(interval), nullptr,
               {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
   pending_.clear();
@@ -696,9 +706,15 @@ bool Smoother::AcceptReading(const BodyImu<double>& u) {
   UpdatePrediction();
   const ImuReadingPrediction pred = PredictImuReading(prediction_.x, prediction_.P, u.w_B, u.a_B.head<2>(),
                                                       model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
-  if (pred.Mahalanobis() <= imu_gate_) return true;
-  ++counters_.imu_readings_gated;
-  return false;
+  const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(pred.S);
+  if (llt.info() != Eigen::Success || pred.nu.dot(llt.solve(pred.nu)) > imu_gate_) {
+    ++counters_.imu_readings_gated;
+    return false;
+  }
+  // The prediction follows the readings it accepts (as the EKF does), so the next one is
+  // gated against an angular rate that is current, not one from the last node.
+  UpdateVehicleState<5>(&prediction_.x, &prediction_.P, pred.nu, pred.PHt, llt);
+  return true;
 }
 
 std::vector<FeaturePrediction> Smoother::PredictFeatures() {

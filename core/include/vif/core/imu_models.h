@@ -48,8 +48,6 @@ struct ImuReadingPrediction {
   Eigen::Matrix<double, 5, 18> H;     ///< \f$ \partial h / \partial \delta x \f$
   Eigen::Matrix<double, 18, 5> PHt;   ///< \f$ P H^\top \f$
   Eigen::Matrix<double, 5, 5> S;      ///< \f$ H P H^\top + R \f$
-  /// Mahalanobis distance \f$ \nu^\top S^{-1} \nu \f$; +inf where S is not positive definite.
-  double Mahalanobis() const;
 };
 
 /// The reading's innovation and its covariance at the state x with covariance P (18x18,
