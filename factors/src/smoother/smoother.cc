@@ -723,7 +723,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
   std::vector<const Feature*> feats;
-  for (const auto& [id, f] : features_) {
+  for (const auto& [key, f] : features_) {
     feats.push_back(f.get());
     targets.push_back(f->y.data());
   }
