@@ -133,7 +133,7 @@ TEST_F(ToolsCli, CompareWithoutGnuplotSaysSoAndKeepsDataAndScripts) {
   const fs::path out = Tmp("cmp_nognuplot");
   setenv("VIF_GNUPLOT", "/nonexistent/gnuplot", 1);
   const auto r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " +
-                        out.string() + " --init-from-gt --variants ekf_drag --quiet");
+                        out.string() + " --init-from-gt --variants ekf_drag,batch_drag --quiet");
   unsetenv("VIF_GNUPLOT");
   EXPECT_EQ(r.exit_status, 0) << r.output;
   EXPECT_TRUE(Contains(r.output, "warning: plots not rendered: gnuplot was not found")) << r.output;
@@ -141,6 +141,12 @@ TEST_F(ToolsCli, CompareWithoutGnuplotSaysSoAndKeepsDataAndScripts) {
   EXPECT_TRUE(fs::exists(out / "plots" / "ekf_drag_position.gp"));
   EXPECT_TRUE(fs::exists(out / "plots" / "ekf_drag.dat"));
   EXPECT_FALSE(fs::exists(out / "plots" / "ekf_drag_position.png"));
+  // The batch writes no covariance: its error plots have no ±3σ band and say why.
+  const std::string ekf_gp = test::ReadFile(out / "plots" / "ekf_drag_position.gp");
+  const std::string batch_gp = test::ReadFile(out / "plots" / "batch_drag_position.gp");
+  EXPECT_TRUE(Contains(ekf_gp, "title \"±3σ\"")) << ekf_gp;
+  EXPECT_FALSE(Contains(batch_gp, "±3σ")) << batch_gp;
+  EXPECT_TRUE(Contains(batch_gp, "this estimator writes no covariance")) << batch_gp;
 }
 
 // ---- calibrate-drag ----

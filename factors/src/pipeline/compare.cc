@@ -66,9 +66,11 @@ Trajectory GroundTruthForEvaluation(const FlightLog& log, const std::vector<int6
   return GroundTruthTrajectory(merged);
 }
 
-/// IMU-frame poses with 6x6 covariances [δp world, δθ right in I].
+/// IMU-frame poses with 6x6 covariances [δp world, δθ right in I]; none when the
+/// estimator writes none (the batch's are all zero).
 Trajectory EstimateTrajectory(const std::vector<StateEstimate>& frames, const Config& config) {
   Trajectory t = ToImuTrajectory(frames, config);
+  if (std::all_of(frames.begin(), frames.end(), [](const StateEstimate& e) { return e.P.isZero(0.0); })) return t;
   const Eigen::Matrix3d R_I_B = config.imu.q_B_I.normalized().toRotationMatrix().transpose();
   for (const auto& e : frames) {
     Eigen::Matrix<double, 6, 6> J = Eigen::Matrix<double, 6, 6>::Zero();
