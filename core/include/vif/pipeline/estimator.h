@@ -5,8 +5,10 @@
 ///
 /// The runner calls, in time order: Initialize once; then for each step of the
 /// timeline Propagate(u, Δt) over an interval with the IMU sample u held constant;
-/// UpdateImu at each IMU stamp; UpdateFrame at each camera stamp (after propagating
-/// exactly to it). Finish at the end. All quantities are in the body frame B.
+/// UpdateImu at each IMU stamp; UpdateStandstill at each camera stamp while the log's
+/// initial rest lasts, then PredictFeatures (image tracking only) and UpdateFrame at each
+/// camera stamp (after propagating exactly to it). Finish at the end. All quantities are
+/// in the body frame B.
 
 #include <cstdint>
 #include <string>
