@@ -58,10 +58,13 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
       EXPECT_TRUE(fs::exists(out / v.variant.name / f)) << v.variant.name << "/" << f;
     EXPECT_EQ(v.evaluation.pairs, v.run.frames.size());
     EXPECT_GT(v.evaluation.coverage, 0.95);
-    ASSERT_TRUE(v.evaluation.nees.has_value());
-    // The batch has no marginal covariances (documented): its NEES counts nothing.
-    if (v.variant.estimator == "batch") EXPECT_EQ(v.evaluation.nees->count, 0u) << v.variant.name;
-    else EXPECT_GT(v.evaluation.nees->count, 0u) << v.variant.name;
+    // The batch has no marginal covariances (documented): no NEES at all.
+    if (v.variant.estimator == "batch") {
+      EXPECT_FALSE(v.evaluation.nees.has_value()) << v.variant.name;
+    } else {
+      ASSERT_TRUE(v.evaluation.nees.has_value()) << v.variant.name;
+      EXPECT_GT(v.evaluation.nees->count, 0u) << v.variant.name;
+    }
   }
   const auto by_name = [&](const std::string& n) -> const VariantResult& {
     for (const auto& v : r.variants)
