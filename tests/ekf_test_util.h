@@ -8,6 +8,7 @@
 #include <functional>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -96,6 +97,15 @@ struct MonteCarloNees {
   /// The 95% band of the mean of `runs` NEES values of d dof: χ²(runs·d)/runs at 0.025, 0.975.
   std::pair<double, double> Band(int d) const {
     return {Chi2Quantile(0.025, runs * d) / runs, Chi2Quantile(0.975, runs * d) / runs};
+  }
+  /// The figures and their bands, for the test log.
+  std::string Report(const std::string& who) const {
+    std::ostringstream s;
+    s << who << " mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << block.transpose() << "\n"
+      << who << " mean NEES: position " << position << " attitude " << attitude << " (3-dof band " << Band(3).first
+      << " .. " << Band(3).second << "), vehicle " << vehicle << " (15-dof band " << Band(15).first << " .. "
+      << Band(15).second << ")\n";
+    return s.str();
   }
 };
 

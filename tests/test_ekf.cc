@@ -193,10 +193,7 @@ TEST(Ekf, MeanNeesOverSeededMonteCarloRunsLiesInTheChiSquareBand) {
   // ~21); min depth 0.8 m fixed it.
   const test::MonteCarloNees m = test::MeanNeesOverSeeds(
       20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Ekf>(c); });
-  std::cout << "mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << m.block.transpose() << "\n";
-  std::cout << "mean NEES: position " << m.position << " attitude " << m.attitude << " (3-dof band "
-            << m.Band(3).first << " .. " << m.Band(3).second << "), vehicle " << m.vehicle << " (15-dof band "
-            << m.Band(15).first << " .. " << m.Band(15).second << ")\n";
+  std::cout << m.Report("EKF");
   EXPECT_GT(m.position, m.Band(3).first);
   EXPECT_LT(m.position, m.Band(3).second);
   EXPECT_GT(m.attitude, m.Band(3).first);

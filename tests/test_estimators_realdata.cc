@@ -95,7 +95,7 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   Smoother smoother(V101FromLog().config);
   RunResult r;
   const Ate a = RunStartToEnd(smoother, &r);
-  // Measured 0.064 m ATE and 0.15 m max. Before the standstill's zero-velocity updates
+  // Measured 0.065 m ATE and 0.15 m max. Before the standstill's zero-velocity updates
   // it diverged (8.6 km): on the ground the drag model's readings looked like 0.1 m/s of
   // motion and, without parallax, the smoother put every feature at infinity.
   EXPECT_LT(a.rmse, 0.10);

@@ -203,10 +203,7 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   const test::MonteCarloNees m = test::MeanNeesOverSeeds(
       20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); });
-  std::cout << "smoother mean NEES per 3-dof block p v θ (ω: -) bg ba: " << m.block.transpose() << "\n";
-  std::cout << "smoother mean NEES: position " << m.position << " attitude " << m.attitude << " (3-dof band "
-            << m.Band(3).first << " .. " << m.Band(3).second << "), vehicle " << m.vehicle << " (15-dof band "
-            << m.Band(15).first << " .. " << m.Band(15).second << ")\n";
+  std::cout << m.Report("smoother");
   EXPECT_LT(m.position, 60.0);
   EXPECT_LT(m.attitude, 60.0);
   EXPECT_LT(m.vehicle, 400.0);

@@ -52,4 +52,14 @@ ProcessJacobian ProcessNoiseCovariance(const ProcessModelParams& m, double dt,
   return 0.5 * (Q + Q.transpose());
 }
 
+ProcessJacobian PredictStateAndCovariance(const ProcessModelParams& m, VehicleState<double>* x,
+                                          Eigen::Matrix<double, Tangent::kDim, Tangent::kDim>* P,
+                                          const BodyImu<double>& u, double dt) {
+  ProcessJacobian F, G;
+  *x = PropagateState<double>(m, *x, u, dt, &F, &G);
+  const ProcessJacobian P_new = F * *P * F.transpose() + ProcessNoiseCovariance(m, dt, G);
+  *P = 0.5 * (P_new + P_new.transpose());
+  return F;
+}
+
 }  // namespace vif

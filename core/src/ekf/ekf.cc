@@ -38,12 +38,9 @@ void Ekf::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
 
 void Ekf::Propagate(const BodyImu<double>& u, double dt) {
   assert(dt > 0);
-  ProcessJacobian F, G;
-  x_ = PropagateState<double>(model_, x_, u, dt, &F, &G);
-  const ProcessJacobian Q = ProcessNoiseCovariance(model_, dt, G);
-  auto Pvv = P_.topLeftCorner<18, 18>();
-  const TangentMatrix Pvv_new = F * Pvv * F.transpose() + Q;
-  Pvv = 0.5 * (Pvv_new + Pvv_new.transpose());
+  TangentMatrix P_vv = P_.topLeftCorner<18, 18>();
+  const ProcessJacobian F = PredictStateAndCovariance(model_, &x_, &P_vv, u, dt);
+  P_.topLeftCorner<18, 18>() = P_vv;
   if (!features_.empty()) {
     Phi_ = F * Phi_;
     pending_ = true;

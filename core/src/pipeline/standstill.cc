@@ -1,7 +1,6 @@
 #include "vif/pipeline/standstill.h"
 
 #include <cmath>
-#include <deque>
 
 namespace vif {
 

@@ -656,7 +656,7 @@ void Smoother::Finish() {
   // summarised the folded factors and are left out.
   std::move(nodes_.begin(), nodes_.end(), std::back_inserter(archived_nodes_));
   nodes_ = std::move(archived_nodes_);
-  for (auto& [id, f] : archived_features_) features_[id] = std::move(f);
+  for (auto& [key, f] : archived_features_) features_[key] = std::move(f);
   archived_features_.clear();
   std::vector<std::unique_ptr<Residual>> all = std::move(archived_residuals_);
   for (auto& r : residuals_)
@@ -695,9 +695,7 @@ void Smoother::UpdatePrediction() {
   }
   for (; prediction_.steps < pending_.size(); ++prediction_.steps) {
     const ImuStep& st = pending_[prediction_.steps];
-    ProcessJacobian F, G;
-    prediction_.x = PropagateState<double>(model_, prediction_.x, st.u, st.dt, &F, &G);
-    prediction_.P = F * prediction_.P * F.transpose() + ProcessNoiseCovariance(model_, st.dt, G);
+    PredictStateAndCovariance(model_, &prediction_.x, &prediction_.P, st.u, st.dt);
   }
 }
 
@@ -737,12 +735,10 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   // over the pending IMU steps, P_xx <- F P_xx Fᵀ + Q and P_xf <- F P_xf (features static).
   Eigen::MatrixXd P_joint = *P;
   for (const ImuStep& st : pending_) {
-    ProcessJacobian F, G;
-    x = PropagateState<double>(model_, x, st.u, st.dt, &F, &G);
     const int nf = static_cast<int>(P_joint.cols()) - Tangent::kDim;
-    const TangentMatrix P_xx = P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>();
-    P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>() =
-        F * P_xx * F.transpose() + ProcessNoiseCovariance(model_, st.dt, G);
+    TangentMatrix P_xx = P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>();
+    const ProcessJacobian F = PredictStateAndCovariance(model_, &x, &P_xx, st.u, st.dt);
+    P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>() = P_xx;
     if (nf > 0) {
       P_joint.topRightCorner(Tangent::kDim, nf) = (F * P_joint.topRightCorner(Tangent::kDim, nf)).eval();
       P_joint.bottomLeftCorner(nf, Tangent::kDim) = P_joint.topRightCorner(Tangent::kDim, nf).transpose();

@@ -229,4 +229,12 @@ Eigen::Matrix<double, 18, 1> ProcessNoiseVariances(const ProcessModelParams& m, 
 ProcessJacobian ProcessNoiseCovariance(const ProcessModelParams& m, double dt,
                                        const ProcessJacobian& G);
 
+/// One prediction step of a state and its tangent covariance:
+/// \f$ x \leftarrow f(x, u, \Delta t) \f$, \f$ P \leftarrow F P F^\top + Q \f$ (symmetrised).
+/// Returns F, for callers that carry cross terms (the EKF's features, the smoother's
+/// predicted feature covariances).
+ProcessJacobian PredictStateAndCovariance(const ProcessModelParams& m, VehicleState<double>* x,
+                                          Eigen::Matrix<double, Tangent::kDim, Tangent::kDim>* P,
+                                          const BodyImu<double>& u, double dt);
+
 }  // namespace vif
