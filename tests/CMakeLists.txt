@@ -33,6 +33,7 @@ vif_test(test_so3 LIBS vif_core)
 vif_test(test_state LIBS vif_core)
 vif_test(test_camera LIBS vif_core)
 vif_test(test_process_model LIBS vif_core)
+vif_test(test_vehicle_cross_terms LIBS vif_core)
 vif_test(test_measurement_models LIBS vif_core)
 
 # --- trajectory I/O, evaluation, simulator, config and log I/O: RealData* suites split off ---
@@ -77,7 +78,7 @@ vif_test(test_tools_cli LIBS vif_core)
 
 # --- image front end (issue 5): tracker, renderer, real-frame tracking (RealData* split off) ---
 vif_test_split_realdata(test_frontend LIBS vif_frontend)
-vif_test(test_frontend_flight LIBS vif_frontend)
+vif_test(test_frontend_flight LIBS vif_frontend vif_factors)
 vif_test(test_frontend_cli LIBS vif_core)
 add_executable(bench_frontend bench_frontend.cc)
 target_link_libraries(bench_frontend PRIVATE vif_frontend benchmark::benchmark)

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <iostream>
 
 #include "support/test_support.h"
@@ -17,6 +18,7 @@
 #include "vif/io/euroc.h"
 #include "vif/pipeline/runner.h"
 #include "vif/sim/simulator.h"
+#include "vif/smoother/smoother.h"
 
 namespace vif {
 namespace {
@@ -66,12 +68,13 @@ struct Outcome {
   double ms_per_image = 0;
 };
 
-/// The EKF over the flight: from features0 (`matcher` empty) or tracking the images.
-Outcome RunEkf(const Flight& f, const std::string& matcher, ProcessModelKind model = ProcessModelKind::kDrag) {
+/// An estimator over the flight: from features0 (`matcher` empty) or tracking the images.
+Outcome RunFlight(const Flight& f, const std::string& matcher, const std::function<std::unique_ptr<Estimator>(const Config&)>& make,
+            ProcessModelKind model = ProcessModelKind::kDrag) {
   Config c = f.sim.config;
   c.model.kind = model;
   Outcome out;
-  Ekf ekf(c);
+  const std::unique_ptr<Estimator> estimator = make(c);
   RunOptions ro;
   std::unique_ptr<frontend::ImageFrontend> fe;
   std::unique_ptr<frontend::ScoredSource> scored;
@@ -81,7 +84,7 @@ Outcome RunEkf(const Flight& f, const std::string& matcher, ProcessModelKind mod
     scored = std::make_unique<frontend::ScoredSource>(*fe, *f.renderer, f.log, c);
     ro.observations = scored.get();
   }
-  out.result = RunEstimator(ekf, f.log, c, ro);
+  out.result = RunEstimator(*estimator, f.log, c, ro);
   out.rmse = PositionRmse(out.result, f.log);
   if (fe) {
     out.score = scored->score();
@@ -91,6 +94,10 @@ Outcome RunEkf(const Flight& f, const std::string& matcher, ProcessModelKind mod
     out.ms_per_image /= static_cast<double>(out.stats.size());
   }
   return out;
+}
+
+Outcome RunEkf(const Flight& f, const std::string& matcher, ProcessModelKind model = ProcessModelKind::kDrag) {
+  return RunFlight(f, matcher, [](const Config& c) { return std::make_unique<Ekf>(c); }, model);
 }
 
 double LostSeconds(const std::vector<RunEvent>& losses, const RunResult& r, double period_s) {
@@ -149,6 +156,37 @@ TEST(RenderedFlight, EkfFromImagesAloneWithin1p5xOfTheKnownAssociationRunOnAvera
   const double mean_ratio = sum_ratio / seeds;
   std::cout << "[ measured ] mean RMSE ratio images / features0 over " << seeds << " seeds: " << mean_ratio << "\n";
   RecordProperty("mean_rmse_ratio", std::to_string(mean_ratio));
+  EXPECT_LT(mean_ratio, 1.5);
+}
+
+TEST(RenderedFlight, SmootherFromImagesAloneWithin1p5xOfTheKnownAssociationRunOnAverage) {
+  // The same comparison for the sliding-window smoother, which predicts each feature's
+  // pixel and S for the front end from its window (Smoother::PredictFeatures). Measured
+  // ratios, seeds 1-4: 0.89, 2.1, 0.49, 1.22 (mean 1.18). Seed 2 thins out at 6-7.5 s, where
+  // the tracker finds 0-7 of 5-20 predicted features whose truth lies inside the searched
+  // region, and the window drifts to 3 cm; the EKF keeps 8-11 there.
+  const auto make = [](const Config& c) { return std::make_unique<Smoother>(c); };
+  double sum_ratio = 0;
+  const int seeds = 3;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const Flight f = MakeFlight(static_cast<uint64_t>(seed), 20.0);
+    const Outcome known = RunFlight(f, "", make);
+    const Outcome images = RunFlight(f, "patch", make);
+    const double ratio = images.rmse / known.rmse;
+    sum_ratio += ratio;
+    const frontend::TrackingScore& s = images.score;
+    std::cout << "[ measured ] smoother, seed " << seed << ": position RMSE features0 " << known.rmse << " m, images "
+              << images.rmse << " m, ratio " << ratio << "; precision " << s.precision() << ", recall " << s.recall()
+              << ", pixel error median " << s.median_error_px() << " px\n";
+    EXPECT_LT(ratio, 2.5) << "seed " << seed;
+    EXPECT_LT(images.rmse, 0.05) << "seed " << seed;
+    EXPECT_GE(s.precision(), 0.97) << "seed " << seed;
+    EXPECT_GE(s.recall(), 0.85) << "seed " << seed;
+    EXPECT_TRUE(images.losses.empty()) << "seed " << seed << ": " << images.losses.front().detail;
+  }
+  const double mean_ratio = sum_ratio / seeds;
+  std::cout << "[ measured ] smoother: mean RMSE ratio images / features0 over " << seeds << " seeds: " << mean_ratio
+            << "\n";
   EXPECT_LT(mean_ratio, 1.5);
 }
 

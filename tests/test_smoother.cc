@@ -195,18 +195,18 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
 }
 
 // The fixed-lag output (each frame as it leaves the window, with its marginal
-// covariance then) over the EKF's Monte-Carlo runs. Measured: position 44, attitude 49,
-// vehicle 321 (bands 2.0-4.2 and 12.7-17.5): the window is overconfident by ~15x when the
-// initial state carries the prior's error (with the true initial state, the demo flight's
-// position NEES is 1.3). The acceptance is the band; until it holds this guards
-// against getting worse.
+// covariance then) over the EKF's Monte-Carlo runs. Measured: position 35, attitude 7.1,
+// vehicle 73 (bands 2.0-4.2 and 12.7-17.5). With the true initial state (6 seeds):
+// position 1.0, attitude 3.2, vehicle 30; so the window is overconfident mainly while it
+// corrects the prior's initial error (a 20-frame window, 6 seeds: 2.8, 3.9, 38). The
+// issue's acceptance is the band; until it holds this guards against getting worse.
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   const test::MonteCarloNees m = test::MeanNeesOverSeeds(
       20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); });
   std::cout << m.Report("smoother");
-  EXPECT_LT(m.position, 60.0);
-  EXPECT_LT(m.attitude, 60.0);
-  EXPECT_LT(m.vehicle, 400.0);
+  EXPECT_LT(m.position, 45.0);
+  EXPECT_LT(m.attitude, 10.0);
+  EXPECT_LT(m.vehicle, 100.0);
 }
 
 // Same input, same output, bit for bit: single-threaded solves, no wall-time cap,

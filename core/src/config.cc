@@ -464,7 +464,7 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   if (!r.Map(m, p,
              {"window_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
               "batch_max_iterations", "batch_function_tolerance",
-              "loss", "loss_scale_px", "imu_gate_probability"})) {
+              "loss", "loss_scale_px", "imu_gate_probability", "vision_gate_probability"})) {
     return;
   }
   r.Int(m, p, "window_frames", &s->window_frames);
@@ -478,6 +478,7 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   r.String(m, p, "loss", &s->loss);
   r.Double(m, p, "loss_scale_px", &s->loss_scale_px);
   r.Double(m, p, "imu_gate_probability", &s->imu_gate_probability);
+  r.Double(m, p, "vision_gate_probability", &s->vision_gate_probability);
 }
 
 void ReadFrontend(Reader& r, const YAML::Node& root, FrontendConfig* f) {
@@ -730,6 +731,9 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.Positive(s.loss_scale_px, "smoother.loss_scale_px");
   v.Check(std::isfinite(s.imu_gate_probability) && s.imu_gate_probability > 0 && s.imu_gate_probability <= 1,
           "smoother.imu_gate_probability", "must lie in (0, 1] (got " + Num(s.imu_gate_probability) + ")");
+  v.Check(std::isfinite(s.vision_gate_probability) && s.vision_gate_probability > 0 &&
+              s.vision_gate_probability <= 1,
+          "smoother.vision_gate_probability", "must lie in (0, 1] (got " + Num(s.vision_gate_probability) + ")");
 
   const FrontendConfig& fe = c.frontend;
   v.OneOf(fe.matcher, {"patch", "orb"}, "frontend.matcher");
@@ -864,6 +868,7 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "loss", Quoted(s.loss));
   Line(os, 2, "loss_scale_px", Num(s.loss_scale_px));
   Line(os, 2, "imu_gate_probability", Num(s.imu_gate_probability));
+  Line(os, 2, "vision_gate_probability", Num(s.vision_gate_probability));
   const FrontendConfig& fe = c.frontend;
   os << "frontend:\n";
   Line(os, 2, "matcher", Quoted(fe.matcher));

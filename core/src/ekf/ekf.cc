@@ -30,10 +30,7 @@ void Ekf::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
   x_ = x0;
   features_.clear();
   P_ = P0;
-  Phi_.setIdentity();
-  B_.setZero();
-  a_.setZero();
-  pending_ = false;
+  cross_.Reset();
 }
 
 void Ekf::Propagate(const BodyImu<double>& u, double dt) {
@@ -41,10 +38,7 @@ void Ekf::Propagate(const BodyImu<double>& u, double dt) {
   TangentMatrix P_vv = P_.topLeftCorner<18, 18>();
   const ProcessJacobian F = PredictStateAndCovariance(model_, &x_, &P_vv, u, dt);
   P_.topLeftCorner<18, 18>() = P_vv;
-  if (!features_.empty()) {
-    Phi_ = F * Phi_;
-    pending_ = true;
-  }
+  if (!features_.empty()) cross_.Propagate(F);
   t_ns_ += static_cast<int64_t>(std::llround(dt * 1e9));
 }
 
@@ -84,15 +78,7 @@ void Ekf::UpdateVehicle(const Eigen::Matrix<double, M, 1>& nu, const Eigen::Matr
   TangentMatrix P_vv = P_.topLeftCorner<18, 18>();
   const VehicleUpdate<M> u = UpdateVehicleState<M>(&x_, &P_vv, nu, PHt, llt);
   P_.topLeftCorner<18, 18>() = P_vv;
-  if (!features_.empty()) {
-    // Deferred cross terms (see FlushCrossTerms): the vehicle rows move by Γ (I - K H).
-    const Eigen::Matrix<double, 18, M> PhiTHt = Phi_.transpose() * H.transpose();
-    a_ += PhiTHt * llt.solve(nu);
-    B_ += PhiTHt * llt.solve(PhiTHt.transpose());
-    Phi_ = (TangentMatrix::Identity() - u.K * H) * Phi_;
-    Phi_.middleRows<3>(Tangent::kTheta) = u.Gamma * Phi_.middleRows<3>(Tangent::kTheta);
-    pending_ = true;
-  }
+  if (!features_.empty()) cross_.Update<M>(H, nu, llt, u);
 }
 
 void Ekf::ResetRotationCovariance(const Eigen::Vector3d& dtheta) {
@@ -103,25 +89,17 @@ void Ekf::ResetRotationCovariance(const Eigen::Vector3d& dtheta) {
 }
 
 void Ekf::FlushCrossTerms() {
-  if (!pending_) return;
+  if (!cross_.pending()) return;
   const int n = static_cast<int>(P_.rows()) - 18;
-  if (n > 0) {
-    const Eigen::MatrixXd Pvf0 = P_.topRightCorner(18, n);
-    // Feature means take the inertial updates' share: y_f += P⁰_fv a.
-    const Eigen::VectorXd dy = Pvf0.transpose() * a_;
-    for (auto& f : features_) f.param.head(f.dim()) += dy.segment(f.offset - 18, f.dim());
-    // P_ff -= P⁰_fv B P⁰_vf on the lower triangle only (B is symmetric), then mirrored.
-    const Eigen::MatrixXd BPvf0 = B_ * Pvf0;
-    auto Pff = P_.bottomRightCorner(n, n);
-    Pff.triangularView<Eigen::Lower>() -= Pvf0.transpose() * BPvf0;
-    Pff.triangularView<Eigen::StrictlyUpper>() = Pff.transpose();
-    P_.topRightCorner(18, n).noalias() = Phi_ * Pvf0;
-    P_.bottomLeftCorner(n, 18) = P_.topRightCorner(18, n).transpose();
+  if (n == 0) {
+    cross_.Reset();
+    return;
   }
-  Phi_.setIdentity();
-  B_.setZero();
-  a_.setZero();
-  pending_ = false;
+  Eigen::VectorXd dy;
+  cross_.Flush(P_.topRightCorner(18, n), P_.bottomRightCorner(n, n), &dy);
+  P_.bottomLeftCorner(n, 18) = P_.topRightCorner(18, n).transpose();
+  // Feature means take the inertial updates' share.
+  for (auto& f : features_) f.param.head(f.dim()) += dy.segment(f.offset - 18, f.dim());
 }
 
 StateEstimate Ekf::Current() const {

@@ -14,6 +14,7 @@
 #include "vif/core/error.h"
 #include "vif/core/feature_selection.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/vehicle_cross_terms.h"
 #include "vif/core/vehicle_update.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
@@ -57,6 +58,9 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
   extrinsics_.R_B_C = config.camera.q_B_C.normalized().toRotationMatrix();
   extrinsics_.p_B_C = config.camera.p_B_C;
   gyro_sigma_ = config.imu.gyro_noise_density * std::sqrt(config.imu.rate_hz);
+  vision_gate_ = config.smoother.vision_gate_probability < 1
+                     ? Chi2Quantile(config.smoother.vision_gate_probability, 2)
+                     : std::numeric_limits<double>::infinity();
   imu_gate_ = config.smoother.imu_gate_probability < 1
                   ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
                   : std::numeric_limits<double>::infinity();
@@ -267,6 +271,10 @@ void Smoother::UpdateStandstill(double sigma_v_m_s) {
 
 FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) {
   FrameReport report;
+  // The χ² gate needs each feature's predicted pixel and S at this stamp: the front end
+  // asked for them already when it tracked this image; known associations ask here.
+  const bool gate = options_.vision && !std::isinf(vision_gate_) && !obs.empty();
+  if (gate && predicted_.t_ns != t_ns) PredictFeatures();
   if (!pending_.empty()) {
     AddNodeFromPending(t_ns, true);
     imu_since_node_ = 0;
@@ -290,6 +298,16 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       if (it == live_keys_.end()) continue;
       Feature& f = *features_.at(it->second);
       ++report.matched;
+      if (gate) {
+        const auto p = predicted_.by_id.find(obs[i].id);
+        if (p != predicted_.by_id.end()) {
+          const Eigen::Vector2d nu = obs[i].uv - p->second.uv;
+          if (nu.dot(p->second.S.ldlt().solve(nu)) > vision_gate_) {
+            ++report.rejected_gate;
+            continue;
+          }
+        }
+      }
       std::unique_ptr<ceres::CostFunction> cost;
       if (f.dim == 6)
         cost = std::make_unique<ReprojectionInverseDepthFactor>(obs[i].uv, cam, extrinsics_, sigma_px);
@@ -717,6 +735,8 @@ bool Smoother::AcceptReading(const BodyImu<double>& u) {
 
 std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   std::vector<FeaturePrediction> out;
+  predicted_.t_ns = t_ns_;
+  predicted_.by_id.clear();
   const Node& newest = *nodes_.back();
   State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
@@ -731,18 +751,33 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
     ++counters_.covariance_failures;
     return out;
   }
-  // The runner asks at the image stamp, before UpdateFrame: predict the newest node
-  // over the pending IMU steps, P_xx <- F P_xx Fᵀ + Q and P_xf <- F P_xf (features static).
+  // The runner asks at the image stamp, before UpdateFrame: predict the newest node over
+  // the pending IMU steps and the readings accepted at their stamps, as the EKF does; the
+  // static features follow through the cross terms. (Without the readings, the angular
+  // rate's random walk alone spreads the attitude, and S, tenfold.)
   Eigen::MatrixXd P_joint = *P;
-  for (const ImuStep& st : pending_) {
-    const int nf = static_cast<int>(P_joint.cols()) - Tangent::kDim;
-    TangentMatrix P_xx = P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>();
-    const ProcessJacobian F = PredictStateAndCovariance(model_, &x, &P_xx, st.u, st.dt);
-    P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>() = P_xx;
-    if (nf > 0) {
-      P_joint.topRightCorner(Tangent::kDim, nf) = (F * P_joint.topRightCorner(Tangent::kDim, nf)).eval();
-      P_joint.bottomLeftCorner(nf, Tangent::kDim) = P_joint.topRightCorner(Tangent::kDim, nf).transpose();
+  const int nf = static_cast<int>(P_joint.cols()) - Tangent::kDim;
+  TangentMatrix P_xx = P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>();
+  VehicleCrossTerms cross;
+  size_t next_reading = 0;
+  for (size_t i = 0; i < pending_.size(); ++i) {
+    cross.Propagate(PredictStateAndCovariance(model_, &x, &P_xx, pending_[i].u, pending_[i].dt));
+    for (; next_reading < pending_readings_.size() &&
+           pending_readings_[next_reading].after_step == static_cast<int>(i);
+         ++next_reading) {
+      const IntervalReading& z = pending_readings_[next_reading];
+      const ImuReadingPrediction pred =
+          PredictImuReading(x, P_xx, z.w_B, z.a_xy_B, model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
+      const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(pred.S);
+      if (llt.info() != Eigen::Success) continue;
+      cross.Update<5>(pred.H, pred.nu, llt, UpdateVehicleState<5>(&x, &P_xx, pred.nu, pred.PHt, llt));
     }
+  }
+  P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>() = P_xx;
+  Eigen::VectorXd dy = Eigen::VectorXd::Zero(nf);
+  if (cross.pending()) {
+    cross.Flush(P_joint.topRightCorner(Tangent::kDim, nf), P_joint.bottomRightCorner(nf, nf), &dy);
+    P_joint.bottomLeftCorner(nf, Tangent::kDim) = P_joint.topRightCorner(Tangent::kDim, nf).transpose();
   }
   const CameraIntrinsics& cam = config_.camera.intrinsics;
   const double r = config_.camera.pixel_sigma * config_.camera.pixel_sigma;
@@ -752,11 +787,13 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
     Eigen::Matrix<double, 3, Tangent::kDim> d_h_d_x;
     Eigen::Matrix<double, 3, 6> d_h_d_y = Eigen::Matrix<double, 3, 6>::Zero();
     Eigen::Vector3d h_C;
+    Eigen::Matrix<double, 6, 1> y = f->y;
+    y.head(d) += dy.segment(offset - Tangent::kDim, d);
     if (d == 6) {
-      h_C = InverseDepthPointInCamera<double>(x, extrinsics_, f->y, &d_h_d_x, &d_h_d_y);
+      h_C = InverseDepthPointInCamera<double>(x, extrinsics_, y, &d_h_d_x, &d_h_d_y);
     } else {
       Eigen::Matrix3d d_h_d_X;
-      h_C = EuclideanPointInCamera<double>(x, extrinsics_, Eigen::Vector3d(f->y.head<3>()), &d_h_d_x, &d_h_d_X);
+      h_C = EuclideanPointInCamera<double>(x, extrinsics_, Eigen::Vector3d(y.head<3>()), &d_h_d_x, &d_h_d_X);
       d_h_d_y.leftCols<3>() = d_h_d_X;
     }
     Eigen::Vector2d uv;
@@ -775,6 +812,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
       fp.S = H * P_xf * H.transpose();
       fp.S = 0.5 * (fp.S + fp.S.transpose()).eval();
       fp.S.diagonal().array() += r;
+      predicted_.by_id[fp.id] = fp;
       out.push_back(fp);
     }
     offset += d;

@@ -161,6 +161,9 @@ struct SmootherConfig {
   /// χ² gate on each IMU reading (gyro + accel-drag, 5 dof) against its prediction,
   /// as the EKF gates it; 1 would accept every reading. In (0, 1].
   double imu_gate_probability = 0.999;
+  /// χ² gate on each matched observation (2 dof) against its predicted pixel and
+  /// innovation covariance S, as the EKF gates it; 1 accepts every observation. In (0, 1].
+  double vision_gate_probability = 0.999;
 };
 
 /// The image front end (frontend/, paper §4): FAST detection spread over a grid, a

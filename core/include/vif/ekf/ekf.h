@@ -37,6 +37,7 @@
 #include "vif/core/config.h"
 #include "vif/core/feature_models.h"
 #include "vif/core/process_model.h"
+#include "vif/core/vehicle_cross_terms.h"
 #include "vif/pipeline/estimator.h"
 
 namespace vif {
@@ -90,6 +91,7 @@ class Ekf : public Estimator {
 
  private:
   struct Prediction;  // one feature's predicted pixel and sparse Jacobian
+  /// Applies the deferred cross terms (vehicle_cross_terms.h) to the features.
   void FlushCrossTerms();
   bool Predict(const MapFeature& f, Prediction* out) const;
   /// Joint update with the given predictions and measured pixels; returns false when S
@@ -124,11 +126,7 @@ class Ekf : public Estimator {
   std::vector<MapFeature> features_;
   Eigen::MatrixXd P_;  ///< (18 + Σ dims)², vehicle block first
 
-  // Deferred vehicle-feature cross terms since the last flush.
-  TangentMatrix Phi_ = TangentMatrix::Identity();
-  TangentMatrix B_ = TangentMatrix::Zero();
-  TangentVector<double> a_ = TangentVector<double>::Zero();
-  bool pending_ = false;
+  VehicleCrossTerms cross_;  ///< deferred vehicle-feature cross terms since the last flush
 
   std::mt19937_64 rng_;
   int covariance_repairs_ = 0;

@@ -11,7 +11,9 @@
 /// node at an IMU stamp (readings failing the χ² gate against their prediction are
 /// counted and left out, as the EKF does); a ZeroVelocityFactor on nodes while the vehicle
 /// stands still; reprojection factors from each image's node to inverse-depth features
-/// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes); a
+/// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes), where
+/// observations failing the χ² gate against their predicted pixel and S (PredictFeatures)
+/// are counted as FrameReport::rejected_gate and left out; a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
@@ -169,6 +171,13 @@ class Smoother : public Estimator {
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
   double imu_gate_ = 0;  ///< χ² (5 dof) bound of smoother.imu_gate_probability
+  double vision_gate_ = 0;  ///< χ² (2 dof) bound of smoother.vision_gate_probability
+  /// PredictFeatures' last answer, by track id, and the stamp it was for: the vision gate
+  /// of the image at that stamp.
+  struct Predicted {
+    int64_t t_ns = -1;
+    std::map<int64_t, FeaturePrediction> by_id;
+  } predicted_;
   struct Prediction {
     State x;
     TangentMatrix P = TangentMatrix::Zero();
