@@ -6,6 +6,7 @@
 #include <climits>
 #include <cmath>
 #include <set>
+#include <tuple>
 
 #include "ekf_test_util.h"
 #include "vif/smoother/smoother.h"
@@ -192,6 +193,48 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
   std::cout << "12 s sliding-window RMS x/y/z: " << e.rms_p.transpose() << " m; nodes marginalised "
             << sm.counters().nodes_marginalized << "\n";
   EXPECT_GT(sm.counters().nodes_marginalized, 0);
+}
+
+// Gross outliers in known associations: every fifth observation of a feature already in
+// the window moved by 25 px. The χ² gate against the predicted pixel and S refuses them,
+// and the window stays as accurate as without them; with the gate off they get in.
+TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
+  const sim::Simulation s = SimulateFlight(8.0, 2);
+  FlightLog log = s.log;
+  int moved = 0;
+  std::set<int64_t> seen;
+  for (auto& f : log.features)
+    for (auto& o : f.observations) {
+      if (seen.insert(o.id).second) continue;  // a first sight initialises the feature
+      if (++moved % 5 == 0) o.uv += Eigen::Vector2d(25.0, -25.0);
+    }
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  const auto run = [&](double gate_probability) {
+    Config c = s.config;
+    c.smoother.vision_gate_probability = gate_probability;
+    Smoother sm(c);
+    const RunResult r = RunEstimator(sm, log, c, ro);
+    int rejected = 0, used = 0;
+    for (const auto& rep : r.reports) {
+      rejected += rep.rejected_gate;
+      used += rep.inliers;
+    }
+    return std::make_tuple(test::ComputeErrors(r, log, c), rejected, used);
+  };
+  const auto [gated, rejected, used] = run(0.999);
+  const auto [open, rejected_open, used_open] = run(1.0);
+  std::cout << "[ measured ] 1 in 5 re-observations moved 25 px: gate on: " << rejected << " refused, " << used
+            << " used, RMS x/y/z " << gated.rms_p.transpose() << " m; gate off: " << used_open << " used, RMS "
+            << open.rms_p.transpose() << " m\n";
+  ASSERT_TRUE(gated.finite);
+  EXPECT_EQ(rejected_open, 0);
+  // Moved re-observations of features that had already left the window come back as
+  // new features (not gated), so fewer than moved / 5 are refused (measured 232 of 434).
+  EXPECT_GT(rejected, 150);
+  EXPECT_LE(rejected, moved / 5);
+  for (int a = 0; a < 3; ++a) EXPECT_LT(gated.rms_p[a], 0.03) << "axis " << a;
+  EXPECT_LT(10 * gated.rms_p.norm(), open.rms_p.norm());  // measured 0.02 against 0.8 m
 }
 
 // The fixed-lag output (each frame as it leaves the window, with its marginal
