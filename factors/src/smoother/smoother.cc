@@ -103,6 +103,7 @@ double* Smoother::BlockData(const BlockRef& b) {
 
 void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost,
                            std::unique_ptr<ceres::LossFunction> loss, std::vector<BlockRef> blocks) {
+  joint_.valid = false;
   auto r = std::make_unique<Residual>();
   std::vector<double*> ptrs;
   for (const auto& b : blocks) ptrs.push_back(BlockData(b));
@@ -429,6 +430,7 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
     o.parameter_tolerance = 0;
   }
   ceres::Solver::Summary s;
+  joint_.valid = false;
   ceres::Solve(o, problem_.get(), &s);
   prediction_.valid = false;
   ++counters_.solves;
@@ -464,8 +466,16 @@ void Smoother::MarginalizeOldNodes() {
     // Filter-equivalent: features live as in the EKF, until their failed matches.
     if (!any_kept && f->dim == 6 && !options_.filter_equivalent) feature_keys.push_back(key);
   }
-  if (!options_.filter_equivalent) RecordLeavingFrames(serials);
+  if (options_.filter_equivalent) {
+    Marginalize(serials, feature_keys);
+    return;
+  }
+  RecordLeavingFrames(serials, feature_keys);
+  // Marginalising leaves the marginals of what stays as they were: the joint covariance
+  // just computed holds until the window next changes.
+  JointCovariance kept = std::move(joint_);
   Marginalize(serials, feature_keys);
+  joint_ = std::move(kept);
 }
 
 void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
@@ -624,15 +634,27 @@ const Smoother::Node& Smoother::NodeBySerial(int64_t serial) const {
   throw EstimatorError("smoother: internal error, node " + std::to_string(serial) + " is not in the window");
 }
 
-void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials) {
+void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
+                                   const std::vector<int64_t>& leaving_feature_keys) {
   std::vector<const Node*> frames;
   for (int64_t s : serials)
     if (const Node& n = NodeBySerial(s); n.is_frame) frames.push_back(&n);
   if (frames.empty()) return;
   std::vector<double*> targets;
   for (const Node* n : frames) targets.push_back(const_cast<double*>(n->x.data()));
-  const bool with_newest = covariance_stale_ && nodes_.back()->serial != frames.back()->serial;
-  if (with_newest) targets.push_back(nodes_.back()->x.data());
+  // With the newest node and the features that stay, in the same factorisation: their
+  // joint marginal is what the next image's feature prediction needs (kept in joint_).
+  const bool with_newest = nodes_.back()->serial != frames.back()->serial;
+  std::vector<int64_t> kept_keys;
+  if (with_newest) {
+    targets.push_back(nodes_.back()->x.data());
+    for (const auto& [key, f] : features_) {
+      if (std::find(leaving_feature_keys.begin(), leaving_feature_keys.end(), key) != leaving_feature_keys.end())
+        continue;
+      kept_keys.push_back(key);
+      targets.push_back(f->y.data());
+    }
+  }
   const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
   if (!P) ++counters_.covariance_failures;
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -643,8 +665,13 @@ void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials) {
     history_.push_back(e);
   }
   if (with_newest && P) {
-    newest_covariance_ = P->bottomRightCorner<Tangent::kDim, Tangent::kDim>();
+    const Eigen::Index k0 = Tangent::kDim * static_cast<Eigen::Index>(frames.size());
+    newest_covariance_ = P->block<Tangent::kDim, Tangent::kDim>(k0, k0);
     covariance_stale_ = false;
+    joint_.valid = true;
+    joint_.newest_serial = nodes_.back()->serial;
+    joint_.feature_keys = std::move(kept_keys);
+    joint_.P = P->bottomRightCorner(P->rows() - k0, P->cols() - k0);
   }
 }
 
@@ -666,7 +693,7 @@ void Smoother::Finish() {
     std::vector<int64_t> serials;
     for (const auto& n : nodes_) serials.push_back(n->serial);
     covariance_stale_ = false;
-    RecordLeavingFrames(serials);
+    RecordLeavingFrames(serials, {});
     return;
   }
   // The full batch: a fresh problem with every original factor (the folded ones and the
@@ -741,12 +768,15 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
   std::vector<const Feature*> feats;
+  std::vector<int64_t> keys;
   for (const auto& [key, f] : features_) {
     feats.push_back(f.get());
+    keys.push_back(key);
     targets.push_back(f->y.data());
   }
   if (feats.empty()) return out;
-  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
+  const bool reuse = joint_.valid && joint_.newest_serial == newest.serial && joint_.feature_keys == keys;
+  const auto P = reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*problem_, BlocksInOrder(), targets);
   if (!P) {
     ++counters_.covariance_failures;
     return out;

@@ -136,7 +136,9 @@ class Smoother : public Estimator {
   void RemoveResiduals(const std::vector<size_t>& indices);
   /// Records the image nodes among `serials` (about to be marginalised) in history_,
   /// with their marginal covariances; also refreshes the newest node's covariance.
-  void RecordLeavingFrames(const std::vector<int64_t>& serials);
+  /// `leaving_feature_keys`: features marginalised with them. When the newest node is not
+  /// among them, also fills joint_.
+  void RecordLeavingFrames(const std::vector<int64_t>& serials, const std::vector<int64_t>& leaving_feature_keys);
   const Node& NodeBySerial(int64_t serial) const;
   /// Every parameter block of the problem: nodes in time order, then features by key.
   std::vector<double*> BlocksInOrder() const;
@@ -184,6 +186,14 @@ class Smoother : public Estimator {
     size_t steps = 0;  ///< pending_ steps applied
     bool valid = false;
   } prediction_;
+  /// The joint marginal covariance of the newest node and the features (by key, in that
+  /// order) from the last marginalisation; any new residual or solve invalidates it.
+  struct JointCovariance {
+    bool valid = false;
+    int64_t newest_serial = -1;
+    std::vector<int64_t> feature_keys;
+    Eigen::MatrixXd P;
+  } joint_;
   mutable TangentMatrix newest_covariance_ = TangentMatrix::Zero();
   mutable bool covariance_stale_ = false;  ///< computed on demand in Current()
   std::vector<StateEstimate> history_;  ///< smoothed image nodes (see Outputs above)
