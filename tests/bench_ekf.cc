@@ -72,14 +72,6 @@ struct Scenario {
   std::optional<vif::Ekf> target_after_imu;  ///< ... and after its 35 IMU steps
 };
 
-/// u in the body frame: \f$ \omega_B = R_{BI}\omega_I \f$, \f$ a_B = R_{BI} a_I \f$.
-vif::BodyImu<double> ToBody(const vif::ImuSample& s, const Eigen::Matrix3d& R_B_I) {
-  vif::BodyImu<double> u;
-  u.w_B = R_B_I * s.w_I;
-  u.a_B = R_B_I * s.a_I;
-  return u;
-}
-
 /// Runs a cycle's IMU part on `ekf`.
 void RunImuSteps(vif::Ekf& ekf, const std::vector<ImuStep>& steps) {
   for (const ImuStep& s : steps) {

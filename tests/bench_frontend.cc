@@ -191,14 +191,6 @@ struct CycleScene {
   std::string problem;  ///< why there is no scene (empty when fine)
 };
 
-/// u in the body frame: \f$ \omega_B = R_{BI}\omega_I \f$, \f$ a_B = R_{BI} a_I \f$.
-vif::BodyImu<double> ToBody(const vif::ImuSample& s, const Eigen::Matrix3d& R_B_I) {
-  vif::BodyImu<double> u;
-  u.w_B = R_B_I * s.w_I;
-  u.a_B = R_B_I * s.a_I;
-  return u;
-}
-
 void RunImuSteps(vif::Ekf& ekf, const std::vector<ImuStep>& steps) {
   for (const ImuStep& s : steps) {
     ekf.Propagate(s.u, s.dt);

@@ -17,13 +17,6 @@ namespace {
 
 constexpr double kNsToS = 1e-9;
 
-BodyImu<double> ToBody(const ImuSample& s, const Eigen::Matrix3d& R_B_I) {
-  BodyImu<double> u;
-  u.w_B = R_B_I * s.w_I;
-  u.a_B = R_B_I * s.a_I;
-  return u;
-}
-
 std::string Seconds(int64_t t_ns) {
   std::ostringstream ss;
   ss.precision(3);

@@ -63,6 +63,15 @@ struct RunOptions {
   std::function<void(Estimator&)> after_initialize;
 };
 
+/// An IMU sample in the body frame: \f$ \omega_B = R_{BI}\,\omega_I \f$,
+/// \f$ a_B = R_{BI}\, a_I \f$ (rad/s, m/s²), the input every estimator takes.
+inline BodyImu<double> ToBody(const ImuSample& s, const Eigen::Matrix3d& R_B_I) {
+  BodyImu<double> u;
+  u.w_B = R_B_I * s.w_I;
+  u.a_B = R_B_I * s.a_I;
+  return u;
+}
+
 /// Initial state and covariance for a log, from its ground truth or from a static start.
 /// \throws EstimatorError with a clear message when neither is possible (e.g. not static).
 StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool from_ground_truth);
