@@ -69,8 +69,9 @@ struct Outcome {
 };
 
 /// An estimator over the flight: from features0 (`matcher` empty) or tracking the images.
-Outcome RunFlight(const Flight& f, const std::string& matcher, const std::function<std::unique_ptr<Estimator>(const Config&)>& make,
-            ProcessModelKind model = ProcessModelKind::kDrag) {
+Outcome RunFlight(const Flight& f, const std::string& matcher,
+                  const std::function<std::unique_ptr<Estimator>(const Config&)>& make,
+                  ProcessModelKind model = ProcessModelKind::kDrag) {
   Config c = f.sim.config;
   c.model.kind = model;
   Outcome out;

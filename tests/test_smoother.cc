@@ -195,9 +195,9 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
   EXPECT_GT(sm.counters().nodes_marginalized, 0);
 }
 
-// Gross outliers in known associations: every fifth observation of a feature already in
-// the window moved by 25 px. The χ² gate against the predicted pixel and S refuses them,
-// and the window stays as accurate as without them; with the gate off they get in.
+// Gross outliers in known associations: every fifth re-observation of a feature moved by
+// 25 px. The χ² gate against the predicted pixel and S refuses those of features in the
+// window, and the window stays within 3 cm; with the gate off they get in.
 TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
   const sim::Simulation s = SimulateFlight(8.0, 2);
   FlightLog log = s.log;

@@ -90,11 +90,7 @@ void Ekf::ResetRotationCovariance(const Eigen::Vector3d& dtheta) {
 
 void Ekf::FlushCrossTerms() {
   if (!cross_.pending()) return;
-  const int n = static_cast<int>(P_.rows()) - 18;
-  if (n == 0) {
-    cross_.Reset();
-    return;
-  }
+  const int n = static_cast<int>(P_.rows()) - 18;  // 0 when every feature has left: nothing to move
   Eigen::VectorXd dy;
   cross_.Flush(P_.topRightCorner(18, n), P_.bottomRightCorner(n, n), &dy);
   P_.bottomLeftCorner(n, 18) = P_.topRightCorner(18, n).transpose();

@@ -776,7 +776,8 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   }
   if (feats.empty()) return out;
   const bool reuse = joint_.valid && joint_.newest_serial == newest.serial && joint_.feature_keys == keys;
-  const auto P = reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*problem_, BlocksInOrder(), targets);
+  const auto P =
+      reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*problem_, BlocksInOrder(), targets);
   if (!P) {
     ++counters_.covariance_failures;
     return out;
