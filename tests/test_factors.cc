@@ -22,6 +22,8 @@
 
 #include "model_test_util.h"
 #include "support/test_support.h"
+#include "vif/core/chi2.h"
+#include "vif/core/config.h"
 #include "vif/core/error.h"
 #include "vif/core/feature_models.h"
 #include "vif/core/imu_models.h"
@@ -1068,7 +1070,8 @@ TEST(InertialIntervalFactor, ZeroAtNoiseFreeReadingsAndJacobiansCheck) {
     b.values[0] = x_i.Plus(RandomTangent(rng, 0.02)).ToAmbient();
     b.values[1] = f.Predict(x_i).Plus(RandomTangent(rng, 0.05)).ToAmbient();
     EXPECT_GT(Residual(f, b).norm(), 1.0);
-    CheckJacobians("InertialIntervalFactor(10 steps, 4 readings)", f, b, 1e-4, 1e-5);
+    // Ridders on the tiny gain-coupled entries (1e-11 of the largest) is good to ~1e-5.
+    CheckJacobians("InertialIntervalFactor(10 steps, 4 readings)", f, b, 1e-4, 1e-4);
   }
 }
 
@@ -1106,12 +1109,14 @@ TEST(InertialIntervalFactor, RejectsReadingsOutsideTheInterval) {
   EXPECT_THROW(InertialIntervalFactor(m, steps, at({1}), IntervalReadingNoise{0, 0.05, 0.35}, x), EstimatorError);
 }
 
-// The factor must carry exactly what the IMU-rate chain carries: one ProcessFactor per
-// step and a GyroFactor + AccelDragFactor on each inner state, with the inner states
-// then marginalised (Schur complement of the Gauss-Newton system). At the propagated
-// linearisation point both are the same Gaussian p(x_j, z | x_i), so the information
-// and gradient on (x_i, x_j) must agree to rounding. A factor that dropped the
-// correlations (block-diagonal Σ) is off by ~1e-2 instead of ~1e-14 (checked below).
+// The factor must carry what the IMU-rate chain carries: one ProcessFactor per step and a
+// GyroFactor + AccelDragFactor on each inner state, with the inner states then
+// marginalised (Schur complement of the Gauss-Newton system), at the same linearisation
+// states. With noise-free readings along the propagation from x_i every innovation is zero,
+// the factor's recursion follows exactly those states, and both are the same Gaussian
+// p(x_j, z | x_i): information and gradient on (x_i, x_j) agree to rounding. With noisy
+// readings the factor linearises along its corrected trajectory while the chain here stays
+// at the bare propagation, so they agree to first order only (measured ~2e-6).
 TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised) {
   std::mt19937 rng(53);
   StateManifold manifold;
@@ -1122,49 +1127,54 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
   std::vector<int> after;
   for (int s = 0; s + 1 < k; ++s) after.push_back(s);
   const State x_i = test::RandomState(rng);
-  const std::vector<IntervalReading> readings = ReadingsAlong(m, steps, x_i, after, 1.0, rng);
-
-  // The chain, at the propagated states.
   std::vector<State> x = {x_i};
   for (const ImuStep& s : steps) x.push_back(PropagateState<double>(m, x.back(), s.u, s.dt));
-  const int n = 18 * (k + 1);
-  std::vector<Eigen::MatrixXd> rows;
-  std::vector<Eigen::VectorXd> res;
-  const auto add = [&](const ceres::CostFunction& f, const std::vector<int>& nodes) {
-    Blocks b;
-    for (int i : nodes) b.AddState(x[i], &manifold);
-    const auto J = TangentJacobians(f, b);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(f.num_residuals(), n);
-    for (size_t q = 0; q < nodes.size(); ++q) A.middleCols(18 * nodes[q], 18) = J[q];
-    rows.push_back(A);
-    res.push_back(Residual(f, b));
-  };
-  for (int s = 0; s < k; ++s) add(ProcessFactor(m, steps[s].u, steps[s].dt, x[s]), {s, s + 1});
-  for (const IntervalReading& r : readings) {
-    add(GyroFactor(r.w_B, rn.gyro_sigma_rad_s), {r.after_step + 1});
-    add(AccelDragFactor(r.a_xy_B, rn.k1, rn.accel_xy_sigma_m_s2), {r.after_step + 1});
-  }
-  int total = 0;
-  for (const auto& A : rows) total += static_cast<int>(A.rows());
-  Eigen::MatrixXd J(total, n);
-  Eigen::VectorXd r(total);
-  for (size_t q = 0, row = 0; q < rows.size(); row += rows[q].rows(), ++q) {
-    J.middleRows(row, rows[q].rows()) = rows[q];
-    r.segment(row, res[q].size()) = res[q];
-  }
-  // Order [x_0, x_k | inner] and take the Schur complement of the inner block.
-  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(n, n);
-  std::vector<int> order = {0, k};
-  for (int s = 1; s < k; ++s) order.push_back(s);
-  for (size_t q = 0; q < order.size(); ++q) P.block(18 * order[q], 18 * q, 18, 18).setIdentity();
-  const Eigen::MatrixXd Jo = J * P;
-  const Eigen::MatrixXd H = Jo.transpose() * Jo;
-  const Eigen::VectorXd g = Jo.transpose() * r;
-  const Eigen::MatrixXd Hmm = H.bottomRightCorner(n - 36, n - 36);
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Hmm);
-  const Eigen::MatrixXd H_chain = H.topLeftCorner(36, 36) - H.topRightCorner(36, n - 36) * ldlt.solve(H.bottomLeftCorner(n - 36, 36));
-  const Eigen::VectorXd g_chain = g.head(36) - H.topRightCorner(36, n - 36) * ldlt.solve(g.tail(n - 36));
+  // x_k off the prediction (a gradient to compare), but not in rotation: a rotation residual
+  // e brings J_r⁻¹(e) into the last step only in the chain, into all of P_j in the factor.
+  TangentVector<double> off = RandomTangent(rng, 0.01);
+  off.segment<3>(Tangent::kTheta).setZero();
+  x[k] = x[k].Plus(off);
 
+  // The chain's information and gradient on (x_0, x_k) at the states x.
+  const auto chain_system = [&](const std::vector<IntervalReading>& readings, Eigen::MatrixXd* H_chain,
+                                Eigen::VectorXd* g_chain) {
+    const int n = 18 * (k + 1);
+    std::vector<Eigen::MatrixXd> rows;
+    std::vector<Eigen::VectorXd> res;
+    const auto add = [&](const ceres::CostFunction& f, const std::vector<int>& nodes) {
+      Blocks b;
+      for (int i : nodes) b.AddState(x[i], &manifold);
+      const auto J = TangentJacobians(f, b);
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(f.num_residuals(), n);
+      for (size_t q = 0; q < nodes.size(); ++q) A.middleCols(18 * nodes[q], 18) = J[q];
+      rows.push_back(A);
+      res.push_back(Residual(f, b));
+    };
+    for (int s = 0; s < k; ++s) add(ProcessFactor(m, steps[s].u, steps[s].dt, x[s]), {s, s + 1});
+    for (const IntervalReading& r : readings) {
+      add(GyroFactor(r.w_B, rn.gyro_sigma_rad_s), {r.after_step + 1});
+      add(AccelDragFactor(r.a_xy_B, rn.k1, rn.accel_xy_sigma_m_s2), {r.after_step + 1});
+    }
+    int total = 0;
+    for (const auto& A : rows) total += static_cast<int>(A.rows());
+    Eigen::MatrixXd J(total, n);
+    Eigen::VectorXd r(total);
+    for (size_t q = 0, row = 0; q < rows.size(); row += rows[q].rows(), ++q) {
+      J.middleRows(row, rows[q].rows()) = rows[q];
+      r.segment(row, res[q].size()) = res[q];
+    }
+    // Order [x_0, x_k | inner] and take the Schur complement of the inner block.
+    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(n, n);
+    std::vector<int> order = {0, k};
+    for (int s = 1; s < k; ++s) order.push_back(s);
+    for (size_t q = 0; q < order.size(); ++q) P.block(18 * order[q], 18 * q, 18, 18).setIdentity();
+    const Eigen::MatrixXd Jo = J * P;
+    const Eigen::MatrixXd H = Jo.transpose() * Jo;
+    const Eigen::VectorXd g = Jo.transpose() * r;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(H.bottomRightCorner(n - 36, n - 36));
+    *H_chain = H.topLeftCorner(36, 36) - H.topRightCorner(36, n - 36) * ldlt.solve(H.bottomLeftCorner(n - 36, 36));
+    *g_chain = g.head(36) - H.topRightCorner(36, n - 36) * ldlt.solve(g.tail(n - 36));
+  };
   const auto interval_system = [&](const InertialIntervalFactor& f, Eigen::MatrixXd* Hf, Eigen::VectorXd* gf) {
     Blocks b;
     b.AddState(x[0], &manifold);
@@ -1175,63 +1185,85 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
     *Hf = A.transpose() * A;
     *gf = A.transpose() * Residual(f, b);
   };
-  Eigen::MatrixXd H_f;
-  Eigen::VectorXd g_f;
-  interval_system(InertialIntervalFactor(m, steps, readings, rn, x_i), &H_f, &g_f);
-  const double dH = (H_f - H_chain).norm() / H_chain.norm();
-  const double dg = (g_f - g_chain).norm() / g_chain.norm();
-  std::cout << "[measured] interval factor vs marginalised IMU-rate chain: information " << dH
-            << ", gradient " << dg << " relative\n";
+  const auto compare = [&](const std::vector<IntervalReading>& readings, const IntervalReadingNoise& noise) {
+    Eigen::MatrixXd H_chain, H_f;
+    Eigen::VectorXd g_chain, g_f;
+    chain_system(readings, &H_chain, &g_chain);
+    interval_system(InertialIntervalFactor(m, steps, readings, noise, x_i), &H_f, &g_f);
+    return std::make_pair((H_f - H_chain).norm() / H_chain.norm(), (g_f - g_chain).norm() / g_chain.norm());
+  };
+  const std::vector<IntervalReading> exact = ReadingsAlong(m, steps, x_i, after, 0.0, rng);
+  const std::vector<IntervalReading> noisy = ReadingsAlong(m, steps, x_i, after, 1.0, rng);
+  const auto [dH, dg] = compare(exact, rn);
+  const auto [dH_noisy, dg_noisy] = compare(noisy, rn);
+  std::cout << "[measured] interval factor vs marginalised IMU-rate chain: information " << dH << ", gradient "
+            << dg << " relative (noisy readings: " << dH_noisy << ", " << dg_noisy << ")\n";
   EXPECT_LT(dH, 1e-8);
   EXPECT_LT(dg, 1e-8);
+  EXPECT_LT(dH_noisy, 1e-3);
+  EXPECT_LT(dg_noisy, 1e-3);
 
-  // The same readings with their noise taken as independent of the process noise
-  // (what a naive stack of unary factors at predicted states would claim) must not pass.
-  const InertialIntervalFactor f_ok(m, steps, readings, rn, x_i);
-  Eigen::MatrixXd Sigma_naive = f_ok.covariance();
-  Sigma_naive.topRightCorner(18, Sigma_naive.cols() - 18).setZero();
-  Sigma_naive.bottomLeftCorner(Sigma_naive.rows() - 18, 18).setZero();
-  const Eigen::MatrixXd R = Sigma_naive.bottomRightCorner(Sigma_naive.rows() - 18, Sigma_naive.rows() - 18);
-  Sigma_naive.bottomRightCorner(R.rows(), R.cols()) = Eigen::MatrixXd(R.diagonal().asDiagonal());
-  const Eigen::MatrixXd info_ok = f_ok.covariance().inverse(), info_naive = Sigma_naive.inverse();
-  EXPECT_GT((info_naive - info_ok).norm() / info_ok.norm(), 1e-3);
+  // A factor that weighs the readings wrongly (gyro σ doubled) must not pass.
+  IntervalReadingNoise wrong = rn;
+  wrong.gyro_sigma_rad_s *= 2;
+  EXPECT_GT(compare(exact, wrong).first, 1e-3);
 }
 
-// With more reading rows than 36 the readings' part is compressed by a QR: 29 steps and
-// 28 readings give 18 + 36 rows instead of 18 + 140, and at x_i = x_lin the cost plus the
-// dropped constant is the full ½ eᵀ Σ⁻¹ e, e computed here from the models directly.
-TEST(InertialIntervalFactor, CompressesManyReadingsWithoutChangingTheCostAtTheLinearisationPoint) {
-  std::mt19937 rng(55);
+// A camera interval of the simulated rig (29 IMU steps at 200 Hz, the readings at the 28
+// stamps inside it), with the true trajectory drawn from the process model's own noise:
+// at the true x_i, x_j the whitened residual must be χ² with as many dof as rows. The
+// angular rate is a random-walk state (1 rad/s²/√Hz), so over 0.14 s it wanders far from
+// its value at x_i (~0.4 rad/s); a linearisation along the bare prediction from x_i, which
+// holds ω constant, is then no longer accurate (measured: mean χ²/dof 1.9 for such a
+// factor); one along the trajectory corrected by the readings is.
+TEST(InertialIntervalFactor, ResidualAtTheTrueStatesIsChiSquareOverSeededRuns) {
+  std::mt19937 rng(57);
+  std::normal_distribution<double> n01(0, 1);
+  const Config c;
+  const ProcessModelParams m = ProcessModelParams::FromConfig(c);
+  const IntervalReadingNoise rn{c.imu.gyro_noise_density * std::sqrt(c.imu.rate_hz), c.model.accel_xy_sigma, m.k1};
+  const int k = 29, runs = 200;
+  const std::vector<ImuStep> steps = Steps(k, 1.0 / c.imu.rate_hz);
+  const Eigen::Matrix<double, 18, 1> sigma_n = ProcessNoiseVariances(m, steps[0].dt).cwiseSqrt();
+  double nees = 0;
   StateManifold manifold;
-  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
-  const IntervalReadingNoise rn = TestReadingNoise();
-  const std::vector<ImuStep> steps = Steps(29, 0.005);
-  std::vector<int> after;
-  for (int s = 0; s < 28; ++s) after.push_back(s);
-  const State x_i = test::RandomState(rng);
-  const std::vector<IntervalReading> readings = ReadingsAlong(m, steps, x_i, after, 1.0, rng);
-  const InertialIntervalFactor f(m, steps, readings, rn, x_i);
-  EXPECT_EQ(f.num_residuals(), 18 + 36);
-  EXPECT_EQ(f.covariance().rows(), 18 + 5 * 28);
-  const State x_j = f.Predict(x_i).Plus(RandomTangent(rng, 0.01));
-  Eigen::VectorXd e(18 + 5 * 28);
-  e.head<18>() = x_j.Minus(f.Predict(x_i));
-  State x = x_i;
-  for (int s = 0, q = 0; s < 29; ++s) {
-    x = PropagateState<double>(m, x, steps[s].u, steps[s].dt);
-    if (q < 28 && readings[q].after_step == s) {
-      e.segment<3>(18 + 5 * q) = readings[q].w_B - GyroMeasurement<double>(x);
-      e.segment<2>(21 + 5 * q) = readings[q].a_xy_B - AccelDragMeasurement<double>(x, rn.k1);
-      ++q;
+  for (int run = 0; run < runs; ++run) {
+    const State x_i = test::RandomState(rng);
+    State x = x_i;
+    std::vector<IntervalReading> readings;
+    for (int s = 0; s < k; ++s) {
+      Eigen::Matrix<double, 18, 1> noise;
+      for (int q = 0; q < 18; ++q) noise[q] = sigma_n[q] * n01(rng);
+      x = PropagateState<double>(m, x, steps[s].u, steps[s].dt, nullptr, nullptr, &noise);
+      if (s + 1 == k) break;
+      IntervalReading r;
+      r.after_step = s;
+      r.w_B = GyroMeasurement<double>(x);
+      r.a_xy_B = AccelDragMeasurement<double>(x, rn.k1);
+      for (int a = 0; a < 3; ++a) r.w_B[a] += rn.gyro_sigma_rad_s * n01(rng);
+      for (int a = 0; a < 2; ++a) r.a_xy_B[a] += rn.accel_xy_sigma_m_s2 * n01(rng);
+      readings.push_back(r);
     }
+    const InertialIntervalFactor f(m, steps, readings, rn, x_i);
+    // What the factor says of x_j given x_i: its minimiser over x_j and the information there.
+    Blocks b;
+    b.AddState(x_i, &manifold);
+    b.AddState(f.Predict(x_i), &manifold);
+    Eigen::MatrixXd H_j;
+    for (int it = 0; it < 5; ++it) {
+      const Eigen::MatrixXd J_j = TangentJacobians(f, b)[1];
+      H_j = J_j.transpose() * J_j;
+      const TangentVector<double> step = -H_j.ldlt().solve(J_j.transpose() * Residual(f, b));
+      b.values[1] = State::FromAmbient(b.values[1].data()).Plus(step).ToAmbient();
+    }
+    const TangentVector<double> e = x.Minus(State::FromAmbient(b.values[1].data()));
+    nees += e.dot(H_j * e);
   }
-  const double full_cost = 0.5 * e.dot(f.covariance().ldlt().solve(e));
-  Blocks b;
-  b.AddState(x_i, &manifold);
-  b.AddState(x_j, &manifold);
-  const double cost = 0.5 * Residual(f, b).squaredNorm();
-  EXPECT_GT(f.dropped_cost(), 1.0);  // 104 dropped unit-variance rows carry ~52
-  EXPECT_NEAR(cost + f.dropped_cost(), full_cost, 1e-8 * full_cost);
+  const double lo = Chi2Quantile(0.005, 18 * runs) / runs, hi = Chi2Quantile(0.995, 18 * runs) / runs;
+  std::cout << "[measured] mean NEES of x_j given x_i and the readings: " << nees / runs << " (18 dof, 99% band "
+            << lo << " .. " << hi << ")\n";
+  EXPECT_GT(nees / runs, lo);
+  EXPECT_LT(nees / runs, hi);
 }
 
 // MarginalCovariance (one sparse Cholesky, targets ordered last) against

@@ -238,18 +238,18 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 }
 
 // The fixed-lag output (each frame as it leaves the window, with its marginal
-// covariance then) over the EKF's Monte-Carlo runs. Measured: position 35, attitude 7.1,
-// vehicle 73 (bands 2.0-4.2 and 12.7-17.5). With the true initial state (6 seeds):
-// position 1.0, attitude 3.2, vehicle 30; so the window is overconfident mainly while it
-// corrects the prior's initial error (a 20-frame window, 6 seeds: 2.8, 3.9, 38). The
-// issue's acceptance is the band; until it holds this guards against getting worse.
+// covariance then) over the EKF's Monte-Carlo runs. Measured: position 33, attitude 3.1,
+// vehicle 44 (bands 2.0-4.2 and 12.7-17.5); before the interval factor followed the
+// readings, 35, 7.1 and 73. Position is off by a few seeds whose window starts far from
+// the truth: their first marginalisation freezes a poor linearisation point. The issue's
+// acceptance is the band; until it holds this guards against getting worse.
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   const test::MonteCarloNees m = test::MeanNeesOverSeeds(
       20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); });
   std::cout << m.Report("smoother");
-  EXPECT_LT(m.position, 45.0);
-  EXPECT_LT(m.attitude, 10.0);
-  EXPECT_LT(m.vehicle, 100.0);
+  EXPECT_LT(m.position, 40.0);
+  EXPECT_LT(m.attitude, 4.5);
+  EXPECT_LT(m.vehicle, 55.0);
 }
 
 // Same input, same output, bit for bit: single-threaded solves, no wall-time cap,

@@ -1,12 +1,13 @@
 #include "vif/factors/inertial_interval_factor.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/QR>
 #include <cmath>
 #include <string>
 
 #include "vif/core/error.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/so3.h"
+#include "vif/core/vehicle_update.h"
 
 namespace vif {
 namespace {
@@ -25,12 +26,18 @@ Eigen::Matrix<double, kReadingRows, 1> ReadingModel(const State& x, double k1,
   return h;
 }
 
+Eigen::Matrix<double, kReadingRows, 1> ReadingVector(const IntervalReading& r) {
+  Eigen::Matrix<double, kReadingRows, 1> z;
+  z << r.w_B, r.a_xy_B;
+  return z;
+}
+
 }  // namespace
 
 InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params, std::vector<ImuStep> steps,
                                                std::vector<IntervalReading> readings,
                                                const IntervalReadingNoise& noise, const State& x_lin)
-    : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), x_lin_(x_lin) {
+    : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), k1_(noise.k1) {
   constexpr int n = Tangent::kDim;
   const int k = static_cast<int>(steps_.size());
   if (k == 0) throw EstimatorError("InertialIntervalFactor: no IMU steps between the two states");
@@ -43,21 +50,14 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
                            std::to_string(s) + " is not strictly inside the " + std::to_string(k) +
                            "-step interval, in increasing order");
   }
-  const int M = static_cast<int>(readings_.size());
-  const int nz = kReadingRows * M;
-
-  // Σ, and the readings' error e_z0 with its Jacobian J_z = -H_m Φ_m, along x_lin.
+  // The covariance recursion along x_lin: gains, innovation covariances and P_j.
   Eigen::Matrix<double, kReadingRows, kReadingRows> R = Eigen::Matrix<double, kReadingRows, kReadingRows>::Zero();
   R.diagonal() << Eigen::Vector3d::Constant(noise.gyro_sigma_rad_s * noise.gyro_sigma_rad_s),
       Eigen::Vector2d::Constant(noise.accel_xy_sigma_m_s2 * noise.accel_xy_sigma_m_s2);
+  const std::string not_pd = "InertialIntervalFactor: the interval's noise covariance is not positive definite";
   TangentMatrix P = TangentMatrix::Zero();
-  TangentMatrix Phi = TangentMatrix::Identity();
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(n, nz);   // cov(δx_s, ν_<m)
-  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(nz, nz);  // cov(ν, ν)
-  Eigen::MatrixXd J_z(nz, n);
-  Eigen::VectorXd e_z0(nz);
   State x = x_lin;
-  int m = 0;
+  size_t m = 0;
   for (int s = 0; s < k; ++s) {
     const double dt = steps_[s].dt;
     if (!(dt > 0) || !std::isfinite(dt)) {
@@ -66,67 +66,63 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
     }
     ProcessJacobian F, G;
     x = PropagateState<double>(params_, x, steps_[s].u, dt, &F, &G);
-    Phi = (F * Phi).eval();
     P = F * P * F.transpose() + ProcessNoiseCovariance(params_, dt, G);
     P = 0.5 * (P + P.transpose()).eval();
-    const int filled = kReadingRows * m;
-    if (filled > 0) C.leftCols(filled) = (F * C.leftCols(filled)).eval();
-    if (m < M && readings_[m].after_step == s) {
+    if (m < readings_.size() && readings_[m].after_step == s) {
       Eigen::Matrix<double, kReadingRows, n> H;
-      Eigen::Matrix<double, kReadingRows, 1> z;
-      z << readings_[m].w_B, readings_[m].a_xy_B;
-      e_z0.segment<kReadingRows>(filled) = z - ReadingModel(x, noise.k1, &H);
-      J_z.middleRows<kReadingRows>(filled) = -H * Phi;
-      S.block<kReadingRows, kReadingRows>(filled, filled) = H * P * H.transpose() + R;
-      if (filled > 0) {
-        S.block(filled, 0, kReadingRows, filled) = H * C.leftCols(filled);
-        S.block(0, filled, filled, kReadingRows) = S.block(filled, 0, kReadingRows, filled).transpose();
-      }
-      C.middleCols<kReadingRows>(filled) = P * H.transpose();
+      const Eigen::Matrix<double, kReadingRows, 1> nu = ReadingVector(readings_[m]) - ReadingModel(x, k1_, &H);
+      const Eigen::Matrix<double, n, kReadingRows> PHt = P * H.transpose();
+      const Eigen::LLT<Eigen::Matrix<double, kReadingRows, kReadingRows>> llt(H * PHt + R);
+      if (llt.info() != Eigen::Success) throw EstimatorError(not_pd);
+      gains_.push_back(UpdateVehicleState<kReadingRows>(&x, &P, nu, PHt, llt).K);
+      sqrt_information_z_.push_back(
+          llt.matrixL().solve(Eigen::Matrix<double, kReadingRows, kReadingRows>::Identity()));
       ++m;
     }
   }
-  covariance_.resize(n + nz, n + nz);
-  covariance_ << P, C, C.transpose(), S;
-  const std::string not_pd = "InertialIntervalFactor: the interval's noise covariance is not positive definite";
-  if (!covariance_.allFinite()) throw EstimatorError(not_pd);
-
-  // Block Cholesky Σ = [L_x 0; Wᵀ L_z][L_x 0; Wᵀ L_z]ᵀ.
+  covariance_ = P;
   const Eigen::LLT<TangentMatrix> llt_x(P);
-  if (llt_x.info() != Eigen::Success) throw EstimatorError(not_pd);
+  if (!P.allFinite() || llt_x.info() != Eigen::Success) throw EstimatorError(not_pd);
   sqrt_information_x_ = llt_x.matrixL().solve(TangentMatrix::Identity());
-  const Eigen::MatrixXd W = llt_x.matrixL().solve(C);
-  const Eigen::MatrixXd S_cond = S - W.transpose() * W;
-  const Eigen::LLT<Eigen::MatrixXd> llt_z(S_cond);
-  if (nz > 0 && llt_z.info() != Eigen::Success) throw EstimatorError(not_pd);
-
-  // r_z = A [δ_i; r_x] + c, compressed to at most 36 rows.
-  Eigen::MatrixXd A(nz, 2 * n);
-  A << J_z, -W.transpose();
-  Eigen::VectorXd c = e_z0;
-  if (nz > 0) {
-    llt_z.matrixL().solveInPlace(A);
-    llt_z.matrixL().solveInPlace(c);
-  }
-  if (nz > 2 * n) {
-    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
-    reading_jacobian_ = qr.matrixQR().topRows(2 * n).triangularView<Eigen::Upper>();
-    const Eigen::VectorXd Qt_c = qr.householderQ().transpose() * c;
-    reading_offset_ = Qt_c.head(2 * n);
-    dropped_cost_ = 0.5 * Qt_c.tail(nz - 2 * n).squaredNorm();
-  } else {
-    reading_jacobian_ = A;
-    reading_offset_ = c;
-  }
-  set_num_residuals(n + static_cast<int>(reading_offset_.size()));
+  set_num_residuals(n + kReadingRows * static_cast<int>(readings_.size()));
   mutable_parameter_block_sizes()->assign({Ambient::kDim, Ambient::kDim});
 }
 
-State InertialIntervalFactor::Predict(const State& x_i) const {
+State InertialIntervalFactor::Run(const State& x_i, Eigen::VectorXd* r_z, TangentMatrix* D,
+                                  Eigen::MatrixXd* d_rz_d_xi) const {
+  constexpr int n = Tangent::kDim;
+  constexpr int t = Tangent::kTheta;
   State x = x_i;
-  for (const ImuStep& s : steps_) x = PropagateState<double>(params_, x, s.u, s.dt);
+  if (D) D->setIdentity();
+  ProcessJacobian F;
+  size_t m = 0;
+  for (int s = 0; s < static_cast<int>(steps_.size()); ++s) {
+    x = PropagateState<double>(params_, x, steps_[s].u, steps_[s].dt, D ? &F : nullptr);
+    if (D) *D = (F * *D).eval();
+    if (m < readings_.size() && readings_[m].after_step == s) {
+      Eigen::Matrix<double, kReadingRows, n> H;
+      const Eigen::Matrix<double, kReadingRows, 1> nu =
+          ReadingVector(readings_[m]) - ReadingModel(x, k1_, D ? &H : nullptr);
+      const auto L_inv = sqrt_information_z_[m].triangularView<Eigen::Lower>();
+      if (r_z) r_z->segment<kReadingRows>(kReadingRows * m) = L_inv * nu;
+      const TangentVector<double> a = gains_[m] * nu;
+      if (D) {
+        d_rz_d_xi->middleRows<kReadingRows>(kReadingRows * m) = -(L_inv * (H * *D));
+        // ∂(x ⊞ a(x))/∂δx = A_x + A_a ∂a/∂δx, with ∂a/∂δx = -K H.
+        TangentMatrix A_x = TangentMatrix::Identity(), A_a = TangentMatrix::Identity();
+        const Eigen::Vector3d a_theta = a.segment<3>(t);
+        A_x.block<3, 3>(t, t) = ExpMat<double>(a_theta).transpose();
+        A_a.block<3, 3>(t, t) = RightJacobian<double>(a_theta);
+        *D = ((A_x - A_a * gains_[m] * H) * *D).eval();
+      }
+      x = x.Plus(a);
+      ++m;
+    }
+  }
   return x;
 }
+
+State InertialIntervalFactor::Predict(const State& x_i) const { return Run(x_i, nullptr, nullptr, nullptr); }
 
 bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* residuals,
                                       double** jacobians) const {
@@ -139,38 +135,27 @@ bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* r
   const bool want_i = jacobians && jacobians[0];
   const bool want_j = jacobians && jacobians[1];
 
-  State x_pred = x_i;
-  TangentMatrix Phi = TangentMatrix::Identity();
-  ProcessJacobian F;
-  for (const ImuStep& s : steps_) {
-    x_pred = PropagateState<double>(params_, x_pred, s.u, s.dt, want_i ? &F : nullptr);
-    if (want_i) Phi = (F * Phi).eval();
-  }
-  TangentMatrix d_ex_d_pred, d_ex_d_xj, d_delta_d_xi;
+  Eigen::VectorXd r_z(nz);
+  TangentMatrix D;
+  Eigen::MatrixXd d_rz_d_xi(nz, n);
+  const State x_end = Run(x_i, &r_z, want_i ? &D : nullptr, &d_rz_d_xi);
+  TangentMatrix d_ex_d_end, d_ex_d_xj;
   const TangentVector<double> e_x =
-      MinusWithJacobians(x_j, x_pred, want_j ? &d_ex_d_xj : nullptr, want_i ? &d_ex_d_pred : nullptr);
-  const TangentVector<double> delta_i = MinusWithJacobians(x_i, x_lin_, want_i ? &d_delta_d_xi : nullptr, nullptr);
+      MinusWithJacobians(x_j, x_end, want_j ? &d_ex_d_xj : nullptr, want_i ? &d_ex_d_end : nullptr);
   const auto L_x_inv = sqrt_information_x_.triangularView<Eigen::Lower>();
-  const TangentVector<double> r_x = L_x_inv * e_x;
-  const auto A_delta = reading_jacobian_.leftCols<n>();
-  const auto A_r = reading_jacobian_.rightCols<n>();
-
   Eigen::Map<Eigen::VectorXd> r(residuals, rows);
-  r.head<n>() = r_x;
-  r.tail(nz) = A_delta * delta_i + A_r * r_x + reading_offset_;
+  r.head<n>() = L_x_inv * e_x;
+  r.tail(nz) = r_z;
   if (want_i) {
-    const TangentMatrix d_rx_d_xi = L_x_inv * (d_ex_d_pred * Phi);
-    const Eigen::Matrix<double, n, Ambient::kDim> to_ambient = MinusJacobian(x_i);
     Eigen::Map<AmbientJacobian> J(jacobians[0], rows, Ambient::kDim);
-    J.topRows<n>() = d_rx_d_xi * to_ambient;
-    J.bottomRows(nz) = (A_delta * d_delta_d_xi + A_r * d_rx_d_xi) * to_ambient;
+    const Eigen::Matrix<double, n, Ambient::kDim> to_ambient = MinusJacobian(x_i);
+    J.topRows<n>() = (L_x_inv * (d_ex_d_end * D)) * to_ambient;
+    J.bottomRows(nz) = d_rz_d_xi * to_ambient;
   }
   if (want_j) {
-    const TangentMatrix d_rx_d_xj = L_x_inv * d_ex_d_xj;
-    const Eigen::Matrix<double, n, Ambient::kDim> to_ambient = MinusJacobian(x_j);
     Eigen::Map<AmbientJacobian> J(jacobians[1], rows, Ambient::kDim);
-    J.topRows<n>() = d_rx_d_xj * to_ambient;
-    J.bottomRows(nz) = (A_r * d_rx_d_xj) * to_ambient;
+    J.topRows<n>() = (L_x_inv * d_ex_d_xj) * MinusJacobian(x_j);
+    J.bottomRows(nz).setZero();
   }
   return true;
 }
