@@ -79,6 +79,7 @@ ekf:
 
 smoother:
   window_frames: 10
+  startup_frames: 20              # the first marginalisation waits for this many frames (the start's errors corrected first)
   state_stride: 0                 # 0: states at camera frames only (IMU readings in between are folded into the interval factors); n: also every n-th IMU sample
   linear_solver: DENSE_SCHUR      # window | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
   batch_linear_solver: SPARSE_NORMAL_CHOLESKY   # full batch | SPARSE_SCHUR | DENSE_SCHUR

@@ -75,6 +75,7 @@ TEST(Config, WriteAndReloadIsBitExact) {
   c.ekf.seed = 18446744073709551615ull;
   c.features.convert_to_euclidean = false;
   c.smoother.loss = "cauchy";
+  c.smoother.startup_frames = 37;
   c.sim.trajectory = "replay";
   c.sim.replay_file = "/tmp/some dir/with \"quotes\".csv";
   test::TempDir dir;
@@ -159,11 +160,11 @@ TEST(Config, StandstillAndGateValuesAreChecked) {
   const auto issues = IssuesOf(
       "init:\n  standstill_zero_velocity: sometimes\n  standstill_window_s: 0\n"
       "  standstill_max_accel_change: -1\n  standstill_max_gyro_change: 0\n  standstill_sigma_v: -0.01\n"
-      "smoother:\n  imu_gate_probability: 0\n  vision_gate_probability: 1.5\n");
+      "smoother:\n  imu_gate_probability: 0\n  vision_gate_probability: 1.5\n  startup_frames: -1\n");
   const std::vector<std::string> keys = {"init.standstill_zero_velocity", "init.standstill_window_s",
                                          "init.standstill_max_accel_change", "init.standstill_max_gyro_change",
                                          "init.standstill_sigma_v", "smoother.imu_gate_probability",
-                                         "smoother.vision_gate_probability"};
+                                         "smoother.vision_gate_probability", "smoother.startup_frames"};
   EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
   for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
   // 1 is allowed: it turns the gate off.

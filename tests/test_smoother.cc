@@ -238,18 +238,22 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 }
 
 // The fixed-lag output (each frame as it leaves the window, with its marginal
-// covariance then) over the EKF's Monte-Carlo runs. Measured: position 33, attitude 3.1,
-// vehicle 44 (bands 2.0-4.2 and 12.7-17.5); before the interval factor followed the
-// readings, 35, 7.1 and 73. Position is off by a few seeds whose window starts far from
-// the truth: their first marginalisation freezes a poor linearisation point. The issue's
-// acceptance is the band; until it holds this guards against getting worse.
+// covariance then) over the EKF's Monte-Carlo runs. Measured: position 2.49 (band
+// 2.02-4.16), attitude 1.42, vehicle 9.5 (band 12.7-17.5): no longer overconfident, but
+// below the band in attitude and over the whole state (the covariance is larger than the
+// errors). Before the interval factor followed the readings and the window waited for
+// startup_frames before it first marginalised: 35, 7.1 and 73.
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   const test::MonteCarloNees m = test::MeanNeesOverSeeds(
       20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); });
   std::cout << m.Report("smoother");
-  EXPECT_LT(m.position, 40.0);
-  EXPECT_LT(m.attitude, 4.5);
-  EXPECT_LT(m.vehicle, 55.0);
+  EXPECT_GT(m.position, m.Band(3).first);
+  EXPECT_LT(m.position, m.Band(3).second);
+  // Not overconfident anywhere; underconfident by less than a factor of two.
+  EXPECT_LT(m.attitude, m.Band(3).second);
+  EXPECT_LT(m.vehicle, m.Band(15).second);
+  EXPECT_GT(m.attitude, 0.5 * m.Band(3).first);
+  EXPECT_GT(m.vehicle, 0.5 * m.Band(15).first);
 }
 
 // Same input, same output, bit for bit: single-threaded solves, no wall-time cap,

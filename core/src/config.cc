@@ -462,12 +462,13 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   const std::string p = "smoother";
   const YAML::Node m = r.Value(root, "", p);
   if (!r.Map(m, p,
-             {"window_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
+             {"window_frames", "startup_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
               "batch_max_iterations", "batch_function_tolerance",
               "loss", "loss_scale_px", "imu_gate_probability", "vision_gate_probability"})) {
     return;
   }
   r.Int(m, p, "window_frames", &s->window_frames);
+  r.Int(m, p, "startup_frames", &s->startup_frames);
   r.Int(m, p, "state_stride", &s->state_stride);
   r.String(m, p, "linear_solver", &s->linear_solver);
   r.String(m, p, "batch_linear_solver", &s->batch_linear_solver);
@@ -719,6 +720,7 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
 
   const SmootherConfig& s = c.smoother;
   v.AtLeast(s.window_frames, 1, "smoother.window_frames");
+  v.AtLeast(s.startup_frames, 0, "smoother.startup_frames");
   v.AtLeast(s.state_stride, 0, "smoother.state_stride");
   v.OneOf(s.linear_solver, {"SPARSE_NORMAL_CHOLESKY", "SPARSE_SCHUR", "DENSE_SCHUR"}, "smoother.linear_solver");
   v.OneOf(s.batch_linear_solver, {"SPARSE_NORMAL_CHOLESKY", "SPARSE_SCHUR", "DENSE_SCHUR"},
@@ -858,6 +860,7 @@ std::string ConfigToYaml(const Config& c) {
   const SmootherConfig& s = c.smoother;
   os << "smoother:\n";
   Line(os, 2, "window_frames", std::to_string(s.window_frames));
+  Line(os, 2, "startup_frames", std::to_string(s.startup_frames));
   Line(os, 2, "state_stride", std::to_string(s.state_stride));
   Line(os, 2, "linear_solver", Quoted(s.linear_solver));
   Line(os, 2, "batch_linear_solver", Quoted(s.batch_linear_solver));

@@ -441,16 +441,18 @@ void Smoother::MarginalizeOldNodes() {
   if (nodes_.size() < 2) return;
   size_t keep_from = nodes_.size() - 1;
   if (!options_.filter_equivalent) {
-    // The oldest of the latest window_frames image nodes.
+    // The oldest of the latest window_frames image nodes, once the window has first held
+    // startup_frames of them.
+    const int window = config_.smoother.window_frames;
     int frames = 0;
     keep_from = 0;
     for (size_t i = nodes_.size(); i-- > 0;) {
-      if (nodes_[i]->is_frame && ++frames == config_.smoother.window_frames) {
-        keep_from = i;
-        break;
-      }
+      if (!nodes_[i]->is_frame) continue;
+      if (++frames == window) keep_from = i;
+      if (frames >= std::max(window, config_.smoother.startup_frames)) break;
     }
-    if (frames < config_.smoother.window_frames) return;
+    const bool started = counters_.nodes_marginalized > 0;
+    if (frames < window || (!started && frames < config_.smoother.startup_frames)) return;
   }
   if (keep_from == 0) return;
   std::vector<int64_t> serials;

@@ -147,6 +147,10 @@ struct EkfConfig {
 /// Sliding-window smoother options.
 struct SmootherConfig {
   int window_frames = 10;  ///< camera frames in the window (>= 1)
+  /// The window first marginalises once it holds max(window_frames, startup_frames) image
+  /// nodes, so the initial estimate's errors are corrected over that many frames before any
+  /// linearisation point is frozen into a prior (>= 0).
+  int startup_frames = 20;
   int state_stride = 0;    ///< also keep every n-th IMU state between frames; 0: states at frames only
   std::string linear_solver = "DENSE_SCHUR";  ///< window: | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
   std::string batch_linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< full batch: | SPARSE_SCHUR | DENSE_SCHUR

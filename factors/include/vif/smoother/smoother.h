@@ -19,7 +19,10 @@
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
 /// image node leaves, every node older than the new oldest image node is marginalised
 /// by Schur complement, with every feature that has no observation left in the window;
-/// the prior keeps its linearisation point (first-estimate Jacobians). Batch mode runs
+/// the prior keeps its linearisation point (first-estimate Jacobians). At the start the
+/// window grows to `startup_frames` image nodes before it first marginalises (down to
+/// `window_frames`), so the initial estimate's errors are corrected before a poor
+/// linearisation point is frozen into the prior. Batch mode runs
 /// the same window online and keeps every factor it folds; Finish() then solves all of
 /// them together (without the marginalisation priors, which only summarised them),
 /// starting from the window's estimates.
