@@ -1062,7 +1062,7 @@ TEST(InertialIntervalFactor, ZeroAtNoiseFreeReadingsAndJacobiansCheck) {
     const State x_i = test::RandomState(rng);
     const InertialIntervalFactor f(m, steps, ReadingsAlong(m, steps, x_i, {0, 2, 5, 8}, 0.0, rng),
                                    TestReadingNoise(), x_i);
-    EXPECT_EQ(f.num_residuals(), 18 + 4 * 5);
+    EXPECT_EQ(f.num_residuals(), 18 + 18);  // 4 x 5 innovation rows compressed to 18
     Blocks b;
     b.AddState(x_i, &manifold);
     b.AddState(f.Predict(x_i), &manifold);
@@ -1244,7 +1244,8 @@ TEST(InertialIntervalFactor, ResidualAtTheTrueStatesIsChiSquareOverSeededRuns) {
       for (int a = 0; a < 2; ++a) r.a_xy_B[a] += rn.accel_xy_sigma_m_s2 * n01(rng);
       readings.push_back(r);
     }
-    const InertialIntervalFactor f(m, steps, readings, rn, x_i);
+    // Linearised at a first estimate of x_i off by about an estimator's error.
+    const InertialIntervalFactor f(m, steps, readings, rn, x_i.Plus(RandomTangent(rng, 0.01)));
     // What the factor says of x_j given x_i: its minimiser over x_j and the information there.
     Blocks b;
     b.AddState(x_i, &manifold);

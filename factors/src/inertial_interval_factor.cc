@@ -1,6 +1,7 @@
 #include "vif/factors/inertial_interval_factor.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <cmath>
 #include <string>
 
@@ -37,7 +38,7 @@ Eigen::Matrix<double, kReadingRows, 1> ReadingVector(const IntervalReading& r) {
 InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params, std::vector<ImuStep> steps,
                                                std::vector<IntervalReading> readings,
                                                const IntervalReadingNoise& noise, const State& x_lin)
-    : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), k1_(noise.k1) {
+    : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), x_lin_(x_lin), k1_(noise.k1) {
   constexpr int n = Tangent::kDim;
   const int k = static_cast<int>(steps_.size());
   if (k == 0) throw EstimatorError("InertialIntervalFactor: no IMU steps between the two states");
@@ -84,7 +85,24 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
   const Eigen::LLT<TangentMatrix> llt_x(P);
   if (!P.allFinite() || llt_x.info() != Eigen::Success) throw EstimatorError(not_pd);
   sqrt_information_x_ = llt_x.matrixL().solve(TangentMatrix::Identity());
-  set_num_residuals(n + kReadingRows * static_cast<int>(readings_.size()));
+
+  // The innovations, linearised once along x_lin and compressed to at most 18 rows.
+  const int nz = kReadingRows * static_cast<int>(readings_.size());
+  Eigen::VectorXd r_z0(nz);
+  Eigen::MatrixXd J_z0(nz, n);
+  TangentMatrix D;
+  Run(x_lin, &r_z0, &D, &J_z0);
+  if (nz > n) {
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(J_z0);
+    reading_jacobian_ = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
+    const Eigen::VectorXd Qt_r = qr.householderQ().transpose() * r_z0;
+    reading_offset_ = Qt_r.head(n);
+    dropped_cost_ = 0.5 * Qt_r.tail(nz - n).squaredNorm();
+  } else {
+    reading_jacobian_ = J_z0;
+    reading_offset_ = r_z0;
+  }
+  set_num_residuals(n + static_cast<int>(reading_offset_.size()));
   mutable_parameter_block_sizes()->assign({Ambient::kDim, Ambient::kDim});
 }
 
@@ -107,7 +125,7 @@ State InertialIntervalFactor::Run(const State& x_i, Eigen::VectorXd* r_z, Tangen
       if (r_z) r_z->segment<kReadingRows>(kReadingRows * m) = L_inv * nu;
       const TangentVector<double> a = gains_[m] * nu;
       if (D) {
-        d_rz_d_xi->middleRows<kReadingRows>(kReadingRows * m) = -(L_inv * (H * *D));
+        if (d_rz_d_xi) d_rz_d_xi->middleRows<kReadingRows>(kReadingRows * m) = -(L_inv * (H * *D));
         // ∂(x ⊞ a(x))/∂δx = A_x + A_a ∂a/∂δx, with ∂a/∂δx = -K H.
         TangentMatrix A_x = TangentMatrix::Identity(), A_a = TangentMatrix::Identity();
         const Eigen::Vector3d a_theta = a.segment<3>(t);
@@ -135,22 +153,21 @@ bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* r
   const bool want_i = jacobians && jacobians[0];
   const bool want_j = jacobians && jacobians[1];
 
-  Eigen::VectorXd r_z(nz);
   TangentMatrix D;
-  Eigen::MatrixXd d_rz_d_xi(nz, n);
-  const State x_end = Run(x_i, &r_z, want_i ? &D : nullptr, &d_rz_d_xi);
-  TangentMatrix d_ex_d_end, d_ex_d_xj;
+  const State x_end = Run(x_i, nullptr, want_i ? &D : nullptr, nullptr);
+  TangentMatrix d_ex_d_end, d_ex_d_xj, d_delta_d_xi;
   const TangentVector<double> e_x =
       MinusWithJacobians(x_j, x_end, want_j ? &d_ex_d_xj : nullptr, want_i ? &d_ex_d_end : nullptr);
+  const TangentVector<double> delta_i = MinusWithJacobians(x_i, x_lin_, want_i ? &d_delta_d_xi : nullptr, nullptr);
   const auto L_x_inv = sqrt_information_x_.triangularView<Eigen::Lower>();
   Eigen::Map<Eigen::VectorXd> r(residuals, rows);
   r.head<n>() = L_x_inv * e_x;
-  r.tail(nz) = r_z;
+  r.tail(nz) = reading_offset_ + reading_jacobian_ * delta_i;
   if (want_i) {
     Eigen::Map<AmbientJacobian> J(jacobians[0], rows, Ambient::kDim);
     const Eigen::Matrix<double, n, Ambient::kDim> to_ambient = MinusJacobian(x_i);
     J.topRows<n>() = (L_x_inv * (d_ex_d_end * D)) * to_ambient;
-    J.bottomRows(nz) = d_rz_d_xi * to_ambient;
+    J.bottomRows(nz) = (reading_jacobian_ * d_delta_d_xi) * to_ambient;
   }
   if (want_j) {
     Eigen::Map<AmbientJacobian> J(jacobians[1], rows, Ambient::kDim);

@@ -39,14 +39,20 @@ struct IntervalReadingNoise {
 /// \f[ \tilde x \leftarrow f_s(\tilde x),\qquad \text{at a reading:}\quad
 ///     \nu_m = z_m - h(\tilde x),\quad \tilde x \leftarrow \tilde x \boxplus K_m \nu_m, \f]
 /// \f$ h = [h_g; h_a] \f$ = GyroMeasurement, AccelDragMeasurement (core/imu_models.h), ending at
-/// \f$ \tilde x_j(x_i) \f$. Residual (dimensionless, 18 + 5M rows):
-/// \f[ r = \begin{bmatrix} L_j^{-1}\,(x_j \boxminus \tilde x_j(x_i)) \\ L_1^{-1}\nu_1(x_i) \\ \vdots
-///     \\ L_M^{-1}\nu_M(x_i) \end{bmatrix},\qquad P_j = L_j L_j^\top,\quad S_m = L_m L_m^\top. \f]
+/// \f$ \tilde x_j(x_i) \f$. The whitened innovations \f$ r_z(x_i) = [L_m^{-1}\nu_m(x_i)]_m \f$
+/// (\f$ S_m = L_m L_m^\top \f$) depend on \f$ x_i \f$ alone; they are linearised once, along
+/// `x_lin` (the first estimate of \f$ x_i \f$): \f$ r_z \approx r_{z,0} + J_{z,0}\,\delta_i \f$,
+/// \f$ \delta_i = x_i \boxminus x_{lin} \f$, and when 5M > 18 a QR \f$ J_{z,0} = Q_1 A \f$ replaces
+/// them by \f$ A\,\delta_i + Q_1^\top r_{z,0} \f$ (18 rows; the constant
+/// \f$ \tfrac12\|(I - Q_1Q_1^\top) r_{z,0}\|^2 \f$ is dropped_cost()), which changes neither
+/// the information nor the gradient at `x_lin`. Residual (dimensionless, 18 + min(5M, 18) rows):
+/// \f[ r = \begin{bmatrix} L_j^{-1}\,(x_j \boxminus \tilde x_j(x_i)) \\ A\,\delta_i + c
+///     \end{bmatrix},\qquad P_j = L_j L_j^\top. \f]
 /// The gains \f$ K_m \f$, innovation covariances \f$ S_m = H_m P H_m^\top + R \f$ and the end
 /// covariance \f$ P_j \f$ come from the covariance recursion (PropagateState,
-/// ProcessNoiseCovariance, UpdateVehicleState) run ONCE, at construction, from `x_lin` (the
-/// first estimate of \f$ x_i \f$), and are held fixed; the mean recursion is evaluated exactly
-/// at the current \f$ x_i \f$. For a linear model this is exactly the IMU-rate chain with its
+/// ProcessNoiseCovariance, UpdateVehicleState) run ONCE, at construction, from `x_lin`, and
+/// are held fixed; the mean recursion, hence \f$ \tilde x_j(x_i) \f$, is evaluated exactly at
+/// the current \f$ x_i \f$. For a linear model this is exactly the IMU-rate chain with its
 /// inner states marginalised. Unlike a linearisation along the bare prediction
 /// \f$ f_k\circ\dots\circ f_1(x_i) \f$ (which holds the random-walk angular rate constant
 /// while the gyro shows it moving), the recursion follows the readings, so its
@@ -59,7 +65,8 @@ struct IntervalReadingNoise {
 /// \f$ A_x, A_a \f$ the identity except \f$ \mathrm{Exp}(a_\theta)^\top \f$ and \f$ J_r(a_\theta) \f$
 /// on the rotation block; \f$ \partial r_x/\partial\delta x_i = L_j^{-1}\,\partial(x_j\boxminus
 /// \tilde x_j)/\partial\delta\tilde x_j\, D \f$, \f$ \partial r_x/\partial\delta x_j = L_j^{-1}\,
-/// \partial(x_j\boxminus\tilde x_j)/\partial\delta x_j \f$ (MinusWithJacobians); returned as
+/// \partial(x_j\boxminus\tilde x_j)/\partial\delta x_j \f$ (MinusWithJacobians),
+/// \f$ \partial r_z/\partial\delta x_i = A\,\partial\delta_i/\partial\delta x_i \f$; returned as
 /// ambient \f$ J_t\,\f$MinusJacobian(x). Parameter blocks: the two 19-number states
 /// (StateManifold). With no readings the factor is exactly ProcessFactor.
 class InertialIntervalFactor : public ceres::CostFunction {
@@ -78,6 +85,9 @@ class InertialIntervalFactor : public ceres::CostFunction {
   /// The fixed covariance \f$ P_j \f$ of \f$ x_j \boxminus \tilde x_j \f$ given \f$ x_i \f$ and
   /// the readings (tangent units).
   const TangentMatrix& covariance() const { return covariance_; }
+  /// The constant \f$ \tfrac12\|(I - Q_1 Q_1^\top)\, r_{z,0}\|^2 \f$ left out of the cost by
+  /// the compression (0 when 5M <= 18): the full cost is \f$ \tfrac12\|r\|^2 + \f$ dropped_cost().
+  double dropped_cost() const { return dropped_cost_; }
   /// The IMU steps integrated between \f$ x_i \f$ and \f$ x_j \f$.
   const std::vector<ImuStep>& steps() const { return steps_; }
   /// The readings carried (at the stamps strictly inside the interval).
@@ -87,11 +97,16 @@ class InertialIntervalFactor : public ceres::CostFunction {
   ProcessModelParams params_;
   std::vector<ImuStep> steps_;
   std::vector<IntervalReading> readings_;
+  State x_lin_;
   double k1_ = 0;
   TangentMatrix covariance_;          ///< \f$ P_j \f$
   TangentMatrix sqrt_information_x_;  ///< \f$ L_j^{-1} \f$, lower triangular
   std::vector<Eigen::Matrix<double, Tangent::kDim, 5>> gains_;  ///< \f$ K_m \f$
   std::vector<Eigen::Matrix<double, 5, 5>> sqrt_information_z_;   ///< \f$ L_m^{-1} \f$, lower triangular
+  /// \f$ A \f$ (min(5M, 18) x 18, upper triangular after compression) and \f$ c \f$.
+  Eigen::Matrix<double, Eigen::Dynamic, Tangent::kDim> reading_jacobian_;
+  Eigen::VectorXd reading_offset_;
+  double dropped_cost_ = 0;
 
   /// The mean recursion from x_i: \f$ \tilde x_j \f$, the whitened innovations (5M) and,
   /// when `D` is given, \f$ D = \partial\tilde x_j/\partial\delta x_i \f$ and the innovations'
