@@ -1,7 +1,6 @@
 #include "vif/factors/marginalization_prior_factor.h"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -132,21 +131,24 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
   }
   if (!J.allFinite() || !r0.allFinite()) throw EstimatorError(what + ": J or r0 is not finite");
 
-  // Rank from J's singular values: λ(JᵀJ) = σ².
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(J);
-  const Eigen::VectorXd& sigma = svd.singularValues();  // descending
+  // Rank from the eigenvalues of H = JᵀJ (values only: a third of the work of J's singular
+  // values; their absolute error, ~dim·ε·λ_max, is far below the relative threshold).
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(dim, dim);
+  H.selfadjointView<Eigen::Lower>().rankUpdate(J.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H, Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success) throw EstimatorError(what + ": eigen-decomposition failed");
+  const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
   prior_.J = J;
   prior_.r0 = r0;
   prior_.dimension = dim;
-  prior_.max_eigenvalue = sigma.size() > 0 ? sigma[0] * sigma[0] : 0.0;
+  prior_.max_eigenvalue = std::max(lambda[dim - 1], 0.0);
   const double threshold = options.relative_eigenvalue_threshold * prior_.max_eigenvalue;
-  for (Eigen::Index k = 0; k < sigma.size(); ++k) {
-    const double lambda = sigma[k] * sigma[k];
-    if (lambda > threshold && lambda > 0) {
+  for (Eigen::Index k = dim; k-- > 0;) {
+    if (lambda[k] > threshold && lambda[k] > 0) {
       ++prior_.rank;
-      prior_.min_kept_eigenvalue = lambda;
+      prior_.min_kept_eigenvalue = lambda[k];
     } else {
-      prior_.largest_dropped_eigenvalue = std::max(prior_.largest_dropped_eigenvalue, lambda);
+      prior_.largest_dropped_eigenvalue = std::max(prior_.largest_dropped_eigenvalue, std::abs(lambda[k]));
     }
   }
   CheckRank(prior_, options, what);
