@@ -29,7 +29,11 @@ std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const
   const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor, int>> J_rows(
       crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()), crs.rows.data(), crs.cols.data(),
       crs.values.data());
-  const Eigen::SparseMatrix<double> J = J_rows;
+  // Ceres' CRS holds every entry of each residual block's dense Jacobian, its structural
+  // zeros too (the triangular marginalisation prior, the interval factor's zero blocks):
+  // dropping them makes JᵀJ and its factorisation much cheaper (about half a window run).
+  Eigen::SparseMatrix<double> J = J_rows;
+  J.prune(0.0);
   const Eigen::SparseMatrix<double> H = J.transpose() * J;
 
   // Elimination order: AMD for the others, then the targets in their given order.
