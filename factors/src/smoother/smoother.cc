@@ -439,22 +439,32 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
 
 void Smoother::MarginalizeOldNodes() {
   if (nodes_.size() < 2) return;
-  size_t keep_from = nodes_.size() - 1;
-  if (!options_.filter_equivalent) {
-    // The oldest of the latest window_frames image nodes, once the window has first held
-    // startup_frames of them.
-    const int window = config_.smoother.window_frames;
-    int frames = 0;
-    keep_from = 0;
-    for (size_t i = nodes_.size(); i-- > 0;) {
-      if (!nodes_[i]->is_frame) continue;
-      if (++frames == window) keep_from = i;
-      if (frames >= std::max(window, config_.smoother.startup_frames)) break;
-    }
-    const bool started = counters_.nodes_marginalized > 0;
-    if (frames < window || (!started && frames < config_.smoother.startup_frames)) return;
+  if (options_.filter_equivalent) {
+    MarginalizeNodesBefore(nodes_.size() - 1);
+    return;
   }
-  if (keep_from == 0) return;
+  // Once the window has first held startup_frames image nodes, the oldest image node
+  // leaves, with the nodes up to the next one, until window_frames remain; then the nodes
+  // before the oldest image node. One image at a time gives the same prior as all at once,
+  // at a fraction of the work when many leave (the startup, IMU-rate states).
+  const int window = config_.smoother.window_frames;
+  const auto frame_index = [&](int which) -> size_t {
+    int seen = 0;
+    for (size_t i = 0; i < nodes_.size(); ++i)
+      if (nodes_[i]->is_frame && ++seen == which) return i;
+    return nodes_.size();
+  };
+  const auto frames = [&] {
+    return std::count_if(nodes_.begin(), nodes_.end(), [](const auto& n) { return n->is_frame; });
+  };
+  const bool started = counters_.nodes_marginalized > 0;
+  if (frames() < window || (!started && frames() < config_.smoother.startup_frames)) return;
+  while (frames() > window) MarginalizeNodesBefore(frame_index(2));
+  MarginalizeNodesBefore(frame_index(1));
+}
+
+void Smoother::MarginalizeNodesBefore(size_t keep_from) {
+  if (keep_from == 0 || keep_from >= nodes_.size()) return;
   std::vector<int64_t> serials;
   std::set<int64_t> leaving;
   for (size_t i = 0; i < keep_from; ++i) {

@@ -133,6 +133,9 @@ class Smoother : public Estimator {
                    std::vector<BlockRef> blocks);
   void Solve(int max_iterations, double function_tolerance);
   void MarginalizeOldNodes();
+  /// Marginalises nodes_[0, keep_from) and the features left without an observation
+  /// (recording the image nodes among them in history_ first).
+  void MarginalizeNodesBefore(size_t keep_from);
   void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys);
   void UpdateCovariance() const;
   /// Removes residuals_[i] for the given indices from the problem and the list.
