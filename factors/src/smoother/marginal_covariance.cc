@@ -31,7 +31,7 @@ std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const
       crs.values.data());
   // Ceres' CRS holds every entry of each residual block's dense Jacobian, its structural
   // zeros too (the triangular marginalisation prior, the interval factor's zero blocks):
-  // dropping them makes JᵀJ and its factorisation much cheaper (about half a window run).
+  // dropping them makes JᵀJ and its factorisation cheaper.
   Eigen::SparseMatrix<double> J = J_rows;
   J.prune(0.0);
   const Eigen::SparseMatrix<double> H = J.transpose() * J;
