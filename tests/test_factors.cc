@@ -1210,13 +1210,14 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
 }
 
 // A camera interval of the simulated rig (29 IMU steps at 200 Hz, the readings at the 28
-// stamps inside it), with the true trajectory drawn from the process model's own noise:
-// at the true x_i, x_j the whitened residual must be χ² with as many dof as rows. The
+// stamps inside it), with the true trajectory drawn from the process model's own noise,
+// and the factor linearised at a first estimate of x_i about an estimator's error off.
+// What the factor says of x_j given the true x_i (its minimiser and information) must be
+// consistent: mean NEES within the 99% band of 18 dof over 200 runs (measured 19.0). The
 // angular rate is a random-walk state (1 rad/s²/√Hz), so over 0.14 s it wanders far from
-// its value at x_i (~0.4 rad/s); a linearisation along the bare prediction from x_i, which
-// holds ω constant, is then no longer accurate (measured: mean χ²/dof 1.9 for such a
-// factor); one along the trajectory corrected by the readings is.
-TEST(InertialIntervalFactor, ResidualAtTheTrueStatesIsChiSquareOverSeededRuns) {
+// its value at x_i; the earlier factor, linearised along the bare prediction from x_i
+// (ω held constant), measured 24.8 here even with the first estimate exact.
+TEST(InertialIntervalFactor, WhatItSaysOfTheEndStateIsConsistentOverSeededRuns) {
   std::mt19937 rng(57);
   std::normal_distribution<double> n01(0, 1);
   const Config c;

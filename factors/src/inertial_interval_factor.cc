@@ -81,7 +81,6 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
       ++m;
     }
   }
-  covariance_ = P;
   const Eigen::LLT<TangentMatrix> llt_x(P);
   if (!P.allFinite() || llt_x.info() != Eigen::Success) throw EstimatorError(not_pd);
   sqrt_information_x_ = llt_x.matrixL().solve(TangentMatrix::Identity());
@@ -95,9 +94,7 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
   if (nz > n) {
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(J_z0);
     reading_jacobian_ = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
-    const Eigen::VectorXd Qt_r = qr.householderQ().transpose() * r_z0;
-    reading_offset_ = Qt_r.head(n);
-    dropped_cost_ = 0.5 * Qt_r.tail(nz - n).squaredNorm();
+    reading_offset_ = (qr.householderQ().transpose() * r_z0).head(n);
   } else {
     reading_jacobian_ = J_z0;
     reading_offset_ = r_z0;

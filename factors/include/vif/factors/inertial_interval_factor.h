@@ -44,7 +44,7 @@ struct IntervalReadingNoise {
 /// `x_lin` (the first estimate of \f$ x_i \f$): \f$ r_z \approx r_{z,0} + J_{z,0}\,\delta_i \f$,
 /// \f$ \delta_i = x_i \boxminus x_{lin} \f$, and when 5M > 18 a QR \f$ J_{z,0} = Q_1 A \f$ replaces
 /// them by \f$ A\,\delta_i + Q_1^\top r_{z,0} \f$ (18 rows; the constant
-/// \f$ \tfrac12\|(I - Q_1Q_1^\top) r_{z,0}\|^2 \f$ is dropped_cost()), which changes neither
+/// \f$ \tfrac12\|(I - Q_1Q_1^\top) r_{z,0}\|^2 \f$ is left out of the cost), which changes neither
 /// the information nor the gradient at `x_lin`. Residual (dimensionless, 18 + min(5M, 18) rows):
 /// \f[ r = \begin{bmatrix} L_j^{-1}\,(x_j \boxminus \tilde x_j(x_i)) \\ A\,\delta_i + c
 ///     \end{bmatrix},\qquad P_j = L_j L_j^\top. \f]
@@ -82,12 +82,6 @@ class InertialIntervalFactor : public ceres::CostFunction {
 
   /// \f$ \tilde x_j(x_i) \f$: the recursion's mean at the end of the interval.
   State Predict(const State& x_i) const;
-  /// The fixed covariance \f$ P_j \f$ of \f$ x_j \boxminus \tilde x_j \f$ given \f$ x_i \f$ and
-  /// the readings (tangent units).
-  const TangentMatrix& covariance() const { return covariance_; }
-  /// The constant \f$ \tfrac12\|(I - Q_1 Q_1^\top)\, r_{z,0}\|^2 \f$ left out of the cost by
-  /// the compression (0 when 5M <= 18): the full cost is \f$ \tfrac12\|r\|^2 + \f$ dropped_cost().
-  double dropped_cost() const { return dropped_cost_; }
   /// The IMU steps integrated between \f$ x_i \f$ and \f$ x_j \f$.
   const std::vector<ImuStep>& steps() const { return steps_; }
   /// The readings carried (at the stamps strictly inside the interval).
@@ -99,14 +93,12 @@ class InertialIntervalFactor : public ceres::CostFunction {
   std::vector<IntervalReading> readings_;
   State x_lin_;
   double k1_ = 0;
-  TangentMatrix covariance_;          ///< \f$ P_j \f$
   TangentMatrix sqrt_information_x_;  ///< \f$ L_j^{-1} \f$, lower triangular
   std::vector<Eigen::Matrix<double, Tangent::kDim, 5>> gains_;  ///< \f$ K_m \f$
   std::vector<Eigen::Matrix<double, 5, 5>> sqrt_information_z_;   ///< \f$ L_m^{-1} \f$, lower triangular
   /// \f$ A \f$ (min(5M, 18) x 18, upper triangular after compression) and \f$ c \f$.
   Eigen::Matrix<double, Eigen::Dynamic, Tangent::kDim> reading_jacobian_;
   Eigen::VectorXd reading_offset_;
-  double dropped_cost_ = 0;
 
   /// The mean recursion from x_i: \f$ \tilde x_j \f$, the whitened innovations (5M) and,
   /// when `D` is given, \f$ D = \partial\tilde x_j/\partial\delta x_i \f$ and the innovations'
