@@ -3,8 +3,8 @@
 /// The smoother's residual over an interval of IMU steps between two kept vehicle
 /// states that also carries the gyro and accel-drag readings taken at the IMU stamps
 /// strictly inside the interval, so a state rate below the IMU rate throws no
-/// measurement away. A thin wrapper of PropagateState, ProcessNoiseCovariance,
-/// GyroMeasurement and AccelDragMeasurement (core/).
+/// measurement away. A thin wrapper of the EKF's own calls (core/): PropagateState,
+/// ProcessNoiseCovariance, GyroMeasurement, AccelDragMeasurement and UpdateVehicleState.
 
 #include <ceres/cost_function.h>
 
