@@ -24,6 +24,19 @@ void CheckRank(const LinearPrior& p, const LinearPriorOptions& options, const st
   }
 }
 
+/// The rank report of H from its ascending eigenvalues: λ_max, the rank (λ above
+/// relative_threshold · λ_max and > 0), the smallest kept and the largest dropped |λ|.
+void ReportRank(const Eigen::VectorXd& lambda, double relative_threshold, LinearPrior* p) {
+  const Eigen::Index n = lambda.size();
+  p->max_eigenvalue = std::max(lambda[n - 1], 0.0);
+  const double threshold = relative_threshold * p->max_eigenvalue;
+  Eigen::Index first_kept = n;
+  while (first_kept > 0 && lambda[first_kept - 1] > threshold && lambda[first_kept - 1] > 0) --first_kept;
+  p->rank = static_cast<int>(n - first_kept);
+  p->min_kept_eigenvalue = first_kept < n ? lambda[first_kept] : 0.0;
+  p->largest_dropped_eigenvalue = first_kept > 0 ? lambda.head(first_kept).cwiseAbs().maxCoeff() : 0.0;
+}
+
 }  // namespace
 
 PriorBlock PriorBlock::StateBlock(const Eigen::VectorXd& x0_ambient) {
@@ -66,26 +79,13 @@ LinearPrior MarginalizationPriorFactor::LinearPriorFromHessian(const Eigen::Matr
   const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
   LinearPrior p;
   p.dimension = static_cast<int>(n);
-  p.max_eigenvalue = lambda[n - 1];
   const double t = options.relative_eigenvalue_threshold;
-  if (lambda[0] < -std::sqrt(t) * std::max(p.max_eigenvalue, 0.0)) {
+  if (lambda[0] < -std::sqrt(t) * std::max(lambda[n - 1], 0.0)) {
     throw EstimatorError(what + ": H is not positive semi-definite (smallest eigenvalue " +
-                         std::to_string(lambda[0]) + ", largest " +
-                         std::to_string(p.max_eigenvalue) + ")");
+                         std::to_string(lambda[0]) + ", largest " + std::to_string(lambda[n - 1]) + ")");
   }
-  const double threshold = t * p.max_eigenvalue;
-  Eigen::Index first_kept = n;
-  for (Eigen::Index k = 0; k < n; ++k) {
-    if (lambda[k] > threshold && lambda[k] > 0) {
-      first_kept = k;
-      break;
-    }
-  }
-  p.rank = static_cast<int>(n - first_kept);
+  ReportRank(lambda, t, &p);
   CheckRank(p, options, what);
-  p.min_kept_eigenvalue = lambda[first_kept];
-  p.largest_dropped_eigenvalue =
-      first_kept > 0 ? lambda.head(first_kept).cwiseAbs().maxCoeff() : 0.0;
   const Eigen::MatrixXd V = eig.eigenvectors().rightCols(p.rank);
   const Eigen::VectorXd s = lambda.tail(p.rank).cwiseSqrt();
   const Eigen::VectorXd Vt_b = V.transpose() * b;
@@ -137,20 +137,10 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
   H.selfadjointView<Eigen::Lower>().rankUpdate(J.transpose());
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H, Eigen::EigenvaluesOnly);
   if (eig.info() != Eigen::Success) throw EstimatorError(what + ": eigen-decomposition failed");
-  const Eigen::VectorXd& lambda = eig.eigenvalues();  // ascending
   prior_.J = J;
   prior_.r0 = r0;
   prior_.dimension = dim;
-  prior_.max_eigenvalue = std::max(lambda[dim - 1], 0.0);
-  const double threshold = options.relative_eigenvalue_threshold * prior_.max_eigenvalue;
-  for (Eigen::Index k = dim; k-- > 0;) {
-    if (lambda[k] > threshold && lambda[k] > 0) {
-      ++prior_.rank;
-      prior_.min_kept_eigenvalue = lambda[k];
-    } else {
-      prior_.largest_dropped_eigenvalue = std::max(prior_.largest_dropped_eigenvalue, std::abs(lambda[k]));
-    }
-  }
+  ReportRank(eig.eigenvalues(), options.relative_eigenvalue_threshold, &prior_);
   CheckRank(prior_, options, what);
 
   set_num_residuals(static_cast<int>(J.rows()));
