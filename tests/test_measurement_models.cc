@@ -225,5 +225,29 @@ TEST(FeatureModels, ConversionJacobianAndLinearityIndex) {
   EXPECT_LT(L_side, 0.1);
 }
 
+// The change of variables the smoother converts a settled feature with: y from (X, x0) is
+// InverseDepthToEuclidean's inverse at that anchor, its Jacobians match central differences,
+// and [d_y_d_x0 d_y_d_X] inverts the map's own Jacobian (so it is a true change of variables).
+TEST(FeatureModels, EuclideanToInverseDepthInvertsTheConversion) {
+  Eigen::Matrix<double, 6, 1> y;
+  y << 0.1, -0.2, 1.0, 0.3, -0.1, 0.4;
+  Eigen::Matrix<double, 3, 6> d_X_d_y;
+  const Eigen::Vector3d X = InverseDepthToEuclidean(y, &d_X_d_y);
+  const Eigen::Vector3d x0 = y.head<3>();
+  Eigen::Matrix<double, 6, 3> d_y_d_X, d_y_d_x0;
+  const Eigen::Matrix<double, 6, 1> y_back = EuclideanToInverseDepth(X, x0, &d_y_d_X, &d_y_d_x0);
+  EXPECT_LT((y_back - y).norm(), 1e-12);
+  Eigen::Matrix<double, 6, 6> d_y_d_x0X;
+  d_y_d_x0X << d_y_d_x0, d_y_d_X;
+  const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {  // d = [δx0, δX]
+    return EuclideanToInverseDepth((X + d.tail<3>()).eval(), (x0 + d.head<3>()).eval()) - y;
+  };
+  test::ExpectJacobianNear(d_y_d_x0X, test::NumericJacobian(f, 6), 1e-7, "d_y_d_(x0, X)");
+  Eigen::Matrix<double, 6, 6> d_x0X_d_y = Eigen::Matrix<double, 6, 6>::Zero();
+  d_x0X_d_y.topLeftCorner<3, 3>().setIdentity();
+  d_x0X_d_y.bottomRows<3>() = d_X_d_y;
+  EXPECT_LT((d_y_d_x0X * d_x0X_d_y - Eigen::Matrix<double, 6, 6>::Identity()).norm(), 1e-12);
+}
+
 }  // namespace
 }  // namespace vif

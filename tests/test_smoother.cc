@@ -195,6 +195,48 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
   EXPECT_GT(sm.counters().nodes_marginalized, 0);
 }
 
+// A settled inverse-depth feature becomes a Euclidean point by a change of variables at
+// the current values, y -> (x0, X_W), with the free anchor x0 marginalised: the window's
+// estimates and covariances stay those of the run that keeps inverse depth, up to the
+// second-order terms of the priors now linear in X_W instead of y. Solved to convergence,
+// so the comparison is not one of two early stops. Measured: worst 0.064 sigma and 0.5 %
+// of the covariance; with the anchor's Jacobian left out of the change of variables,
+// 1.3 sigma and 93 % (at the default stopping rule the correct conversion gives 0.20 sigma).
+TEST(Smoother, ConvertingSettledFeaturesKeepsTheEstimate) {
+  const sim::Simulation s = SimulateFlight(10.0, 3);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  const auto run = [&](bool convert) {
+    Config c = s.config;
+    c.features.convert_to_euclidean = convert;
+    c.smoother.max_iterations = 50;
+    c.smoother.function_tolerance = 1e-12;
+    Smoother sm(c);
+    RunResult r = RunEstimator(sm, s.log, c, ro);
+    return std::make_pair(std::move(r), sm.counters());
+  };
+  const auto [kept, kept_counters] = run(false);
+  const auto [converted, converted_counters] = run(true);
+  EXPECT_EQ(kept_counters.features_converted, 0);
+  EXPECT_GT(converted_counters.features_converted, 20);
+  ASSERT_EQ(kept.frames.size(), converted.frames.size());
+  double worst_x = 0, worst_P = 0;
+  for (size_t i = 0; i < kept.frames.size(); ++i) {
+    const StateEstimate& a = kept.frames[i];
+    const StateEstimate& b = converted.frames[i];
+    ASSERT_EQ(a.t_ns, b.t_ns);
+    ASSERT_TRUE(b.x.ToAmbient().allFinite() && b.P.allFinite());
+    const TangentVector<double> d = b.x.Minus(a.x);
+    for (int k = 0; k < 18; ++k) worst_x = std::max(worst_x, std::abs(d[k]) / std::sqrt(a.P(k, k)));
+    worst_P = std::max(worst_P, (b.P - a.P).norm() / a.P.norm());
+  }
+  std::cout << "[ measured ] " << converted_counters.features_converted
+            << " features converted: worst state difference to inverse depth throughout " << worst_x
+            << " sigma, covariance " << worst_P << " relative\n";
+  EXPECT_LT(worst_x, 0.15);
+  EXPECT_LT(worst_P, 0.02);
+}
+
 // Gross outliers in known associations: every fifth re-observation of a feature moved by
 // 25 px. The χ² gate against the predicted pixel and S refuses those of features in the
 // window, and the window stays within 3 cm; with the gate off they get in.

@@ -75,4 +75,51 @@ Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
   return y.head<3>() + m / rho;
 }
 
+Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, const Eigen::Vector3d& x0_W,
+                                                     Eigen::Matrix<double, 6, 3>* d_y_d_X,
+                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0) {
+  const Eigen::Vector3d d = X_W - x0_W;
+  const double h2 = d.x() * d.x() + d.z() * d.z();
+  const double h = std::sqrt(h2);
+  const double n2 = d.squaredNorm();
+  const double n = std::sqrt(n2);
+  Eigen::Matrix<double, 6, 1> y;
+  y << x0_W, std::atan2(d.x(), d.z()), std::atan2(-d.y(), h), 1.0 / n;
+  // Rows θ, φ, ρ with respect to d; the anchor rows are the identity.
+  Eigen::Matrix3d d_angles_rho_d_d;
+  d_angles_rho_d_d.row(0) << d.z() / h2, 0.0, -d.x() / h2;
+  d_angles_rho_d_d.row(1) << d.y() * d.x() / (h * n2), -h / n2, d.y() * d.z() / (h * n2);
+  d_angles_rho_d_d.row(2) = -d.transpose() / (n2 * n);
+  if (d_y_d_X) {
+    d_y_d_X->topRows<3>().setZero();
+    d_y_d_X->bottomRows<3>() = d_angles_rho_d_d;
+  }
+  if (d_y_d_x0) {
+    d_y_d_x0->topRows<3>().setIdentity();
+    d_y_d_x0->bottomRows<3>() = -d_angles_rho_d_d;
+  }
+  return y;
+}
+
+Eigen::MatrixXd ConvertFeatureCovariance(const Eigen::MatrixXd& P, int offset,
+                                         const Eigen::Matrix<double, 3, 6>& d_X_d_y) {
+  const int n = static_cast<int>(P.rows());
+  const int o = offset;
+  const int after = n - o - 6;
+  // Only the feature's rows change: X's cross covariance J·P[o:o+6, :] and its own J P_yy Jᵀ.
+  const Eigen::MatrixXd rows = d_X_d_y * P.middleRows(o, 6);  // 3 x n
+  Eigen::MatrixXd out(n - 3, n - 3);
+  out.topLeftCorner(o, o) = P.topLeftCorner(o, o);
+  out.topRightCorner(o, after) = P.topRightCorner(o, after);
+  out.bottomLeftCorner(after, o) = P.bottomLeftCorner(after, o);
+  out.bottomRightCorner(after, after) = P.bottomRightCorner(after, after);
+  out.block(o, 0, 3, o) = rows.leftCols(o);
+  out.block(o, o + 3, 3, after) = rows.rightCols(after);
+  out.block(0, o, o, 3) = rows.leftCols(o).transpose();
+  out.block(o + 3, o, after, 3) = rows.rightCols(after).transpose();
+  const Eigen::Matrix3d P_XX = rows.middleCols(o, 6) * d_X_d_y.transpose();
+  out.block<3, 3>(o, o) = 0.5 * (P_XX + P_XX.transpose());
+  return out;
+}
+
 }  // namespace vif

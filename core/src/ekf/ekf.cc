@@ -174,23 +174,7 @@ void Ekf::ConvertToEuclidean(int index) {
   assert(f.kind == FeatureKind::kInverseDepth);
   Eigen::Matrix<double, 3, 6> J;
   const Eigen::Vector3d X = InverseDepthToEuclidean(f.param, &J);
-  const int n = static_cast<int>(P_.rows());
-  const int o = f.offset;
-  const int after = n - o - 6;
-  // Only the feature's rows change: X's cross covariance J·P[o:o+6, :] and its own J P_ff Jᵀ.
-  const Eigen::MatrixXd rows = J * P_.middleRows(o, 6);  // 3 x n
-  Eigen::MatrixXd P(n - 3, n - 3);
-  P.topLeftCorner(o, o) = P_.topLeftCorner(o, o);
-  P.topRightCorner(o, after) = P_.topRightCorner(o, after);
-  P.bottomLeftCorner(after, o) = P_.bottomLeftCorner(after, o);
-  P.bottomRightCorner(after, after) = P_.bottomRightCorner(after, after);
-  P.block(o, 0, 3, o) = rows.leftCols(o);
-  P.block(o, o + 3, 3, after) = rows.rightCols(after);
-  P.block(0, o, o, 3) = rows.leftCols(o).transpose();
-  P.block(o + 3, o, after, 3) = rows.rightCols(after).transpose();
-  const Eigen::Matrix3d Pxx = rows.middleCols(o, 6) * J.transpose();
-  P.block<3, 3>(o, o) = 0.5 * (Pxx + Pxx.transpose());
-  P_ = std::move(P);
+  P_ = ConvertFeatureCovariance(P_, f.offset, J);
   f.kind = FeatureKind::kEuclidean;
   f.param.setZero();
   f.param.head<3>() = X;

@@ -2,7 +2,7 @@
 
 #include <ceres/solver.h>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -14,7 +14,6 @@
 #include "vif/core/error.h"
 #include "vif/core/feature_selection.h"
 #include "vif/core/imu_models.h"
-#include "vif/core/vehicle_cross_terms.h"
 #include "vif/core/vehicle_update.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
@@ -26,32 +25,9 @@
 #include "vif/factors/state_prior_factor.h"
 #include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
+#include "smoother_internal.h"
 
 namespace vif {
-
-struct Smoother::Node {
-  int64_t serial = 0;
-  int64_t t_ns = 0;
-  AmbientVector<double> x;
-  bool is_frame = false;
-};
-
-struct Smoother::Feature {
-  int64_t key = 0;  ///< unique over the run (a track id can come back after its feature left)
-  int64_t id = 0;   ///< the observations' track id
-  int dim = 6;  ///< 6 inverse depth, 3 Euclidean
-  Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
-  std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
-  int failed = 0;                 ///< filter-equivalent: consecutive images without a match
-};
-
-struct Smoother::Residual {
-  ceres::ResidualBlockId id = nullptr;
-  std::unique_ptr<ceres::CostFunction> cost;
-  std::unique_ptr<ceres::LossFunction> loss;
-  std::vector<BlockRef> blocks;
-  bool summary = false;  ///< a marginalisation prior: summarises folded factors (not in the batch's final solve)
-};
 
 Smoother::Smoother(const Config& config, const SmootherOptions& options)
     : config_(config), options_(options), model_(ProcessModelParams::FromConfig(config)) {
@@ -377,6 +353,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     Solve(options_.filter_equivalent ? 1 : config_.smoother.max_iterations, config_.smoother.function_tolerance);
     covariance_stale_ = true;
     MarginalizeOldNodes();
+    ConvertSettledFeatures(&report);
   }
   if (!leaving_features_.empty()) {
     report.deleted += static_cast<int>(leaving_features_.size());
@@ -393,6 +370,7 @@ void Smoother::AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, cons
   f->key = next_feature_key_++;
   f->id = id;
   f->dim = 3;
+  f->landmark = true;
   f->y.head<3>() = X_W;
   problem_->AddParameterBlock(f->y.data(), 3);
   const int64_t key = f->key;
@@ -437,194 +415,6 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
   counters_.iterations += static_cast<int64_t>(s.iterations.size()) - 1;
 }
 
-void Smoother::MarginalizeOldNodes() {
-  if (nodes_.size() < 2) return;
-  if (options_.filter_equivalent) {
-    MarginalizeNodesBefore(nodes_.size() - 1);
-    return;
-  }
-  // Once the window has first held startup_frames image nodes, the oldest image node
-  // leaves, with the nodes up to the next one, until window_frames remain; then the nodes
-  // before the oldest image node. One image at a time gives the same prior as all at once,
-  // at a fraction of the work when many leave (the startup, IMU-rate states).
-  const int window = config_.smoother.window_frames;
-  const auto frame_index = [&](int which) -> size_t {
-    int seen = 0;
-    for (size_t i = 0; i < nodes_.size(); ++i)
-      if (nodes_[i]->is_frame && ++seen == which) return i;
-    return nodes_.size();
-  };
-  const auto frames = [&] {
-    return std::count_if(nodes_.begin(), nodes_.end(), [](const auto& n) { return n->is_frame; });
-  };
-  const bool started = counters_.nodes_marginalized > 0;
-  if (frames() < window || (!started && frames() < config_.smoother.startup_frames)) return;
-  while (frames() > window) MarginalizeNodesBefore(frame_index(2));
-  MarginalizeNodesBefore(frame_index(1));
-}
-
-void Smoother::MarginalizeNodesBefore(size_t keep_from) {
-  if (keep_from == 0 || keep_from >= nodes_.size()) return;
-  std::vector<int64_t> serials;
-  std::set<int64_t> leaving;
-  for (size_t i = 0; i < keep_from; ++i) {
-    serials.push_back(nodes_[i]->serial);
-    leaving.insert(nodes_[i]->serial);
-  }
-  std::vector<int64_t> feature_keys;
-  for (const auto& [key, f] : features_) {
-    bool any_kept = false;
-    for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
-    // Filter-equivalent: features live as in the EKF, until their failed matches.
-    if (!any_kept && f->dim == 6 && !options_.filter_equivalent) feature_keys.push_back(key);
-  }
-  if (options_.filter_equivalent) {
-    Marginalize(serials, feature_keys);
-    return;
-  }
-  RecordLeavingFrames(serials, feature_keys);
-  // Marginalising leaves the marginals of what stays as they were: the joint covariance
-  // just computed holds until the window next changes.
-  JointCovariance kept = std::move(joint_);
-  Marginalize(serials, feature_keys);
-  joint_ = std::move(kept);
-}
-
-void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
-                           const std::vector<int64_t>& feature_keys) {
-  const auto is_marg = [&](const BlockRef& b) {
-    const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_keys;
-    return std::find(v.begin(), v.end(), b.key) != v.end();
-  };
-  // Residuals touching a leaving block, and the blocks they touch (leaving ones first).
-  std::vector<size_t> res_idx;
-  std::vector<BlockRef> marg_blocks, keep_blocks;
-  const auto add_unique = [](std::vector<BlockRef>& v, const BlockRef& b) {
-    for (const auto& x : v)
-      if (x.kind == b.kind && x.key == b.key) return;
-    v.push_back(b);
-  };
-  for (size_t i = 0; i < residuals_.size(); ++i) {
-    const auto& r = *residuals_[i];
-    if (std::none_of(r.blocks.begin(), r.blocks.end(), is_marg)) continue;
-    res_idx.push_back(i);
-    for (const auto& b : r.blocks) add_unique(is_marg(b) ? marg_blocks : keep_blocks, b);
-  }
-  std::vector<BlockRef> order = marg_blocks;
-  order.insert(order.end(), keep_blocks.begin(), keep_blocks.end());
-  const auto tangent_size = [&](const BlockRef& b) {
-    return b.kind == BlockKind::kNode ? Tangent::kDim : features_.at(b.key)->dim;
-  };
-  std::vector<int> offset;
-  int n = 0;
-  for (const auto& b : order) {
-    offset.push_back(n);
-    n += tangent_size(b);
-  }
-  int m = 0;
-  for (const auto& b : marg_blocks) m += tangent_size(b);
-
-  // The leaving residuals' whitened Jacobian rows A = [A_m A_k] and residuals r, in
-  // tangent coordinates at the current values.
-  std::vector<Eigen::MatrixXd> row_blocks;
-  std::vector<Eigen::VectorXd> res_blocks;
-  int total_rows = 0;
-  for (size_t ri : res_idx) {
-    const Residual& r = *residuals_[ri];
-    const int rows = r.cost->num_residuals();
-    Eigen::VectorXd res;
-    std::vector<Eigen::MatrixXd> J_t;
-    if (!LinearizeAtCurrent(*r.cost, r.blocks, &res, &J_t)) continue;
-    Eigen::MatrixXd J_all = Eigen::MatrixXd::Zero(rows, n);
-    for (size_t k = 0; k < r.blocks.size(); ++k) {
-      size_t pos = 0;
-      while (!(order[pos].kind == r.blocks[k].kind && order[pos].key == r.blocks[k].key)) ++pos;
-      J_all.middleCols(offset[pos], J_t[k].cols()) = J_t[k];
-    }
-    if (r.loss) {
-      // IRLS weight of the robust loss at the current residual.
-      double rho[3];
-      r.loss->Evaluate(res.squaredNorm(), rho);
-      const double w = std::sqrt(std::max(rho[1], 0.0));
-      J_all *= w;
-      res *= w;
-    }
-    row_blocks.push_back(std::move(J_all));
-    res_blocks.push_back(std::move(res));
-    total_rows += rows;
-  }
-  Eigen::MatrixXd A(total_rows, n);
-  Eigen::VectorXd r_all(total_rows);
-  for (size_t i = 0, row = 0; i < row_blocks.size(); row += row_blocks[i].rows(), ++i) {
-    A.middleRows(row, row_blocks[i].rows()) = row_blocks[i];
-    r_all.segment(row, res_blocks[i].size()) = res_blocks[i];
-  }
-
-  // Square-root marginalisation: a QR of A_m rotates the rows so that the last ones no
-  // longer see the leaving blocks; they are the prior on the kept ones. No Hessian is
-  // formed, so the condition number is not squared (tight process noise next to weak
-  // marginals would otherwise cost ~1e-7 relative per slide).
-  if (n > m && total_rows > 0) {
-    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.leftCols(m));
-    const int rank = static_cast<int>(qr.rank());
-    Eigen::MatrixXd rest(total_rows, n - m + 1);
-    rest << A.rightCols(n - m), r_all;
-    rest = qr.householderQ().transpose() * rest;
-    Eigen::MatrixXd tail = rest.bottomRows(total_rows - rank);
-    // Compress to at most n - m rows (plus a constant) with a second QR.
-    if (tail.rows() > n - m) {
-      const Eigen::HouseholderQR<Eigen::MatrixXd> qr2(tail.leftCols(n - m));
-      tail = (qr2.householderQ().transpose() * tail).topRows(n - m).eval();
-    }
-    std::vector<PriorBlock> blocks;
-    for (const auto& blk : keep_blocks) blocks.push_back(PriorBlockAt(blk));
-    // Nothing left for the kept blocks (the leaving ones absorbed every row): no prior.
-    std::unique_ptr<MarginalizationPriorFactor> prior;
-    if (tail.rows() > 0 && tail.leftCols(n - m).cwiseAbs().maxCoeff() > 0) {
-      prior = std::make_unique<MarginalizationPriorFactor>(blocks, tail.leftCols(n - m), tail.col(n - m));
-      if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
-    }
-    RemoveResiduals(res_idx);
-    if (prior) {
-      AddResidual(std::move(prior), nullptr, keep_blocks);
-      residuals_.back()->summary = true;
-    }
-  } else {
-    RemoveResiduals(res_idx);
-  }
-  for (int64_t key : feature_keys) {
-    problem_->RemoveParameterBlock(features_.at(key)->y.data());
-    live_keys_.erase(features_.at(key)->id);
-    if (options_.batch) archived_features_[key] = std::move(features_.at(key));
-    features_.erase(key);
-    ++counters_.features_marginalized;
-  }
-  for (int64_t s : node_serials) {
-    for (auto& [id, f] : features_) f->observed_by.erase(s);
-    const auto it = std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& nd) { return nd->serial == s; });
-    problem_->RemoveParameterBlock((*it)->x.data());
-    if (options_.batch) archived_nodes_.push_back(std::move(*it));
-    nodes_.erase(it);
-    ++counters_.nodes_marginalized;
-  }
-}
-
-void Smoother::RemoveResiduals(const std::vector<size_t>& indices) {
-  std::vector<bool> fold(residuals_.size(), false);
-  for (size_t ri : indices) fold[ri] = true;
-  std::vector<std::unique_ptr<Residual>> kept;
-  for (size_t i = 0; i < residuals_.size(); ++i) {
-    if (!fold[i]) {
-      kept.push_back(std::move(residuals_[i]));
-      continue;
-    }
-    problem_->RemoveResidualBlock(residuals_[i]->id);
-    // The batch keeps every original factor for its final solve.
-    if (options_.batch && !residuals_[i]->summary) archived_residuals_.push_back(std::move(residuals_[i]));
-  }
-  residuals_ = std::move(kept);
-}
-
 void Smoother::UpdateCovariance() const {
   if (!covariance_stale_) return;
   covariance_stale_ = false;
@@ -644,47 +434,6 @@ const Smoother::Node& Smoother::NodeBySerial(int64_t serial) const {
   for (const auto& n : nodes_)
     if (n->serial == serial) return *n;
   throw EstimatorError("smoother: internal error, node " + std::to_string(serial) + " is not in the window");
-}
-
-void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
-                                   const std::vector<int64_t>& leaving_feature_keys) {
-  std::vector<const Node*> frames;
-  for (int64_t s : serials)
-    if (const Node& n = NodeBySerial(s); n.is_frame) frames.push_back(&n);
-  if (frames.empty()) return;
-  std::vector<double*> targets;
-  for (const Node* n : frames) targets.push_back(const_cast<double*>(n->x.data()));
-  // With the newest node and the features that stay, in the same factorisation: their
-  // joint marginal is what the next image's feature prediction needs (kept in joint_).
-  const bool with_newest = nodes_.back()->serial != frames.back()->serial;
-  std::vector<int64_t> kept_keys;
-  if (with_newest) {
-    targets.push_back(nodes_.back()->x.data());
-    for (const auto& [key, f] : features_) {
-      if (std::find(leaving_feature_keys.begin(), leaving_feature_keys.end(), key) != leaving_feature_keys.end())
-        continue;
-      kept_keys.push_back(key);
-      targets.push_back(f->y.data());
-    }
-  }
-  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
-  if (!P) ++counters_.covariance_failures;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    StateEstimate e;
-    e.t_ns = frames[i]->t_ns;
-    e.x = State::FromAmbient(frames[i]->x.data());
-    if (P) e.P = P->block<Tangent::kDim, Tangent::kDim>(Tangent::kDim * i, Tangent::kDim * i);
-    history_.push_back(e);
-  }
-  if (with_newest && P) {
-    const Eigen::Index k0 = Tangent::kDim * static_cast<Eigen::Index>(frames.size());
-    newest_covariance_ = P->block<Tangent::kDim, Tangent::kDim>(k0, k0);
-    covariance_stale_ = false;
-    joint_.valid = true;
-    joint_.newest_serial = nodes_.back()->serial;
-    joint_.feature_keys = std::move(kept_keys);
-    joint_.P = P->bottomRightCorner(P->rows() - k0, P->cols() - k0);
-  }
 }
 
 StateEstimate Smoother::Current() const {
@@ -772,102 +521,12 @@ bool Smoother::AcceptReading(const BodyImu<double>& u) {
   return true;
 }
 
-std::vector<FeaturePrediction> Smoother::PredictFeatures() {
-  std::vector<FeaturePrediction> out;
-  predicted_.t_ns = t_ns_;
-  predicted_.by_id.clear();
-  const Node& newest = *nodes_.back();
-  State x = State::FromAmbient(newest.x.data());
-  std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
-  std::vector<const Feature*> feats;
-  std::vector<int64_t> keys;
-  for (const auto& [key, f] : features_) {
-    feats.push_back(f.get());
-    keys.push_back(key);
-    targets.push_back(f->y.data());
-  }
-  if (feats.empty()) return out;
-  const bool reuse = joint_.valid && joint_.newest_serial == newest.serial && joint_.feature_keys == keys;
-  const auto P =
-      reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*problem_, BlocksInOrder(), targets);
-  if (!P) {
-    ++counters_.covariance_failures;
-    return out;
-  }
-  // The runner asks at the image stamp, before UpdateFrame: predict the newest node over
-  // the pending IMU steps and the readings accepted at their stamps, as the EKF does; the
-  // static features follow through the cross terms. (Without the readings, the angular
-  // rate's random walk alone spreads the attitude, and S, tenfold.)
-  Eigen::MatrixXd P_joint = *P;
-  const int nf = static_cast<int>(P_joint.cols()) - Tangent::kDim;
-  TangentMatrix P_xx = P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>();
-  VehicleCrossTerms cross;
-  size_t next_reading = 0;
-  for (size_t i = 0; i < pending_.size(); ++i) {
-    cross.Propagate(PredictStateAndCovariance(model_, &x, &P_xx, pending_[i].u, pending_[i].dt));
-    for (; next_reading < pending_readings_.size() &&
-           pending_readings_[next_reading].after_step == static_cast<int>(i);
-         ++next_reading) {
-      const IntervalReading& z = pending_readings_[next_reading];
-      const ImuReadingPrediction pred =
-          PredictImuReading(x, P_xx, z.w_B, z.a_xy_B, model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
-      const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(pred.S);
-      if (llt.info() != Eigen::Success) continue;
-      cross.Update<5>(pred.H, pred.nu, llt, UpdateVehicleState<5>(&x, &P_xx, pred.nu, pred.PHt, llt));
-    }
-  }
-  P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>() = P_xx;
-  Eigen::VectorXd dy = Eigen::VectorXd::Zero(nf);
-  if (cross.pending()) {
-    cross.Flush(P_joint.topRightCorner(Tangent::kDim, nf), P_joint.bottomRightCorner(nf, nf), &dy);
-    P_joint.bottomLeftCorner(nf, Tangent::kDim) = P_joint.topRightCorner(Tangent::kDim, nf).transpose();
-  }
-  const CameraIntrinsics& cam = config_.camera.intrinsics;
-  const double r = config_.camera.pixel_sigma * config_.camera.pixel_sigma;
-  int offset = Tangent::kDim;
-  for (const Feature* f : feats) {
-    const int d = f->dim;
-    Eigen::Matrix<double, 3, Tangent::kDim> d_h_d_x;
-    Eigen::Matrix<double, 3, 6> d_h_d_y = Eigen::Matrix<double, 3, 6>::Zero();
-    Eigen::Vector3d h_C;
-    Eigen::Matrix<double, 6, 1> y = f->y;
-    y.head(d) += dy.segment(offset - Tangent::kDim, d);
-    if (d == 6) {
-      h_C = InverseDepthPointInCamera<double>(x, extrinsics_, y, &d_h_d_x, &d_h_d_y);
-    } else {
-      Eigen::Matrix3d d_h_d_X;
-      h_C = EuclideanPointInCamera<double>(x, extrinsics_, Eigen::Vector3d(y.head<3>()), &d_h_d_x, &d_h_d_X);
-      d_h_d_y.leftCols<3>() = d_h_d_X;
-    }
-    Eigen::Vector2d uv;
-    Eigen::Matrix<double, 2, Tangent::kDim> d_uv_d_x;
-    Eigen::Matrix<double, 2, 6> d_uv_d_y;
-    const bool ok = ProjectWithJacobians<double, 6>(cam, h_C, &d_h_d_x, &d_h_d_y, &uv, &d_uv_d_x, &d_uv_d_y);
-    if (ok && cam.InImage(uv.x(), uv.y())) {
-      Eigen::Matrix<double, 2, Eigen::Dynamic> H(2, Tangent::kDim + d);
-      H << d_uv_d_x, d_uv_d_y.leftCols(d);
-      Eigen::MatrixXd P_xf(Tangent::kDim + d, Tangent::kDim + d);
-      P_xf << P_joint.topLeftCorner<Tangent::kDim, Tangent::kDim>(), P_joint.block(0, offset, Tangent::kDim, d),
-          P_joint.block(offset, 0, d, Tangent::kDim), P_joint.block(offset, offset, d, d);
-      FeaturePrediction fp;
-      fp.id = f->id;
-      fp.uv = uv;
-      fp.S = H * P_xf * H.transpose();
-      fp.S = 0.5 * (fp.S + fp.S.transpose()).eval();
-      fp.S.diagonal().array() += r;
-      predicted_.by_id[fp.id] = fp;
-      out.push_back(fp);
-    }
-    offset += d;
-  }
-  return out;
-}
-
 std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
   return {{"solves", counters_.solves},
           {"iterations", counters_.iterations},
           {"nodes_marginalized", counters_.nodes_marginalized},
           {"features_marginalized", counters_.features_marginalized},
+          {"features_converted", counters_.features_converted},
           {"imu_readings_in_intervals", counters_.imu_readings_in_intervals},
           {"observations_not_projectable", counters_.observations_not_projectable},
           {"prior_rank_deficiencies", counters_.prior_rank_deficiencies},

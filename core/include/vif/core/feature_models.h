@@ -140,6 +140,24 @@ double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho,
 Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
                                         Eigen::Matrix<double, 3, 6>* d_X_d_y = nullptr);
 
+/// The inverse-depth parameters of a Euclidean point \f$ X_W \f$ anchored at \f$ x_0 \f$,
+/// the inverse of InverseDepthToEuclidean for that anchor: with \f$ d = X_W - x_0 \f$,
+/// \f$ \theta = \mathrm{atan2}(d_x, d_z) \f$, \f$ \phi = \mathrm{atan2}(-d_y, \sqrt{d_x^2 + d_z^2}) \f$,
+/// \f$ \rho = 1/|d| \f$ (the conventions of InitInverseDepth). Jacobians
+/// \f$ \partial y/\partial X_W \f$ and \f$ \partial y/\partial x_0 \f$ (6x3 each): together the
+/// change of variables \f$ y \leftrightarrow (x_0, X_W) \f$ that re-expresses what is known of
+/// y in the Euclidean point and a free anchor. Requires \f$ d_x^2 + d_z^2 > 0 \f$.
+Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, const Eigen::Vector3d& x0_W,
+                                                     Eigen::Matrix<double, 6, 3>* d_y_d_X = nullptr,
+                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0 = nullptr);
+
+/// A covariance after one of its inverse-depth features becomes Euclidean: the feature's
+/// 6 rows and columns at `offset` become the 3 of \f$ X_W \f$, \f$ P_{X\cdot} = J P_{y\cdot} \f$
+/// and \f$ P_{XX} = J P_{yy} J^\top \f$ with \f$ J = \partial X_W/\partial y \f$ (the linear map of
+/// the Gaussian), everything else unchanged. Returns the (n-3) x (n-3) matrix.
+Eigen::MatrixXd ConvertFeatureCovariance(const Eigen::MatrixXd& P, int offset,
+                                         const Eigen::Matrix<double, 3, 6>& d_X_d_y);
+
 /// Camera centre \f$ p_{WC} = p_{WB} + R_{WB}\, p_{BC} \f$ and rotation \f$ R_{WC} = R_{WB} R_{BC} \f$.
 Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext);
 

@@ -35,6 +35,8 @@ class ReprojectionInverseDepthFactor : public ceres::SizedCostFunction<2, Ambien
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  /// The measured pixel (px).
+  const Eigen::Vector2d& uv_px() const { return uv_px_; }
 
  private:
   Eigen::Vector2d uv_px_;

@@ -13,7 +13,12 @@
 /// stands still; reprojection factors from each image's node to inverse-depth features
 /// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes), where
 /// observations failing the χ² gate against their predicted pixel and S (PredictFeatures)
-/// are counted as FrameReport::rejected_gate and left out; a
+/// are counted as FrameReport::rejected_gate and left out; once a feature's depth is
+/// settled (the EKF's linearity-index rule, features.linearity_threshold) and its anchor
+/// node has left the window, it becomes a Euclidean point (3 numbers) by a change of
+/// variables at the current values, with the same reprojection residuals (the
+/// filter-equivalent mode keeps inverse depth, and its tests turn the EKF's conversion
+/// off too); a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
@@ -71,6 +76,7 @@ struct SmootherCounters {
   int64_t iterations = 0;
   int64_t nodes_marginalized = 0;
   int64_t features_marginalized = 0;
+  int64_t features_converted = 0;  ///< inverse-depth features turned Euclidean (depth settled)
   int64_t imu_readings_in_intervals = 0;  ///< gyro/accel readings folded into interval factors
   int64_t observations_not_projectable = 0;        ///< behind the camera at creation: not added
   int64_t prior_rank_deficiencies = 0;             ///< marginal priors that were rank-deficient
@@ -137,9 +143,31 @@ class Smoother : public Estimator {
   /// (recording the image nodes among them in history_ first).
   void MarginalizeNodesBefore(size_t keep_from);
   void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys);
+  static void AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b);
+  int TangentSize(const BlockRef& b) const;
+  /// The whitened (and, with a robust loss, IRLS-weighted) Jacobian rows A and residuals
+  /// r of residuals_[res_idx] at the current values, in tangent coordinates, with the
+  /// columns of the blocks in `order`.
+  void LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order, Eigen::MatrixXd* A,
+                     Eigen::VectorXd* r);
+  /// Square-root marginalisation of the first m columns of [A r]: the rows [J r0] of the
+  /// prior on the other columns (none when nothing is left for them).
+  static Eigen::MatrixXd FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m);
+  /// A MarginalizationPriorFactor with rows [J r0] on `blocks`, linearised at their current
+  /// values (none when J is empty or zero).
+  void AddMarginalizationPrior(const Eigen::MatrixXd& rows, const std::vector<BlockRef>& blocks);
+  /// Converts the inverse-depth features whose linearity index (features.linearity_threshold,
+  /// the EKF's rule) says their depth is settled; needs joint_ (counted in `report`).
+  void ConvertSettledFeatures(FrameReport* report);
+  /// Replaces inverse-depth feature `key` by its Euclidean point: the same reprojection
+  /// residuals in X_W, and its other residuals (anchor, priors) folded into a prior on
+  /// X_W and their other blocks after the change of variables y -> (x0, X_W) and the
+  /// marginalisation of the anchor x0 (exact at the current values).
+  void ConvertToEuclidean(int64_t key);
   void UpdateCovariance() const;
-  /// Removes residuals_[i] for the given indices from the problem and the list.
-  void RemoveResiduals(const std::vector<size_t>& indices);
+  /// Removes residuals_[i] for the given indices from the problem and the list; in batch
+  /// mode `archive` keeps the original factors among them for the final solve.
+  void RemoveResiduals(const std::vector<size_t>& indices, bool archive = true);
   /// Records the image nodes among `serials` (about to be marginalised) in history_,
   /// with their marginal covariances; also refreshes the newest node's covariance.
   /// `leaving_feature_keys`: features marginalised with them. When the newest node is not

@@ -1,0 +1,44 @@
+#pragma once
+/// \file
+/// The Smoother's private types, shared by its source files (smoother.cc: the graph and
+/// the solve; smoother_marginalization.cc: what leaves the window; smoother_features.cc:
+/// feature prediction and conversion).
+
+#include <ceres/cost_function.h>
+#include <ceres/loss_function.h>
+
+#include <Eigen/Core>
+#include <memory>
+#include <set>
+#include <vector>
+
+#include "vif/smoother/smoother.h"
+
+namespace vif {
+
+struct Smoother::Node {
+  int64_t serial = 0;
+  int64_t t_ns = 0;
+  AmbientVector<double> x;
+  bool is_frame = false;
+};
+
+struct Smoother::Feature {
+  int64_t key = 0;  ///< unique over the run (a track id can come back after its feature left)
+  int64_t id = 0;   ///< the observations' track id
+  int dim = 6;  ///< 6 inverse depth, 3 Euclidean
+  Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
+  std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
+  int failed = 0;                 ///< filter-equivalent: consecutive images without a match
+  bool landmark = false;          ///< a known landmark (AddEuclideanLandmark): never leaves the window
+};
+
+struct Smoother::Residual {
+  ceres::ResidualBlockId id = nullptr;
+  std::unique_ptr<ceres::CostFunction> cost;
+  std::unique_ptr<ceres::LossFunction> loss;
+  std::vector<BlockRef> blocks;
+  bool summary = false;  ///< a marginalisation prior: summarises folded factors (not in the batch's final solve)
+};
+
+}  // namespace vif

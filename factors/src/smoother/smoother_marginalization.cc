@@ -1,0 +1,254 @@
+// The Smoother's window slide: what leaves is recorded (fixed-lag output, the joint
+// covariance for the next prediction) and folded by square-root marginalisation into a
+// prior on what stays.
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "smoother_internal.h"
+#include "vif/smoother/marginal_covariance.h"
+
+namespace vif {
+
+void Smoother::MarginalizeOldNodes() {
+  if (nodes_.size() < 2) return;
+  if (options_.filter_equivalent) {
+    MarginalizeNodesBefore(nodes_.size() - 1);
+    return;
+  }
+  // Once the window has first held startup_frames image nodes, the oldest image node
+  // leaves, with the nodes up to the next one, until window_frames remain; then the nodes
+  // before the oldest image node. One image at a time gives the same prior as all at once,
+  // at a fraction of the work when many leave (the startup, IMU-rate states).
+  const int window = config_.smoother.window_frames;
+  const auto frame_index = [&](int which) -> size_t {
+    int seen = 0;
+    for (size_t i = 0; i < nodes_.size(); ++i)
+      if (nodes_[i]->is_frame && ++seen == which) return i;
+    return nodes_.size();
+  };
+  const auto frames = [&] {
+    return std::count_if(nodes_.begin(), nodes_.end(), [](const auto& n) { return n->is_frame; });
+  };
+  const bool started = counters_.nodes_marginalized > 0;
+  if (frames() < window || (!started && frames() < config_.smoother.startup_frames)) return;
+  while (frames() > window) MarginalizeNodesBefore(frame_index(2));
+  MarginalizeNodesBefore(frame_index(1));
+}
+
+void Smoother::MarginalizeNodesBefore(size_t keep_from) {
+  if (keep_from == 0 || keep_from >= nodes_.size()) return;
+  std::vector<int64_t> serials;
+  std::set<int64_t> leaving;
+  for (size_t i = 0; i < keep_from; ++i) {
+    serials.push_back(nodes_[i]->serial);
+    leaving.insert(nodes_[i]->serial);
+  }
+  std::vector<int64_t> feature_keys;
+  for (const auto& [key, f] : features_) {
+    bool any_kept = false;
+    for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
+    // Filter-equivalent: features live as in the EKF, until their failed matches.
+    if (!any_kept && !f->landmark && !options_.filter_equivalent) feature_keys.push_back(key);
+  }
+  if (options_.filter_equivalent) {
+    Marginalize(serials, feature_keys);
+    return;
+  }
+  RecordLeavingFrames(serials, feature_keys);
+  // Marginalising leaves the marginals of what stays as they were: the joint covariance
+  // just computed holds until the window next changes.
+  JointCovariance kept = std::move(joint_);
+  Marginalize(serials, feature_keys);
+  joint_ = std::move(kept);
+}
+
+void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
+                           const std::vector<int64_t>& feature_keys) {
+  const auto is_marg = [&](const BlockRef& b) {
+    const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_keys;
+    return std::find(v.begin(), v.end(), b.key) != v.end();
+  };
+  // Residuals touching a leaving block, and the blocks they touch (leaving ones first).
+  std::vector<size_t> res_idx;
+  std::vector<BlockRef> marg_blocks, keep_blocks;
+  for (size_t i = 0; i < residuals_.size(); ++i) {
+    const auto& r = *residuals_[i];
+    if (std::none_of(r.blocks.begin(), r.blocks.end(), is_marg)) continue;
+    res_idx.push_back(i);
+    for (const auto& b : r.blocks) AddUniqueBlock(is_marg(b) ? &marg_blocks : &keep_blocks, b);
+  }
+  std::vector<BlockRef> order = marg_blocks;
+  order.insert(order.end(), keep_blocks.begin(), keep_blocks.end());
+  int m = 0;
+  for (const auto& b : marg_blocks) m += TangentSize(b);
+  Eigen::MatrixXd A;
+  Eigen::VectorXd r;
+  LinearizeRows(res_idx, order, &A, &r);
+  const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A, r, m);
+  RemoveResiduals(res_idx);
+  AddMarginalizationPrior(prior_rows, keep_blocks);
+  for (int64_t key : feature_keys) {
+    problem_->RemoveParameterBlock(features_.at(key)->y.data());
+    live_keys_.erase(features_.at(key)->id);
+    if (options_.batch) archived_features_[key] = std::move(features_.at(key));
+    features_.erase(key);
+    ++counters_.features_marginalized;
+  }
+  for (int64_t s : node_serials) {
+    for (auto& [id, f] : features_) f->observed_by.erase(s);
+    const auto it = std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& nd) { return nd->serial == s; });
+    problem_->RemoveParameterBlock((*it)->x.data());
+    if (options_.batch) archived_nodes_.push_back(std::move(*it));
+    nodes_.erase(it);
+    ++counters_.nodes_marginalized;
+  }
+}
+
+void Smoother::AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b) {
+  for (const auto& x : *blocks)
+    if (x.kind == b.kind && x.key == b.key) return;
+  blocks->push_back(b);
+}
+
+int Smoother::TangentSize(const BlockRef& b) const {
+  return b.kind == BlockKind::kNode ? Tangent::kDim : features_.at(b.key)->dim;
+}
+
+void Smoother::LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order,
+                             Eigen::MatrixXd* A, Eigen::VectorXd* r) {
+  std::vector<int> offset;
+  int n = 0;
+  for (const auto& b : order) {
+    offset.push_back(n);
+    n += TangentSize(b);
+  }
+  std::vector<Eigen::MatrixXd> row_blocks;
+  std::vector<Eigen::VectorXd> res_blocks;
+  int total_rows = 0;
+  for (size_t ri : res_idx) {
+    const Residual& res_i = *residuals_[ri];
+    const int rows = res_i.cost->num_residuals();
+    Eigen::VectorXd res;
+    std::vector<Eigen::MatrixXd> J_t;
+    if (!LinearizeAtCurrent(*res_i.cost, res_i.blocks, &res, &J_t)) continue;
+    Eigen::MatrixXd J_all = Eigen::MatrixXd::Zero(rows, n);
+    for (size_t k = 0; k < res_i.blocks.size(); ++k) {
+      size_t pos = 0;
+      while (!(order[pos].kind == res_i.blocks[k].kind && order[pos].key == res_i.blocks[k].key)) ++pos;
+      J_all.middleCols(offset[pos], J_t[k].cols()) = J_t[k];
+    }
+    if (res_i.loss) {
+      // IRLS weight of the robust loss at the current residual.
+      double rho[3];
+      res_i.loss->Evaluate(res.squaredNorm(), rho);
+      const double w = std::sqrt(std::max(rho[1], 0.0));
+      J_all *= w;
+      res *= w;
+    }
+    row_blocks.push_back(std::move(J_all));
+    res_blocks.push_back(std::move(res));
+    total_rows += rows;
+  }
+  A->resize(total_rows, n);
+  r->resize(total_rows);
+  for (size_t i = 0, row = 0; i < row_blocks.size(); row += row_blocks[i].rows(), ++i) {
+    A->middleRows(row, row_blocks[i].rows()) = row_blocks[i];
+    r->segment(row, res_blocks[i].size()) = res_blocks[i];
+  }
+}
+
+Eigen::MatrixXd Smoother::FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m) {
+  const int n = static_cast<int>(A.cols());
+  const int total_rows = static_cast<int>(A.rows());
+  if (n <= m || total_rows == 0) return Eigen::MatrixXd(0, n - m + 1);
+  // Square-root marginalisation: a QR of A_m rotates the rows so that the last ones no
+  // longer see the leaving blocks; they are the prior on the kept ones. No Hessian is
+  // formed, so the condition number is not squared (tight process noise next to weak
+  // marginals would otherwise cost ~1e-7 relative per slide).
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.leftCols(m));
+  const int rank = static_cast<int>(qr.rank());
+  Eigen::MatrixXd rest(total_rows, n - m + 1);
+  rest << A.rightCols(n - m), r;
+  rest = qr.householderQ().transpose() * rest;
+  Eigen::MatrixXd tail = rest.bottomRows(total_rows - rank);
+  // Compress to at most n - m rows (plus a constant) with a second QR.
+  if (tail.rows() > n - m) {
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr2(tail.leftCols(n - m));
+    tail = (qr2.householderQ().transpose() * tail).topRows(n - m).eval();
+  }
+  return tail;
+}
+
+void Smoother::AddMarginalizationPrior(const Eigen::MatrixXd& rows, const std::vector<BlockRef>& blocks) {
+  const int n = static_cast<int>(rows.cols()) - 1;
+  // Nothing left for the kept blocks (the leaving ones absorbed every row): no prior.
+  if (rows.rows() == 0 || n == 0 || rows.leftCols(n).cwiseAbs().maxCoeff() == 0) return;
+  std::vector<PriorBlock> prior_blocks;
+  for (const auto& blk : blocks) prior_blocks.push_back(PriorBlockAt(blk));
+  auto prior = std::make_unique<MarginalizationPriorFactor>(prior_blocks, rows.leftCols(n), rows.col(n));
+  if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
+  AddResidual(std::move(prior), nullptr, blocks);
+  residuals_.back()->summary = true;
+}
+
+void Smoother::RemoveResiduals(const std::vector<size_t>& indices, bool archive) {
+  std::vector<bool> fold(residuals_.size(), false);
+  for (size_t ri : indices) fold[ri] = true;
+  std::vector<std::unique_ptr<Residual>> kept;
+  for (size_t i = 0; i < residuals_.size(); ++i) {
+    if (!fold[i]) {
+      kept.push_back(std::move(residuals_[i]));
+      continue;
+    }
+    problem_->RemoveResidualBlock(residuals_[i]->id);
+    // The batch keeps every original factor for its final solve.
+    if (archive && options_.batch && !residuals_[i]->summary) archived_residuals_.push_back(std::move(residuals_[i]));
+  }
+  residuals_ = std::move(kept);
+}
+
+void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
+                                   const std::vector<int64_t>& leaving_feature_keys) {
+  std::vector<const Node*> frames;
+  for (int64_t s : serials)
+    if (const Node& n = NodeBySerial(s); n.is_frame) frames.push_back(&n);
+  if (frames.empty()) return;
+  std::vector<double*> targets;
+  for (const Node* n : frames) targets.push_back(const_cast<double*>(n->x.data()));
+  // With the newest node and the features that stay, in the same factorisation: their
+  // joint marginal is what the next image's feature prediction needs (kept in joint_).
+  const bool with_newest = nodes_.back()->serial != frames.back()->serial;
+  std::vector<int64_t> kept_keys;
+  if (with_newest) {
+    targets.push_back(nodes_.back()->x.data());
+    for (const auto& [key, f] : features_) {
+      if (std::find(leaving_feature_keys.begin(), leaving_feature_keys.end(), key) != leaving_feature_keys.end())
+        continue;
+      kept_keys.push_back(key);
+      targets.push_back(f->y.data());
+    }
+  }
+  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
+  if (!P) ++counters_.covariance_failures;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    StateEstimate e;
+    e.t_ns = frames[i]->t_ns;
+    e.x = State::FromAmbient(frames[i]->x.data());
+    if (P) e.P = P->block<Tangent::kDim, Tangent::kDim>(Tangent::kDim * i, Tangent::kDim * i);
+    history_.push_back(e);
+  }
+  if (with_newest && P) {
+    const Eigen::Index k0 = Tangent::kDim * static_cast<Eigen::Index>(frames.size());
+    newest_covariance_ = P->block<Tangent::kDim, Tangent::kDim>(k0, k0);
+    covariance_stale_ = false;
+    joint_.valid = true;
+    joint_.newest_serial = nodes_.back()->serial;
+    joint_.feature_keys = std::move(kept_keys);
+    joint_.P = P->bottomRightCorner(P->rows() - k0, P->cols() - k0);
+  }
+}
+
+}  // namespace vif
