@@ -2,6 +2,9 @@
 #include <iostream>
 #include <string>
 #include <vector>
+#ifdef __GLIBC__  // defined by the standard headers above
+#include <malloc.h>
+#endif
 
 #include "commands.h"
 
@@ -29,6 +32,18 @@ void PrintTopHelp(const std::vector<vif::cli::Command>& cmds) {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef __GLIBC__
+  // The smoother allocates and frees a few MB per image (Ceres' per-solve structures, the
+  // marginal covariance). By default glibc hands the free top of the heap back to the
+  // kernel once it exceeds 128 kB, and the next image page-faults it in again: measured,
+  // a smoother image took 17-23 ms that way against 10 ms without (same computation, sys
+  // time 1.2 s against 0.04 s), and which one a run got depended on whether it had read a
+  // large file first (glibc then raises the limits itself). Fixed limits make it the same
+  // for every command.
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+#endif
   const auto cmds = AllCommands();
   if (argc < 2) {
     PrintTopHelp(cmds);
