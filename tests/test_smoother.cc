@@ -280,8 +280,8 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 }
 
 // The fixed-lag output (each frame as it leaves the window, with its marginal
-// covariance then) over the EKF's Monte-Carlo runs. Measured: position 2.49 (band
-// 2.02-4.16), attitude 1.42, vehicle 9.5 (band 12.7-17.5): no longer overconfident, but
+// covariance then) over the EKF's Monte-Carlo runs. Measured: position 2.52 (band
+// 2.02-4.16), attitude 1.43, vehicle 9.45 (band 12.7-17.5): no longer overconfident, but
 // below the band in attitude and over the whole state (the covariance is larger than the
 // errors). Before the interval factor followed the readings and the window waited for
 // startup_frames before it first marginalised: 35, 7.1 and 73.
