@@ -153,6 +153,7 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   RunResult result;
   result.estimator = estimator.Name();
   result.warnings = log.warnings;
+  for (const auto& w : estimator.ConfigWarnings()) result.warnings.push_back(w);
 
   const StateEstimate init =
       options.initial ? *options.initial : InitialEstimate(log, config, options.init_from_ground_truth);

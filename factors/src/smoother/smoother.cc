@@ -535,4 +535,15 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"standstill_updates", counters_.standstill_updates}};
 }
 
+std::vector<std::string> Smoother::ConfigWarnings() const {
+  std::vector<std::string> w;
+  const std::string& solver = options_.batch ? config_.smoother.batch_linear_solver : config_.smoother.linear_solver;
+  if (config_.smoother.state_stride > 0 && solver == "DENSE_SCHUR")
+    w.push_back(std::string("smoother.") + (options_.batch ? "batch_linear_solver" : "linear_solver") +
+                " DENSE_SCHUR with state_stride " + std::to_string(config_.smoother.state_stride) +
+                ": the states' reduced system is dense and grows with the IMU-rate states (stride 1: 2.6 s per "
+                "image measured, against 0.2 s with SPARSE_NORMAL_CHOLESKY)");
+  return w;
+}
+
 }  // namespace vif

@@ -80,6 +80,9 @@ class Estimator {
   /// Named counts of what the estimator folded, dropped or noticed (summary.json,
   /// "estimator_counters"): nothing it throws away goes unreported.
   virtual std::vector<std::pair<std::string, int64_t>> Counters() const { return {}; }
+  /// What the estimator finds questionable in its configuration (works, but not as the
+  /// user probably wants); the runner adds these to RunResult::warnings.
+  virtual std::vector<std::string> ConfigWarnings() const { return {}; }
 };
 
 }  // namespace vif

@@ -102,6 +102,7 @@ class Smoother : public Estimator {
   std::vector<StateEstimate> Smoothed() const override;
   std::vector<FeaturePrediction> PredictFeatures() override;
   std::vector<std::pair<std::string, int64_t>> Counters() const override;
+  std::vector<std::string> ConfigWarnings() const override;
 
   /// Adds a known Euclidean landmark with a prior (equivalence tests, known maps).
   void AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X);
