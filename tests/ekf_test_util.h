@@ -109,10 +109,15 @@ struct MonteCarloNees {
   }
 };
 
+/// Which of a run's outputs the NEES is taken of: its frames (for a smoother, the fixed-lag
+/// output) or, for a smoother, the newest-state estimates as they were made.
+enum class NeesOutput { kFrames, kOnline };
+
 /// A proper Monte-Carlo run per seed: the true biases and the initial estimate's error are
 /// both draws from the estimator's prior; `make` builds the estimator for a run's config.
 inline MonteCarloNees MeanNeesOverSeeds(int runs, double duration_s, double skip_s,
-                                        const std::function<std::unique_ptr<Estimator>(const Config&)>& make) {
+                                        const std::function<std::unique_ptr<Estimator>(const Config&)>& make,
+                                        NeesOutput output = NeesOutput::kFrames) {
   MonteCarloNees m;
   m.runs = runs;
   int n = 0;
@@ -134,8 +139,9 @@ inline MonteCarloNees MeanNeesOverSeeds(int runs, double duration_s, double skip
     RunOptions ro;
     ro.initial = init;
     const RunResult r = RunEstimator(*estimator, s.log, s.config, ro);
-    const int64_t t0 = r.frames.front().t_ns;
-    for (const auto& f : r.frames) {
+    const std::vector<StateEstimate>& out = output == NeesOutput::kOnline ? r.online : r.frames;
+    const int64_t t0 = out.front().t_ns;
+    for (const auto& f : out) {
       if ((f.t_ns - t0) * 1e-9 < skip_s) continue;
       const State x = TrueState(s.log, s.config, f.t_ns);
       const TangentVector<double> e = x.Minus(f.x);

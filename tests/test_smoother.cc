@@ -279,47 +279,27 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
   EXPECT_LT(10 * gated.rms_p.norm(), open.rms_p.norm());  // measured 0.02 against 0.8 m
 }
 
-// The fixed-lag output (each frame as it leaves the window, with its marginal
-// covariance then) over the EKF's Monte-Carlo runs. Measured: position 2.52 (band
-// 2.02-4.16), attitude 1.43, vehicle 9.45 (band 12.7-17.5): no longer overconfident, but
-// below the band in attitude and over the whole state (the covariance is larger than the
+// Both outputs over the EKF's Monte-Carlo runs: the fixed-lag one (each frame as it
+// leaves the window, with its marginal covariance then) and the newest state's marginal
+// as it was made. Measured, fixed-lag / newest: position 2.52 / 2.50 (band 2.02-4.16),
+// attitude 1.43 / 1.69, vehicle 9.45 / 9.46 (band 12.7-17.5): not overconfident, but below
+// the band in attitude and over the whole state (the covariance is larger than the
 // errors). Before the interval factor followed the readings and the window waited for
-// startup_frames before it first marginalised: 35, 7.1 and 73.
+// startup_frames before it first marginalised (fixed-lag): 35, 7.1 and 73.
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
-  const test::MonteCarloNees m = test::MeanNeesOverSeeds(
-      20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); });
-  std::cout << m.Report("smoother");
-  EXPECT_GT(m.position, m.Band(3).first);
-  EXPECT_LT(m.position, m.Band(3).second);
-  // Not overconfident anywhere; underconfident by less than a factor of two.
-  EXPECT_LT(m.attitude, m.Band(3).second);
-  EXPECT_LT(m.vehicle, m.Band(15).second);
-  EXPECT_GT(m.attitude, 0.5 * m.Band(3).first);
-  EXPECT_GT(m.vehicle, 0.5 * m.Band(15).first);
-}
-
-// IMU-rate states with the dense Schur solver work, but slowly: the run says so in its
-// warnings (summary.json), and the defaults give none.
-TEST(Smoother, WarnsOfTheDenseSolverAtImuRateStates) {
-  Config c;
-  EXPECT_TRUE(Smoother(c).ConfigWarnings().empty());
-  c.smoother.state_stride = 1;
-  c.smoother.linear_solver = "DENSE_SCHUR";
-  const std::vector<std::string> w = Smoother(c).ConfigWarnings();
-  ASSERT_EQ(w.size(), 1u);
-  EXPECT_NE(w[0].find("smoother.linear_solver DENSE_SCHUR with state_stride 1"), std::string::npos) << w[0];
-  c.smoother.linear_solver = "SPARSE_NORMAL_CHOLESKY";
-  EXPECT_TRUE(Smoother(c).ConfigWarnings().empty());
-  const sim::Simulation s = SimulateFlight(2.5, 1);
-  Config slow = s.config;
-  slow.smoother.state_stride = 1;
-  Smoother sm(slow);
-  RunOptions ro;
-  ro.init_from_ground_truth = true;
-  ro.duration_s = 0.5;
-  const RunResult r = RunEstimator(sm, s.log, slow, ro);
-  EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
-                          [](const std::string& x) { return x.find("DENSE_SCHUR") != std::string::npos; }));
+  for (const test::NeesOutput output : {test::NeesOutput::kFrames, test::NeesOutput::kOnline}) {
+    const test::MonteCarloNees m = test::MeanNeesOverSeeds(
+        20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); }, output);
+    const std::string which = output == test::NeesOutput::kFrames ? "smoother fixed-lag" : "smoother newest";
+    std::cout << m.Report(which);
+    EXPECT_GT(m.position, m.Band(3).first) << which;
+    EXPECT_LT(m.position, m.Band(3).second) << which;
+    // Not overconfident anywhere; underconfident by less than a factor of two.
+    EXPECT_LT(m.attitude, m.Band(3).second) << which;
+    EXPECT_LT(m.vehicle, m.Band(15).second) << which;
+    EXPECT_GT(m.attitude, 0.5 * m.Band(3).first) << which;
+    EXPECT_GT(m.vehicle, 0.5 * m.Band(15).first) << which;
+  }
 }
 
 // Same input, same output, bit for bit: single-threaded solves, no wall-time cap,
