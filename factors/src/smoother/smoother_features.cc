@@ -111,9 +111,9 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
 void Smoother::ConvertSettledFeatures(FrameReport* report) {
   if (!config_.features.convert_to_euclidean || options_.filter_equivalent || !joint_.valid) return;
   // The EKF's rule, on the joint marginal just computed: σ_ρ of each inverse-depth
-  // feature and the newest camera centre give its linearity index.
-  // A feature whose anchor node is still in the window waits: its live anchor residual
-  // alone, folded, would be a prior of one row on that node and X_W.
+  // feature and the newest camera centre give its linearity index. A feature whose
+  // anchor node is still in the window waits: its live anchor residual alone, folded,
+  // would be a prior of one row on that node and X_W.
   const Eigen::Vector3d p_W_C = CameraCentre(State::FromAmbient(nodes_.back()->x.data()), extrinsics_);
   std::set<int64_t> anchored;
   for (const auto& r : residuals_)
@@ -153,9 +153,10 @@ void Smoother::ConvertToEuclidean(int64_t key) {
   EuclideanToInverseDepth(X_W, y.head<3>(), &d_y_d_X, &d_y_d_x0);
   const BlockRef feature{BlockKind::kFeature, key};
 
-  // Its reprojection residuals are the same functions of X_W. The rest (the anchor
-  // residual, the priors holding y) are linearised at the current values; in the
-  // variables (x0, X_W) the anchor x0 is then seen by nothing else and is marginalised.
+  // Its reprojection residuals are the same functions of X_W. The rest (the priors
+  // holding y, its anchor residual folded into them) are linearised at the current
+  // values; in the variables (x0, X_W) the anchor x0 is then seen by nothing else and is
+  // marginalised.
   struct Observation {
     Eigen::Vector2d uv;
     std::unique_ptr<ceres::LossFunction> loss;
@@ -178,10 +179,9 @@ void Smoother::ConvertToEuclidean(int64_t key) {
     for (const auto& b : r.blocks)
       if (!(b.kind == BlockKind::kFeature && b.key == key)) AddUniqueBlock(&prior_blocks, b);
   }
-  std::vector<BlockRef> order = prior_blocks;
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  LinearizeRows(folded, order, &A, &r);
+  LinearizeRows(folded, prior_blocks, &A, &r);
   Eigen::MatrixXd A_z(A.rows(), A.cols());
   A_z << A.leftCols<6>() * d_y_d_x0, A.leftCols<6>() * d_y_d_X, A.rightCols(A.cols() - 6);
   const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A_z, r, 3);

@@ -160,10 +160,10 @@ class Smoother : public Estimator {
   /// Converts the inverse-depth features whose linearity index (features.linearity_threshold,
   /// the EKF's rule) says their depth is settled; needs joint_ (counted in `report`).
   void ConvertSettledFeatures(FrameReport* report);
-  /// Replaces inverse-depth feature `key` by its Euclidean point: the same reprojection
-  /// residuals in X_W, and its other residuals (anchor, priors) folded into a prior on
-  /// X_W and their other blocks after the change of variables y -> (x0, X_W) and the
-  /// marginalisation of the anchor x0 (exact at the current values).
+  /// Replaces inverse-depth feature `key` (its anchor residual already folded) by its
+  /// Euclidean point: the same reprojection residuals in X_W, and the priors holding y
+  /// folded into one prior on X_W and their other blocks after the change of variables
+  /// y -> (x0, X_W) and the marginalisation of the anchor x0 (exact at the current values).
   void ConvertToEuclidean(int64_t key);
   void UpdateCovariance() const;
   /// Removes residuals_[i] for the given indices from the problem and the list; in batch
