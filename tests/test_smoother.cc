@@ -302,6 +302,30 @@ TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   }
 }
 
+// IMU-rate states with the dense Schur solver work, but slowly: the run says so in its
+// warnings (summary.json), and the defaults give none.
+TEST(Smoother, WarnsOfTheDenseSolverAtImuRateStates) {
+  Config c;
+  EXPECT_TRUE(Smoother(c).ConfigWarnings().empty());
+  c.smoother.state_stride = 1;
+  c.smoother.linear_solver = "DENSE_SCHUR";
+  const std::vector<std::string> w = Smoother(c).ConfigWarnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("smoother.linear_solver DENSE_SCHUR with state_stride 1"), std::string::npos) << w[0];
+  c.smoother.linear_solver = "SPARSE_NORMAL_CHOLESKY";
+  EXPECT_TRUE(Smoother(c).ConfigWarnings().empty());
+  const sim::Simulation s = SimulateFlight(2.5, 1);
+  Config slow = s.config;
+  slow.smoother.state_stride = 1;
+  Smoother sm(slow);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  ro.duration_s = 0.5;
+  const RunResult r = RunEstimator(sm, s.log, slow, ro);
+  EXPECT_TRUE(std::any_of(r.warnings.begin(), r.warnings.end(),
+                          [](const std::string& x) { return x.find("DENSE_SCHUR") != std::string::npos; }));
+}
+
 // Same input, same output, bit for bit: single-threaded solves, no wall-time cap,
 // for the window (fixed-lag and online outputs, covariances) and the batch.
 TEST(Smoother, DeterministicForTheSameInput) {

@@ -464,10 +464,23 @@ void Smoother::Finish() {
   nodes_ = std::move(archived_nodes_);
   for (auto& [key, f] : archived_features_) features_[key] = std::move(f);
   archived_features_.clear();
-  std::vector<std::unique_ptr<Residual>> all = std::move(archived_residuals_);
   for (auto& r : residuals_)
-    if (!r->summary) all.push_back(std::move(r));
+    if (!r->summary) archived_residuals_.push_back(std::move(r));
   residuals_.clear();
+  // A feature the window converted to Euclidean keeps that parametrisation: its
+  // observations folded before the conversion become Euclidean reprojections, and its
+  // anchor residual, which only fixed the free anchor, goes.
+  std::vector<std::unique_ptr<Residual>> all;
+  for (auto& r : archived_residuals_) {
+    const bool on_converted = r->blocks.size() == 2 && r->blocks[1].kind == BlockKind::kFeature &&
+                              features_.at(r->blocks[1].key)->dim == 3 && !features_.at(r->blocks[1].key)->landmark;
+    if (on_converted && dynamic_cast<const InverseDepthAnchorFactor*>(r->cost.get())) continue;
+    if (const auto* rep = dynamic_cast<const ReprojectionInverseDepthFactor*>(r->cost.get()); on_converted && rep)
+      r->cost = std::make_unique<ReprojectionEuclideanFactor>(rep->uv_px(), config_.camera.intrinsics, extrinsics_,
+                                                              config_.camera.pixel_sigma);
+    all.push_back(std::move(r));
+  }
+  archived_residuals_.clear();
   problem_ = MakeProblem();
   for (const auto& n : nodes_) problem_->AddParameterBlock(n->x.data(), Ambient::kDim, &manifold_);
   for (const auto& [key, f] : features_) problem_->AddParameterBlock(f->y.data(), f->dim);

@@ -186,26 +186,8 @@ void Smoother::ConvertToEuclidean(int64_t key) {
   A_z << A.leftCols<6>() * d_y_d_x0, A.leftCols<6>() * d_y_d_X, A.rightCols(A.cols() - 6);
   const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A_z, r, 3);
 
-  // The batch's final solve uses the same parametrisation: the feature's folded
-  // observations become Euclidean residuals, and its anchor residual, which only fixed
-  // the free anchor, goes.
+  // Not archived: the batch's final solve re-expresses the folded ones itself (Finish).
   RemoveResiduals(touching, false);
-  if (options_.batch) {
-    std::vector<std::unique_ptr<Residual>> kept;
-    for (auto& res : archived_residuals_) {
-      const bool on_feature = std::any_of(res->blocks.begin(), res->blocks.end(), [&](const BlockRef& b) {
-        return b.kind == BlockKind::kFeature && b.key == key;
-      });
-      if (on_feature) {
-        const auto* rep = dynamic_cast<const ReprojectionInverseDepthFactor*>(res->cost.get());
-        if (!rep) continue;
-        res->cost = std::make_unique<ReprojectionEuclideanFactor>(rep->uv_px(), config_.camera.intrinsics,
-                                                                  extrinsics_, config_.camera.pixel_sigma);
-      }
-      kept.push_back(std::move(res));
-    }
-    archived_residuals_ = std::move(kept);
-  }
   problem_->RemoveParameterBlock(f.y.data());
   f.dim = 3;
   f.y.setZero();
