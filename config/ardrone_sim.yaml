@@ -33,11 +33,14 @@ model:
   kind: drag                      # drag | strapdown | constvel
   k1: 0.3                         # rotor drag (1/s)
   gravity: 9.81                   # m/s^2
-  drag_accel_density: 0.03        # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate (sim drag is exact: covers discretisation only)
+  # The simulated drag and kinematics are exact, so these noises cover discretisation
+  # only: each is the smallest at which the EKF's and the smoother's NEES stay in the
+  # 95% band over 20 seeds (tests/test_smoother.cc, Smoother.MeanNeesOverSeededMonteCarloRuns).
+  drag_accel_density: 0.003       # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
   angular_accel_density: 1.0      # rad/s^2/sqrt(Hz), random walk of the angular velocity state
-  position_integration_density: 1.0e-3   # m/sqrt(s)
-  attitude_integration_density: 5.0e-4
-  accel_xy_sigma: 0.1             # m/s^2 per sample, accel-x/y drag measurement
+  position_integration_density: 1.0e-4   # m/sqrt(s)
+  attitude_integration_density: 5.0e-5   # rad/sqrt(s)
+  accel_xy_sigma: 0.028           # m/s^2 per sample, accel-x/y drag measurement: the accelerometer's 2e-3 m/s^2/sqrt(Hz) at 200 Hz
   constvel_accel_density: 2.0     # m/s^2/sqrt(Hz), constant-velocity model only
 
 features:
@@ -87,6 +90,8 @@ smoother:
   function_tolerance: 1.0e-3      # stop when an iteration lowers the cost by less than this fraction
   batch_max_iterations: 50        # the full batch's final solve over the whole log
   batch_function_tolerance: 1.0e-6
+  startup_max_iterations: 50      # the window's solves before its first marginalisation (startup_frames)
+  startup_function_tolerance: 1.0e-6
   loss: huber                     # | cauchy | none
   loss_scale_px: 2.0
 

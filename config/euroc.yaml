@@ -29,6 +29,7 @@ model:
   k1: 0.2                        # 1/s; a fit on this kind of flight gives 0.1 - 0.25
   drag_accel_density: 0.15       # real rotor drag is not the exact -k1 v of the simulator (R^2 ~0.4 on V1_01)
   attitude_integration_density: 0.006
+  position_integration_density: 1.0e-3
 
 features:
   mean_depth_m: 3.0              # Vicon room 1 is larger than the AR.Drone's room

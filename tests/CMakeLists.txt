@@ -44,6 +44,7 @@ vif_test_split_realdata(test_config LIBS vif_core)
 vif_test_split_realdata(test_euroc_io LIBS vif_core)
 vif_test_split_realdata(test_standstill LIBS vif_core)
 vif_test(test_ekf LIBS vif_core)
+vif_test(test_runner LIBS vif_core)
 # --- smoother factors (Ceres) ---
 vif_test(test_factors LIBS vif_factors)
 vif_test(test_estimators_realdata LIBS vif_factors LABELS realdata)

@@ -124,7 +124,7 @@ std::string BuildScenario(Scenario* sc) {
   for (size_t k = k0 + 1; k < full.frames.size() && i + kImuPerFrame < log.imu.size(); ++k) {
     Cycle c;
     for (int s = 0; s < kImuPerFrame; ++s, ++i)
-      c.imu.push_back({ToBody(log.imu[i], R_B_I), (log.imu[i + 1].t_ns - log.imu[i].t_ns) * 1e-9,
+      c.imu.push_back({IntervalInput(log.imu[i], log.imu[i + 1], R_B_I), (log.imu[i + 1].t_ns - log.imu[i].t_ns) * 1e-9,
                        ToBody(log.imu[i + 1], R_B_I)});
     c.t_frame_ns = full.frames[k].t_ns;
     if (log.imu[i].t_ns != c.t_frame_ns) return "a frame is not 35 IMU samples after the last";

@@ -20,7 +20,7 @@
 // a simulated flight (config/ardrone_sim.yaml, features.min_tracked = max_in_state = 30,
 // camera at imu rate / 35 so that one cycle = 35 IMU samples) is run from the ground truth
 // by the EKF with a PatchTracker on images rendered in memory (RoomRenderer, default
-// options), cycle by cycle as the runner does: per IMU sample Propagate(u_i, Δt) and
+// options), cycle by cycle as the runner does: per IMU interval Propagate(IntervalInput, Δt) and
 // UpdateImu(u_{i+1}); per image PredictFeatures, the tracker, UpdateFrame. The EKF and the
 // tracker (both copyable) are snapshotted before the target cycle: the first at t >= 2 s
 // whose 30 features in the state are all predicted in the image. Each timed iteration
@@ -232,7 +232,7 @@ CycleScene MakeCycleScene() {
   for (; k < log.images.size(); ++k) {
     std::vector<ImuStep> steps;
     for (; i + 1 < log.imu.size() && log.imu[i].t_ns < log.images[k].t_ns; ++i)
-      steps.push_back({ToBody(log.imu[i], R_B_I), (log.imu[i + 1].t_ns - log.imu[i].t_ns) * 1e-9,
+      steps.push_back({IntervalInput(log.imu[i], log.imu[i + 1], R_B_I), (log.imu[i + 1].t_ns - log.imu[i].t_ns) * 1e-9,
                        ToBody(log.imu[i + 1], R_B_I)});
     if (i >= log.imu.size() || log.imu[i].t_ns != log.images[k].t_ns) {
       s.problem = "an image is not at an IMU stamp";

@@ -463,7 +463,8 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   const YAML::Node m = r.Value(root, "", p);
   if (!r.Map(m, p,
              {"window_frames", "startup_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
-              "batch_max_iterations", "batch_function_tolerance",
+              "batch_max_iterations", "batch_function_tolerance", "startup_max_iterations",
+              "startup_function_tolerance",
               "loss", "loss_scale_px", "imu_gate_probability", "vision_gate_probability"})) {
     return;
   }
@@ -476,6 +477,8 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   r.Double(m, p, "function_tolerance", &s->function_tolerance);
   r.Int(m, p, "batch_max_iterations", &s->batch_max_iterations);
   r.Double(m, p, "batch_function_tolerance", &s->batch_function_tolerance);
+  r.Int(m, p, "startup_max_iterations", &s->startup_max_iterations);
+  r.Double(m, p, "startup_function_tolerance", &s->startup_function_tolerance);
   r.String(m, p, "loss", &s->loss);
   r.Double(m, p, "loss_scale_px", &s->loss_scale_px);
   r.Double(m, p, "imu_gate_probability", &s->imu_gate_probability);
@@ -729,6 +732,8 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.Positive(s.function_tolerance, "smoother.function_tolerance");
   v.AtLeast(s.batch_max_iterations, 1, "smoother.batch_max_iterations");
   v.Positive(s.batch_function_tolerance, "smoother.batch_function_tolerance");
+  v.AtLeast(s.startup_max_iterations, 1, "smoother.startup_max_iterations");
+  v.Positive(s.startup_function_tolerance, "smoother.startup_function_tolerance");
   v.OneOf(s.loss, {"huber", "cauchy", "none"}, "smoother.loss");
   v.Positive(s.loss_scale_px, "smoother.loss_scale_px");
   v.Check(std::isfinite(s.imu_gate_probability) && s.imu_gate_probability > 0 && s.imu_gate_probability <= 1,
@@ -868,6 +873,8 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "function_tolerance", Num(s.function_tolerance));
   Line(os, 2, "batch_max_iterations", std::to_string(s.batch_max_iterations));
   Line(os, 2, "batch_function_tolerance", Num(s.batch_function_tolerance));
+  Line(os, 2, "startup_max_iterations", std::to_string(s.startup_max_iterations));
+  Line(os, 2, "startup_function_tolerance", Num(s.startup_function_tolerance));
   Line(os, 2, "loss", Quoted(s.loss));
   Line(os, 2, "loss_scale_px", Num(s.loss_scale_px));
   Line(os, 2, "imu_gate_probability", Num(s.imu_gate_probability));

@@ -220,12 +220,19 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
       throw EstimatorError(estimator.Name() + " produced a non-finite state at " +
                            Seconds(t - init.t_ns) + " into the log; stopping rather than emitting NaN");
   };
-  const auto propagate_to = [&](const BodyImu<double>& u, int64_t target) {
+  // Propagates from cur to target inside the IMU interval [t0, t1] of samples u0, u1, in
+  // steps no longer than the nominal period (an IMU gap is bridged step by step).
+  const auto propagate_to = [&](const BodyImu<double>& u0, const BodyImu<double>& u1, int64_t t0, int64_t t1,
+                                int64_t target) {
     const int64_t span = target - cur;
     if (span <= 0) return;
     const double dt = span * kNsToS;
     const int steps = std::max(1, static_cast<int>(std::ceil(dt / nominal_dt - 1e-6)));
-    for (int s = 0; s < steps; ++s) estimator.Propagate(u, dt / steps);
+    const double step_ns = static_cast<double>(span) / steps;
+    for (int s = 0; s < steps; ++s) {
+      const double a = static_cast<double>(cur) + s * step_ns;
+      estimator.Propagate(InterpolateInput(u0, u1, t0, t1, a, a + step_ns), dt / steps);
+    }
     cur = target;
   };
 
@@ -239,13 +246,13 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
     if (gap > config.imu.max_gap_s) {
       result.events.push_back({"imu_gap", log.imu[i].t_ns,
                                "no IMU for " + std::to_string(gap) + " s from " +
-                                   Seconds(log.imu[i].t_ns - init.t_ns) + "; bridged with the last sample"});
+                                   Seconds(log.imu[i].t_ns - init.t_ns) + "; bridged by interpolating between the samples either side"});
     }
     bool imu_updated = false;
     double frame_seconds_in_step = 0;
     while (fi < frames.size() && frames[fi].t_ns <= t_b) {
       const TimelineFrame& fr = frames[fi++];
-      propagate_to(u, fr.t_ns);
+      propagate_to(u, u_next, log.imu[i].t_ns, t_b, fr.t_ns);
       if (fr.t_ns == t_b) {
         estimator.UpdateImu(u_next);
         imu_updated = true;
@@ -286,7 +293,7 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
         options.progress(span > 0 ? (fr.t_ns - init.t_ns) / span : 1.0, (fr.t_ns - init.t_ns) * kNsToS);
       }
     }
-    propagate_to(u, t_b);
+    propagate_to(u, u_next, log.imu[i].t_ns, t_b, t_b);
     if (!imu_updated) estimator.UpdateImu(u_next);
     // IMU work of this step only: the image updates inside it are timed on their own.
     const double step_s =

@@ -350,7 +350,13 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   // mode must not take an extra Gauss-Newton step the EKF does not take.
   const bool added = report.inliers > 0 || report.initialised > 0;
   if (added || !options_.filter_equivalent) {
-    Solve(options_.filter_equivalent ? 1 : config_.smoother.max_iterations, config_.smoother.function_tolerance);
+    if (options_.filter_equivalent) {
+      Solve(1, config_.smoother.function_tolerance);
+    } else if (counters_.nodes_marginalized == 0) {
+      Solve(config_.smoother.startup_max_iterations, config_.smoother.startup_function_tolerance);
+    } else {
+      Solve(config_.smoother.max_iterations, config_.smoother.function_tolerance);
+    }
     covariance_stale_ = true;
     MarginalizeOldNodes();
     ConvertSettledFeatures(&report);

@@ -91,11 +91,11 @@ struct ModelConfig {
   ProcessModelKind kind = ProcessModelKind::kDrag;
   double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
   double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
-  double drag_accel_density = 0.03;           ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
+  double drag_accel_density = 0.003;          ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
   double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
-  double position_integration_density = 1e-3;  ///< process noise on ṗ (m/√s)
-  double attitude_integration_density = 5e-4;  ///< process noise on q̇ (rad/√s)
-  double accel_xy_sigma = 0.1;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
+  double position_integration_density = 1e-4;  ///< process noise on ṗ (m/√s)
+  double attitude_integration_density = 5e-5;  ///< process noise on q̇ (rad/√s)
+  double accel_xy_sigma = 0.028;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
   double constvel_accel_density = 2.0;  ///< acceleration noise of the const-velocity model (m/s²/√Hz)
 };
 
@@ -160,6 +160,11 @@ struct SmootherConfig {
   double function_tolerance = 1e-3;
   int batch_max_iterations = 50;           ///< the full batch's final solve
   double batch_function_tolerance = 1e-6;  ///< ... and its stopping rule
+  /// The window's solves before its first marginalisation (nothing is frozen yet, and
+  /// the start's errors are largest): run to this cap and stopping rule, so that no
+  /// half-converged estimate becomes the first prior's linearisation point.
+  int startup_max_iterations = 50;
+  double startup_function_tolerance = 1e-6;
   std::string loss = "huber";   ///< | cauchy | none
   double loss_scale_px = 2.0;   ///< robust loss scale (px)
   /// χ² gate on each IMU reading (gyro + accel-drag, 5 dof) against its prediction,

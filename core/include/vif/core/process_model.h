@@ -17,7 +17,8 @@
 ///   \f$ \omega \f$ block just carries \f$ \bar\omega \f$ (the gyro is an input, not a measurement);
 /// - constvel (Civera's vision-only model): \f$ a_B = 0 \f$, no gravity, \f$ \bar\omega = \omega \f$.
 ///
-/// Discretisation over \f$ \Delta t \f$ (one IMU interval): zero-order hold on u, on
+/// Discretisation over \f$ \Delta t \f$ (one IMU interval): zero-order hold on u (the
+/// runner passes the samples either side interpolated at the interval's midpoint), on
 /// \f$ \bar\omega \f$ and on \f$ a_B \f$ (taken at the start state), body rotation
 /// \f$ E = \mathrm{Exp}(\phi) \f$, \f$ \phi = \bar\omega\Delta t \f$, applied exactly. Writing
 /// the velocity in W (no Coriolis there) and rotating into \f$ B_{k+1} \f$:

@@ -4,7 +4,8 @@
 /// the offline runner, so that both consume the very same timeline of inputs.
 ///
 /// The runner calls, in time order: Initialize once; then for each step of the
-/// timeline Propagate(u, Δt) over an interval with the IMU sample u held constant;
+/// timeline Propagate(u, Δt) over an interval with the input u held constant (the IMU
+/// samples either side interpolated at the interval's midpoint: InterpolateInput);
 /// UpdateImu at each IMU stamp; UpdateStandstill at each camera stamp while the log's
 /// initial rest lasts, then PredictFeatures (image tracking only) and UpdateFrame at each
 /// camera stamp (after propagating exactly to it). Finish at the end. All quantities are

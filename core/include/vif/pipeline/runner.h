@@ -11,6 +11,7 @@
 /// updates happen exactly at the image time. Gaps longer than `imu.max_gap_s` are
 /// reported and bridged in steps no longer than the nominal IMU period.
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -70,6 +71,31 @@ inline BodyImu<double> ToBody(const ImuSample& s, const Eigen::Matrix3d& R_B_I) 
   u.w_B = R_B_I * s.w_I;
   u.a_B = R_B_I * s.a_I;
   return u;
+}
+
+/// The input held over the step \f$ [a, b] \f$ of the IMU interval \f$ [t_0, t_1] \f$ whose
+/// end samples are \f$ u_0, u_1 \f$: the samples interpolated linearly at the step's
+/// midpoint, \f$ u = u_0 + s\,(u_1 - u_0) \f$, \f$ s = \frac{(a + b)/2 - t_0}{t_1 - t_0} \f$
+/// clamped to [0, 1] (times in ns, any common origin). Over a whole interval this is the
+/// mean of the two samples. Holding \f$ u_0 \f$ instead lags the input by half an IMU
+/// period, and in the drag model the thrust input then biases the velocity by
+/// \f$ \tfrac12\Delta t\,\Delta a_z \f$, which the process noise does not cover.
+inline BodyImu<double> InterpolateInput(const BodyImu<double>& u0, const BodyImu<double>& u1, int64_t t0,
+                                        int64_t t1, double a, double b) {
+  const double s = t1 > t0 ? std::clamp((0.5 * (a + b) - static_cast<double>(t0)) /
+                                            static_cast<double>(t1 - t0), 0.0, 1.0)
+                           : 0.0;
+  BodyImu<double> u;
+  u.w_B = u0.w_B + s * (u1.w_B - u0.w_B);
+  u.a_B = u0.a_B + s * (u1.a_B - u0.a_B);
+  return u;
+}
+
+/// The input held over the whole interval between consecutive samples s0, s1, as the
+/// runner forms it: InterpolateInput over \f$ [t_0, t_1] \f$, the mean of the two in B.
+inline BodyImu<double> IntervalInput(const ImuSample& s0, const ImuSample& s1, const Eigen::Matrix3d& R_B_I) {
+  return InterpolateInput(ToBody(s0, R_B_I), ToBody(s1, R_B_I), s0.t_ns, s1.t_ns, static_cast<double>(s0.t_ns),
+                          static_cast<double>(s1.t_ns));
 }
 
 /// Initial state and covariance for a log, from its ground truth or from a static start.
