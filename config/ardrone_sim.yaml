@@ -87,7 +87,7 @@ smoother:
   linear_solver: DENSE_SCHUR      # window | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
   batch_linear_solver: SPARSE_NORMAL_CHOLESKY   # full batch | SPARSE_SCHUR | DENSE_SCHUR
   max_iterations: 10
-  function_tolerance: 1.0e-3      # stop when an iteration lowers the cost by less than this fraction
+  function_tolerance: 1.0e-4      # stop when an iteration lowers the cost by less than this fraction
   batch_max_iterations: 50        # the full batch's final solve over the whole log
   batch_function_tolerance: 1.0e-6
   startup_max_iterations: 50      # the window's solves before its first marginalisation (startup_frames)

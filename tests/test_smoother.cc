@@ -292,8 +292,8 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 
 // Both outputs over the EKF's Monte-Carlo runs: the newest state's marginal as it was
 // made (the measure) and the fixed-lag one (each frame as it leaves the window,
-// with its marginal covariance then). Measured, newest / fixed-lag: position 2.60 / 2.68
-// (band 2.02-4.16), attitude 2.54 / 1.99, vehicle 14.8 / 15.3 (band 12.7-17.5). The
+// with its marginal covariance then). Measured, newest / fixed-lag: position 2.67 / 2.77
+// (band 2.02-4.16), attitude 2.43 / 1.91, vehicle 14.8 / 15.4 (band 12.7-17.5). The
 // fixed-lag attitude is just under the band: its roll/pitch variance is about twice the
 // errors' (the yaw part is consistent). Before the model noise matched the simulator's
 // (accel_xy_sigma 0.1, drag_accel_density 0.03, integration noise 1e-3 / 5e-4) and the

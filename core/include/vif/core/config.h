@@ -157,7 +157,7 @@ struct SmootherConfig {
   int max_iterations = 10;
   /// Stop when an iteration lowers the cost by less than this fraction (Ceres'
   /// function_tolerance); the iteration cap still applies. No wall-time cap.
-  double function_tolerance = 1e-3;
+  double function_tolerance = 1e-4;
   int batch_max_iterations = 50;           ///< the full batch's final solve
   double batch_function_tolerance = 1e-6;  ///< ... and its stopping rule
   /// The window's solves before its first marginalisation (nothing is frozen yet, and
