@@ -27,7 +27,8 @@
 /// the prior keeps its linearisation point (first-estimate Jacobians). At the start the
 /// window grows to `startup_frames` image nodes before it first marginalises (down to
 /// `window_frames`), so the initial estimate's errors are corrected before a poor
-/// linearisation point is frozen into the prior. Batch mode runs
+/// linearisation point is frozen into the prior; the solves until then run to the
+/// `startup_max_iterations` / `startup_function_tolerance` stopping rule. Batch mode runs
 /// the same window online and keeps every factor it folds; Finish() then solves all of
 /// them together (without the marginalisation priors, which only summarised them),
 /// starting from the window's estimates.
