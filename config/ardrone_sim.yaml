@@ -34,8 +34,9 @@ model:
   k1: 0.3                         # rotor drag (1/s)
   gravity: 9.81                   # m/s^2
   # The simulated drag and kinematics are exact, so these noises cover discretisation
-  # only: each is the smallest at which the EKF's and the smoother's NEES stay in the
-  # 95% band over 20 seeds (tests/test_smoother.cc, Smoother.MeanNeesOverSeededMonteCarloRuns).
+  # only. drag_accel_density is the smallest at which the EKF's vehicle NEES stays in its
+  # 95% band over 20 seeds (0.002 gave 18.8 against 17.5; tests/test_ekf.cc); the two
+  # integration noises measured the same at 1e-5.
   drag_accel_density: 0.003       # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
   angular_accel_density: 1.0      # rad/s^2/sqrt(Hz), random walk of the angular velocity state
   position_integration_density: 1.0e-4   # m/sqrt(s)

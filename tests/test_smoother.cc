@@ -62,7 +62,7 @@ void ExpectEquivalent(const Pair& p, double tol, const std::string& what, size_t
 // The accel-drag σ (m/s²) of the two equivalence runs below that combine the inertial
 // readings with other updates. At the simulator's own 0.028 (the default) the two
 // estimators differ by 1.8e-6 σ (zero-velocity updates) and 3.7e-6 σ, 2e-6 covariance
-// (landmarks) from the first image on; at 0.1 by 1.5e-8 and 2.8e-8. Which side's
+// (landmarks) from the first image on; at 0.1 by 2.1e-8 and 3.0e-8. Which side's
 // round-off grows with the tighter reading is not found yet (the smoother issue stays
 // open on it); the inertial-only run next is exact at 0.028 too (6e-11).
 constexpr double kEquivalenceAccelXySigma = 0.1;
@@ -77,7 +77,7 @@ TEST(SmootherEquivalence, InertialAndDragOnlyMatchesTheEkfExactly) {
 // simulator's config, whose flight starts hovering): 11 updates. Measured: 2.1e-8 σ and
 // 1.2e-7 relative covariance with σ_z = 0.01 m/s (both sides apply the same linear
 // update; the rest is round-off: the velocity then is known to 3 mm/s, next to attitude
-// process noise of 3.5e-5 rad per step, and the smoother's covariance comes from a
+// process noise of 3.5e-6 rad per step, and the smoother's covariance comes from a
 // Cholesky factor of that information). Tolerance 5e-7.
 TEST(SmootherEquivalence, ZeroVelocityUpdatesAtRestMatchTheEkf) {
   const sim::Simulation s = SimulateFlight(3.0, 11);

@@ -476,10 +476,14 @@ void Smoother::Finish() {
   // A feature the window converted to Euclidean keeps that parametrisation: its
   // observations folded before the conversion become Euclidean reprojections, and its
   // anchor residual, which only fixed the free anchor, goes.
+  const auto on_converted_feature = [&](const Residual& r) {
+    if (r.blocks.size() != 2 || r.blocks[1].kind != BlockKind::kFeature) return false;
+    const Feature& f = *features_.at(r.blocks[1].key);
+    return f.dim == 3 && !f.landmark;
+  };
   std::vector<std::unique_ptr<Residual>> all;
   for (auto& r : archived_residuals_) {
-    const bool on_converted = r->blocks.size() == 2 && r->blocks[1].kind == BlockKind::kFeature &&
-                              features_.at(r->blocks[1].key)->dim == 3 && !features_.at(r->blocks[1].key)->landmark;
+    const bool on_converted = on_converted_feature(*r);
     if (on_converted && dynamic_cast<const InverseDepthAnchorFactor*>(r->cost.get())) continue;
     if (const auto* rep = dynamic_cast<const ReprojectionInverseDepthFactor*>(r->cost.get()); on_converted && rep)
       r->cost = std::make_unique<ReprojectionEuclideanFactor>(rep->uv_px(), config_.camera.intrinsics, extrinsics_,
