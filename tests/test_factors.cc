@@ -1091,6 +1091,35 @@ TEST(InertialIntervalFactor, WithoutReadingsItIsTheProcessFactor) {
   for (int k = 0; k < 2; ++k) EXPECT_LT((Jf[k] - Jp[k]).norm(), 1e-12 * Jp[k].norm()) << "block " << k;
 }
 
+// The factor keeps the last Jacobian recursion and reuses it at the same x_i: whatever
+// the order of the points it is asked at, each answer is bit-for-bit a fresh factor's.
+TEST(InertialIntervalFactor, ReusedJacobiansAreExactlyAFreshEvaluation) {
+  std::mt19937 rng(53);
+  StateManifold manifold;
+  const ProcessModelParams m = Params(ProcessModelKind::kDrag);
+  const std::vector<ImuStep> steps = Steps(9, 0.005);
+  const State x_i = test::RandomState(rng);
+  const std::vector<IntervalReading> readings = ReadingsAlong(m, steps, x_i, {1, 4, 6}, 1.0, rng);
+  const InertialIntervalFactor f(m, steps, readings, TestReadingNoise(), x_i);
+  std::vector<Blocks> points(2);
+  for (Blocks& b : points) {
+    b.AddState(x_i.Plus(RandomTangent(rng, 0.01)), &manifold);
+    b.AddState(f.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+  }
+  // x_j alone moved: the cached recursion from the same x_i still holds.
+  Blocks moved_j = points[0];
+  moved_j.values[1] = State::FromAmbient(moved_j.values[1].data()).Plus(RandomTangent(rng, 0.05)).ToAmbient();
+  points.push_back(moved_j);
+  for (int which : {0, 1, 0, 0, 2, 1, 2}) {
+    const Blocks& b = points[which];
+    const InertialIntervalFactor fresh(m, steps, readings, TestReadingNoise(), x_i);
+    const Eigen::VectorXd r = Residual(f, b);  // no Jacobian: leaves the cache as it was
+    EXPECT_EQ(r, Residual(fresh, b)) << "point " << which;
+    const auto J = TangentJacobians(f, b), J_fresh = TangentJacobians(fresh, b);
+    for (int k = 0; k < 2; ++k) EXPECT_EQ(J[k], J_fresh[k]) << "point " << which << ", block " << k;
+  }
+}
+
 TEST(InertialIntervalFactor, RejectsReadingsOutsideTheInterval) {
   const ProcessModelParams m = Params(ProcessModelKind::kDrag);
   const std::vector<ImuStep> steps = Steps(4, 0.005);

@@ -2,7 +2,9 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "vif/core/error.h"
@@ -14,6 +16,7 @@ namespace vif {
 namespace {
 
 constexpr int kReadingRows = 5;  // gyro (3) + accel x/y (2)
+constexpr int kBiasRow = Tangent::kBg;  // b_g then b_a: the last six tangent rows
 
 /// \f$ \partial [h_g; h_a] / \partial\delta x \f$ (5x18) and \f$ [h_g; h_a] \f$ at x.
 Eigen::Matrix<double, kReadingRows, 1> ReadingModel(const State& x, double k1,
@@ -113,7 +116,9 @@ State InertialIntervalFactor::Run(const State& x_i, Eigen::VectorXd* r_z, Tangen
   size_t m = 0;
   for (int s = 0; s < static_cast<int>(steps_.size()); ++s) {
     x = PropagateState<double>(params_, x, steps_[s].u, steps_[s].dt, D ? &F : nullptr);
-    if (D) *D = (F * *D).eval();
+    // The biases are random walks in every process model: F's bias rows are [0 I], so
+    // only the rows above them change.
+    if (D) D->topRows<kBiasRow>() = (F.topRows<kBiasRow>() * *D).eval();
     if (m < readings_.size() && readings_[m].after_step == s) {
       Eigen::Matrix<double, kReadingRows, n> H;
       const Eigen::Matrix<double, kReadingRows, 1> nu =
@@ -122,13 +127,16 @@ State InertialIntervalFactor::Run(const State& x_i, Eigen::VectorXd* r_z, Tangen
       if (r_z) r_z->segment<kReadingRows>(kReadingRows * m) = L_inv * nu;
       const TangentVector<double> a = gains_[m] * nu;
       if (D) {
-        if (d_rz_d_xi) d_rz_d_xi->middleRows<kReadingRows>(kReadingRows * m) = -(L_inv * (H * *D));
-        // ∂(x ⊞ a(x))/∂δx = A_x + A_a ∂a/∂δx, with ∂a/∂δx = -K H.
-        TangentMatrix A_x = TangentMatrix::Identity(), A_a = TangentMatrix::Identity();
+        const Eigen::Matrix<double, kReadingRows, n> HD = H * *D;
+        if (d_rz_d_xi) d_rz_d_xi->middleRows<kReadingRows>(kReadingRows * m) = -(L_inv * HD);
+        // ∂(x ⊞ a(x))/∂δx = A_x D + A_a ∂a/∂δx with ∂a/∂δx = -K H D; A_x and A_a are the
+        // identity but for their rotation blocks Exp(a_θ)ᵀ and J_r(a_θ).
+        const TangentMatrix KHD = gains_[m] * HD;
         const Eigen::Vector3d a_theta = a.segment<3>(t);
-        A_x.block<3, 3>(t, t) = ExpMat<double>(a_theta).transpose();
-        A_a.block<3, 3>(t, t) = RightJacobian<double>(a_theta);
-        *D = ((A_x - A_a * gains_[m] * H) * *D).eval();
+        const Eigen::Matrix<double, 3, n> D_theta =
+            ExpMat<double>(a_theta).transpose() * D->middleRows<3>(t) - RightJacobian<double>(a_theta) * KHD.middleRows<3>(t);
+        *D -= KHD;
+        D->middleRows<3>(t) = D_theta;
       }
       x = x.Plus(a);
       ++m;
@@ -151,7 +159,19 @@ bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* r
   const bool want_j = jacobians && jacobians[1];
 
   TangentMatrix D;
-  const State x_end = Run(x_i, nullptr, want_i ? &D : nullptr, nullptr);
+  State x_end;
+  if (want_i) {
+    const std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (!cache_.valid || std::memcmp(cache_.x_i.data(), parameters[0], sizeof(cache_.x_i)) != 0) {
+      cache_.x_end = Run(x_i, nullptr, &cache_.D, nullptr);
+      std::copy(parameters[0], parameters[0] + Ambient::kDim, cache_.x_i.begin());
+      cache_.valid = true;
+    }
+    x_end = cache_.x_end;
+    D = cache_.D;
+  } else {
+    x_end = Run(x_i, nullptr, nullptr, nullptr);
+  }
   TangentMatrix d_ex_d_end, d_ex_d_xj, d_delta_d_xi;
   const TangentVector<double> e_x =
       MinusWithJacobians(x_j, x_end, want_j ? &d_ex_d_xj : nullptr, want_i ? &d_ex_d_end : nullptr);

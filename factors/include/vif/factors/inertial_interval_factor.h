@@ -9,6 +9,8 @@
 #include <ceres/cost_function.h>
 
 #include <Eigen/Core>
+#include <array>
+#include <mutex>
 #include <vector>
 
 #include "vif/core/process_model.h"
@@ -99,6 +101,19 @@ class InertialIntervalFactor : public ceres::CostFunction {
   /// \f$ A \f$ (min(5M, 18) x 18, upper triangular after compression) and \f$ c \f$.
   Eigen::Matrix<double, Eigen::Dynamic, Tangent::kDim> reading_jacobian_;
   Eigen::VectorXd reading_offset_;
+
+  /// The last \f$ x_i \f$ the Jacobian recursion ran from, its \f$ \tilde x_j \f$ and \f$ D \f$. The
+  /// window evaluates each factor again at the same point (the covariance after a solve,
+  /// the next image's first iteration), and the recursion is most of the cost; a reuse
+  /// is bit-for-bit the same result.
+  struct JacobianCache {
+    bool valid = false;
+    std::array<double, Ambient::kDim> x_i{};
+    State x_end;
+    TangentMatrix D;
+  };
+  mutable std::mutex cache_mutex_;
+  mutable JacobianCache cache_;
 
   /// The mean recursion from x_i: \f$ \tilde x_j \f$, the whitened innovations (5M) and,
   /// when `D` is given, \f$ D = \partial\tilde x_j/\partial\delta x_i \f$ and the innovations'
