@@ -154,10 +154,10 @@ struct SmootherConfig {
   int state_stride = 0;    ///< also keep every n-th IMU state between frames; 0: states at frames only
   std::string linear_solver = "DENSE_SCHUR";  ///< window: | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
   std::string batch_linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< full batch: | SPARSE_SCHUR | DENSE_SCHUR
-  int max_iterations = 10;
+  int max_iterations = 20;
   /// Stop when an iteration lowers the cost by less than this fraction (Ceres'
   /// function_tolerance); the iteration cap still applies. No wall-time cap.
-  double function_tolerance = 1e-4;
+  double function_tolerance = 1e-5;
   int batch_max_iterations = 50;           ///< the full batch's final solve
   double batch_function_tolerance = 1e-6;  ///< ... and its stopping rule
   /// The window's solves before its first marginalisation (nothing is frozen yet, and
