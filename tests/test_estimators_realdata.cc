@@ -95,7 +95,7 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   Smoother smoother(V101FromLog().config);
   RunResult r;
   const Ate a = RunStartToEnd(smoother, &r);
-  // Measured 0.065 m ATE and 0.15 m max. Before the standstill's zero-velocity updates
+  // Measured 0.070 m ATE and 0.18 m max. Before the standstill's zero-velocity updates
   // it diverged (8.6 km): on the ground the drag model's readings looked like 0.1 m/s of
   // motion and, without parallax, the smoother put every feature at infinity.
   EXPECT_LT(a.rmse, 0.10);
@@ -113,7 +113,7 @@ TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
   options.batch = true;
   Smoother batch(V101FromLog().config, options);
   const Ate a = RunStartToEnd(batch, nullptr);
-  // Measured 0.043 m ATE and 0.086 m max (EKF 0.049 / 0.12, window 0.064 / 0.15).
+  // Measured 0.043 m ATE and 0.088 m max (EKF 0.049 / 0.12, window 0.070 / 0.18).
   EXPECT_LT(a.rmse, 0.08);
   EXPECT_LT(a.max, 0.30);
 }
