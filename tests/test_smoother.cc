@@ -59,14 +59,6 @@ void ExpectEquivalent(const Pair& p, double tol, const std::string& what, size_t
   EXPECT_LT(worst_P, tol) << what;
 }
 
-// The accel-drag σ (m/s²) of the two equivalence runs below that combine the inertial
-// readings with other updates. At the simulator's own 0.028 (the default) the two
-// estimators differ by 1.8e-6 σ (zero-velocity updates) and 3.7e-6 σ, 2e-6 covariance
-// (landmarks) from the first image on; at 0.1 by 2.1e-8 and 3.0e-8. Which side's
-// round-off grows with the tighter reading is not found yet (the smoother issue stays
-// open on it); the inertial-only run next is exact at 0.028 too (6e-11).
-constexpr double kEquivalenceAccelXySigma = 0.1;
-
 TEST(SmootherEquivalence, InertialAndDragOnlyMatchesTheEkfExactly) {
   const sim::Simulation s = SimulateFlight(3.0, 11);
   // Tolerance 1e-8 relative (state in units of its σ; covariance in Frobenius norm).
@@ -74,27 +66,25 @@ TEST(SmootherEquivalence, InertialAndDragOnlyMatchesTheEkfExactly) {
 }
 
 // Zero-velocity updates while the flight's initial 1.5 s rest lasts (off in the
-// simulator's config, whose flight starts hovering): 11 updates. Measured: 2.1e-8 σ and
-// 1.2e-7 relative covariance with σ_z = 0.01 m/s (both sides apply the same linear
-// update; the rest is round-off: the velocity then is known to 3 mm/s, next to attitude
-// process noise of 3.5e-6 rad per step, and the smoother's covariance comes from a
-// Cholesky factor of that information). Tolerance 5e-7.
+// simulator's config, whose flight starts hovering): 11 updates, each on the node the
+// IMU reading at that stamp has just updated. Measured: 2.2e-11 σ and 1.1e-11 relative
+// covariance with σ_z = 0.01 m/s (1.8e-6 and 9e-7 when the smoother solved the second
+// update against a prior still linearised before the first: the rotation Jacobian of
+// the two steps composed, not the EKF's two resets). Tolerance 1e-8.
 TEST(SmootherEquivalence, ZeroVelocityUpdatesAtRestMatchTheEkf) {
   const sim::Simulation s = SimulateFlight(3.0, 11);
   Config c = s.config;
-  c.model.accel_xy_sigma = kEquivalenceAccelXySigma;
   c.init.standstill_zero_velocity = true;
   c.init.standstill_sigma_v = 0.01;
   const Pair p = RunBoth(s, c, /*vision=*/false);
   ASSERT_GT(p.ekf.events.size(), 0u);
   EXPECT_EQ(p.ekf.events.front().kind, "standstill");
-  ExpectEquivalent(p, 5e-7, "zero-velocity updates");
+  ExpectEquivalent(p, 1e-8, "zero-velocity updates");
 }
 
 TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
   const sim::Simulation s = SimulateFlight(3.0, 12);
   Config c = s.config;
-  c.model.accel_xy_sigma = kEquivalenceAccelXySigma;
   c.features.min_tracked = 0;  // only the known landmarks, never new features
   c.features.max_failed_associations = 1 << 30;  // the EKF must not delete unseen landmarks
   c.ekf.ransac = false;
@@ -110,9 +100,10 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
       if (auto* sm = dynamic_cast<Smoother*>(&e)) sm->AddEuclideanLandmark(l.id, l.p_W, P_X);
     }
   };
-  // Tolerance 5e-8 relative (measured 3.0e-8 σ, 1.7e-8 covariance): exact, because the filter-equivalent
-  // smoother keeps each vision Jacobian at the predicted state, as the EKF does.
-  ExpectEquivalent(RunBoth(s, c, true, add), 5e-8, "known Euclidean landmarks");
+  // Tolerance 1e-8 relative (measured 4.3e-11 σ, 2.2e-11 covariance): exact, because the
+  // filter-equivalent smoother keeps each vision Jacobian at the predicted state and takes
+  // the image's update from the values the reading at that stamp left, as the EKF does.
+  ExpectEquivalent(RunBoth(s, c, true, add), 1e-8, "known Euclidean landmarks");
 }
 
 // Inverse-depth features, initialised undelayed by both. Formulation difference: the

@@ -235,6 +235,8 @@ void Smoother::UpdateStandstill(double sigma_v_m_s) {
   if (!pending_.empty()) {
     AddNodeFromPending(t_ns_, false);
     imu_since_node_ = 0;
+  } else if (options_.filter_equivalent) {
+    RelinearizeNewestNode();  // its second update: from the updated values, as the EKF's
   }
   AddResidual(std::make_unique<ZeroVelocityFactor>(sigma_v_m_s), nullptr, {{BlockKind::kNode, nodes_.back()->serial}});
   ++counters_.standstill_updates;
@@ -252,7 +254,8 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   // asked for them already when it tracked this image; known associations ask here.
   const bool gate = options_.vision && !std::isinf(vision_gate_) && !obs.empty();
   if (gate && predicted_.t_ns != t_ns) PredictFeatures();
-  if (!pending_.empty()) {
+  const bool updated_node = pending_.empty();  // the reading at this stamp has updated it
+  if (!updated_node) {
     AddNodeFromPending(t_ns, true);
     imu_since_node_ = 0;
   } else {
@@ -351,6 +354,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   const bool added = report.inliers > 0 || report.initialised > 0;
   if (added || !options_.filter_equivalent) {
     if (options_.filter_equivalent) {
+      if (updated_node) RelinearizeNewestNode();
       Solve(1, config_.smoother.function_tolerance);
     } else if (counters_.nodes_marginalized == 0) {
       Solve(config_.smoother.startup_max_iterations, config_.smoother.startup_function_tolerance);

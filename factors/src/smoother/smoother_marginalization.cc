@@ -107,6 +107,32 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
   }
 }
 
+void Smoother::RelinearizeNewestNode() {
+  const BlockRef newest{BlockKind::kNode, nodes_.back()->serial};
+  std::vector<size_t> res_idx;
+  std::vector<BlockRef> blocks = {newest};
+  for (size_t i = 0; i < residuals_.size(); ++i) {
+    const auto& r = *residuals_[i];
+    if (std::none_of(r.blocks.begin(), r.blocks.end(),
+                     [&](const BlockRef& b) { return b.kind == newest.kind && b.key == newest.key; }))
+      continue;
+    res_idx.push_back(i);
+    for (const auto& b : r.blocks) AddUniqueBlock(&blocks, b);
+  }
+  Eigen::MatrixXd A;
+  Eigen::VectorXd r;
+  LinearizeRows(res_idx, blocks, &A, &r);
+  // Compressed to at most n rows (plus a constant) by a QR of [A r].
+  Eigen::MatrixXd rows(A.rows(), A.cols() + 1);
+  rows << A, r;
+  if (rows.rows() > A.cols()) {
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+    rows = (qr.householderQ().transpose() * rows).topRows(A.cols()).eval();
+  }
+  RemoveResiduals(res_idx);
+  AddMarginalizationPrior(rows, blocks);
+}
+
 void Smoother::AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b) {
   for (const auto& x : *blocks)
     if (x.kind == b.kind && x.key == b.key) return;

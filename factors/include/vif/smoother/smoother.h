@@ -42,7 +42,10 @@
 /// Filter-equivalent mode: one Gauss-Newton iteration per measurement step, no robust
 /// loss, every node but the newest marginalised after each step, and each vision
 /// residual linearised once at the predicted values (as the EKF linearises its
-/// measurement); the smoother then computes the EKF's linear algebra in information form.
+/// measurement); before a second update on the same node (zero velocity or vision after
+/// the IMU reading at that stamp) the node's residuals are folded into a linear prior at
+/// the updated values, as the EKF resets its error state (Γ = J_r(δθ)) after each update;
+/// the smoother then computes the EKF's linear algebra in information form.
 ///
 /// One persistent ceres::Problem; blocks and residuals are added and removed as the
 /// window slides (the batch builds one more for its final solve).
@@ -145,6 +148,12 @@ class Smoother : public Estimator {
   /// (recording the image nodes among them in history_ first).
   void MarginalizeNodesBefore(size_t keep_from);
   void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys);
+  /// Filter-equivalent: folds every residual on the newest node into one linear prior at
+  /// the current values, so that the next update's step and covariance start from them,
+  /// as the EKF's do after its error-state reset. Without it the prior stays at the values
+  /// before the first update and its rotation Jacobian is J_r⁻¹ of both steps composed
+  /// instead of Γ₂Γ₁ (second order in δθ: 1.4e-6 relative after a 1e-2 rad reading update).
+  void RelinearizeNewestNode();
   static void AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b);
   int TangentSize(const BlockRef& b) const;
   /// The whitened (and, with a robust loss, IRLS-weighted) Jacobian rows A and residuals
