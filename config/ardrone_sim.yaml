@@ -34,10 +34,12 @@ model:
   k1: 0.3                         # rotor drag (1/s)
   gravity: 9.81                   # m/s^2
   # The simulated drag and kinematics are exact, so these noises cover discretisation
-  # only. drag_accel_density is the smallest at which the EKF's vehicle NEES stays in its
-  # 95% band over 20 seeds (0.002 gave 18.8 against 17.5; tests/test_ekf.cc); the two
-  # integration noises measured the same at 1e-5.
-  drag_accel_density: 0.003       # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
+  # only. drag_accel_density: with it the EKF, the window's newest state and its fixed-lag
+  # output all keep their mean NEES inside the 95% band over 20 seeds (tests/test_ekf.cc,
+  # test_smoother.cc), each 0.3 or more from an edge (0.001: the EKF's vehicle NEES 16.9
+  # against 17.5; 0.003: the fixed-lag vehicle 12.4 against 12.7). The two integration
+  # noises measured the same at 1e-5.
+  drag_accel_density: 0.0015      # m/s^2/sqrt(Hz), uncertainty of the modelled v_xy rate
   angular_accel_density: 1.0      # rad/s^2/sqrt(Hz), random walk of the angular velocity state
   position_integration_density: 1.0e-4   # m/sqrt(s)
   attitude_integration_density: 5.0e-5   # rad/sqrt(s)

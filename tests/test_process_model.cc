@@ -204,9 +204,11 @@ TEST(ProcessModelDrag, DragDecaysVelocityAtRateK1) {
   u.a_B = {0, 0, m.gravity};
   State y = x;
   for (int i = 0; i < 200; ++i) y = PropagateState<double>(m, y, u, 0.005);
-  // Euler on v̇ = -k1 v: (1 - k1 dt)^n, vs exp(-k1 t) within first-order error.
-  EXPECT_NEAR(y.v_B.x(), std::pow(1 - 0.4 * 0.005, 200), 1e-12);
-  EXPECT_NEAR(y.v_B.x(), std::exp(-0.4), 2e-3);
+  // The drag at the midpoint velocity: v' = (1 - k1 dt + (k1 dt)²/2) v per step, exp(-k1 t)
+  // to second order (2.7e-7 relative here; the start-velocity Euler step was 4e-4 off).
+  const double k = 0.4 * 0.005;
+  EXPECT_NEAR(y.v_B.x(), std::pow(1 - k + 0.5 * k * k, 200), 1e-12);
+  EXPECT_NEAR(y.v_B.x(), std::exp(-0.4), 1e-6);
 }
 
 }  // namespace

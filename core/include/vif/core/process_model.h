@@ -19,7 +19,7 @@
 ///
 /// Discretisation over \f$ \Delta t \f$ (one IMU interval): zero-order hold on u (the
 /// runner passes the samples either side interpolated at the interval's midpoint), on
-/// \f$ \bar\omega \f$ and on \f$ a_B \f$ (taken at the start state), body rotation
+/// \f$ \bar\omega \f$ and on \f$ a_B \f$, body rotation
 /// \f$ E = \mathrm{Exp}(\phi) \f$, \f$ \phi = \bar\omega\Delta t \f$, applied exactly. Writing
 /// the velocity in W (no Coriolis there) and rotating into \f$ B_{k+1} \f$:
 /// \f[ v' = E^\top (v + \Delta t\, R^\top g_W) + \Delta t\,\Gamma_1(\phi)\, a_B,\qquad
@@ -28,8 +28,12 @@
 /// with \f$ \Gamma_1 = \int_0^1 \mathrm{Exp}(-s\phi)\,ds = J_r(\phi) \approx I - \tfrac12[\phi]_\times
 /// + \tfrac16[\phi]_\times^2 \f$ and \f$ \Gamma_2 = \int_0^1 (1-s)\,\mathrm{Exp}(s\phi)\,ds \approx
 /// \tfrac12 I + \tfrac16[\phi]_\times \f$ (series to \f$ O(\phi^3), O(\phi^2) \f$). Gravity, the
-/// rotation of v and the rotating thrust are exact for constant inputs; only the change
-/// of \f$ a_B \f$ within the step (drag, \f$ O(k_1\Delta t) \f$) is first order. Compared with the
+/// rotation of v and the rotating thrust are exact for constant inputs. The drag, which
+/// changes within the step with v, is taken at the midpoint velocity
+/// \f$ v_m = v + \tfrac12\Delta t\,(-\omega\times v + a_B(v) + R^\top g_W) \f$ (an Euler half-step),
+/// \f$ a_{B,xy} = -k_1 v_{m,xy} \f$: second order, where the start velocity would lag the drag
+/// by half a step (on noise-free simulated data that biased \f$ b_{a,z} \f$ by 3 mm/s² and
+/// left the window's velocity and \f$ b_a \f$ overconfident). Compared with the
 /// Euler step \f$ v' = v + \Delta t(a_B + R^\top g_W - \bar\omega\times v) \f$ this removes the
 /// half-step attitude lag of the gravity direction (≈ 0.4° at 3 rad/s, 200 Hz).
 /// Biases constant (random walks). Jacobians are with respect to the right-perturbed
@@ -111,16 +115,30 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
   const bool constvel = m.kind == ProcessModelKind::kConstVel;
   const Vec3<T> g_W(T(0), T(0), constvel ? T(0) : T(-m.gravity));
 
-  // Body acceleration a_B and its Jacobians A_v = ∂a_B/∂v, A_ba = ∂a_B/∂b_a.
+  const Vec3<T> g_B = R.transpose() * g_W;
+  // Body acceleration a_B and its Jacobians A_v = ∂a_B/∂v, A_θ = ∂a_B/∂δθ, A_ω = ∂a_B/∂ω,
+  // A_ba = ∂a_B/∂b_a.
   Vec3<T> a_B = Vec3<T>::Zero();
   M3 A_v = M3::Zero();
+  M3 A_theta = M3::Zero();
+  M3 A_w = M3::Zero();
   M3 A_ba = M3::Zero();
   switch (m.kind) {
-    case ProcessModelKind::kDrag:
-      a_B << T(-m.k1) * x.v_B.x(), T(-m.k1) * x.v_B.y(), u.a_B.z() - x.b_a.z();
-      A_v(0, 0) = A_v(1, 1) = T(-m.k1);
-      A_ba(2, 2) = T(-1);
+    case ProcessModelKind::kDrag: {
+      // The drag at the midpoint velocity v_m (see the file comment).
+      M3 K = M3::Zero();  // ∂(drag)/∂v: diag(-k1, -k1, 0)
+      K(0, 0) = K(1, 1) = T(-m.k1);
+      Vec3<T> a_start = K * x.v_B;
+      a_start.z() = u.a_B.z() - x.b_a.z();
+      const Vec3<T> v_mid = x.v_B + T(0.5) * h * (-x.w_B.cross(x.v_B) + a_start + g_B);
+      a_B = K * v_mid;
+      a_B.z() = u.a_B.z() - x.b_a.z();
+      A_v = K * (M3::Identity() + T(0.5) * h * (-Hat<T>(x.w_B) + K));
+      A_theta = T(0.5) * h * K * Hat<T>(g_B);  // ∂g_B/∂δθ = [g_B]×
+      A_w = T(0.5) * h * K * Hat<T>(x.v_B);    // ∂(-ω×v)/∂ω = [v]×
+      A_ba(2, 2) = T(-1);                      // b_a,z reaches v_m only in z, which K drops
       break;
+    }
     case ProcessModelKind::kStrapdown:
       a_B = u.a_B - x.b_a;
       A_ba = -M3::Identity();
@@ -145,7 +163,6 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
   // Γ1 ≈ ∫₀¹ Exp(-sφ) ds = J_r(φ) and Γ2 ≈ ∫₀¹ (1-s) Exp(sφ) ds, to O(φ³) and O(φ²).
   const M3 Gamma1 = M3::Identity() - T(0.5) * W_phi + (T(1) / T(6)) * W_phi * W_phi;
   const M3 Gamma2 = T(0.5) * M3::Identity() + (T(1) / T(6)) * W_phi;
-  const Vec3<T> g_B = R.transpose() * g_W;
   const Vec3<T> v_end = E_T * (x.v_B + h * g_B);  // start velocity and Δt·g, in B_{k+1}
 
   VehicleState<T> y;
@@ -184,13 +201,13 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
                 BG = Tangent::kBg, BA = Tangent::kBa;
       F.template block<3, 3>(P, P) = I;
       F.template block<3, 3>(P, V) = R * (h * I + h * h * Gamma2 * A_v);
-      F.template block<3, 3>(P, Q) = -R * Hat<T>(body_step);
-      F.template block<3, 3>(P, W) = P_wbar * Wbar_w;
+      F.template block<3, 3>(P, Q) = -R * Hat<T>(body_step) + h * h * R * Gamma2 * A_theta;
+      F.template block<3, 3>(P, W) = P_wbar * Wbar_w + h * h * R * Gamma2 * A_w;
       F.template block<3, 3>(P, BG) = P_wbar * Wbar_bg;
       F.template block<3, 3>(P, BA) = h * h * R * Gamma2 * A_ba;
       F.template block<3, 3>(V, V) = E_T + h * Gamma1 * A_v;
-      F.template block<3, 3>(V, Q) = h * E_T * Hat<T>(g_B);
-      F.template block<3, 3>(V, W) = V_wbar * Wbar_w;
+      F.template block<3, 3>(V, Q) = h * E_T * Hat<T>(g_B) + h * Gamma1 * A_theta;
+      F.template block<3, 3>(V, W) = V_wbar * Wbar_w + h * Gamma1 * A_w;
       F.template block<3, 3>(V, BG) = V_wbar * Wbar_bg;
       F.template block<3, 3>(V, BA) = h * Gamma1 * A_ba;
       F.template block<3, 3>(Q, Q) = E_T;
