@@ -88,7 +88,9 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
   c.features.min_tracked = 0;  // only the known landmarks, never new features
   c.features.max_failed_associations = 1 << 30;  // the EKF must not delete unseen landmarks
   c.ekf.ransac = false;
-  c.ekf.chi2_probability = 1 - 1e-12;  // no gating: the smoother has none in this mode
+  c.ekf.chi2_probability = 1 - 1e-12;  // both gate alike (nothing, in effect)
+  c.smoother.vision_gate_probability = c.ekf.chi2_probability;
+  c.smoother.imu_gate_probability = c.ekf.chi2_probability;
   const Eigen::Matrix3d P_X = 1e-4 * Eigen::Matrix3d::Identity();
   const auto add = [&](Estimator& e) {
     // The landmarks of the first image, so the test stays small.
@@ -108,14 +110,15 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
 
 // Inverse-depth features, initialised undelayed by both. Formulation difference: the
 // EKF's anchor is exactly the camera centre at first sight (a deterministic function
-// of the state), the smoother's is a parameter tied to it by a residual of σ_anchor
-// (1e-6 m here). Measured: 3.4e-5 σ and 2e-6 relative covariance over the images
-// where both keep the same features (1.7e-4 and 3e-5 before the input interpolation and
-// the simulator's noise; 5.7e-4 before the exact-rotation process model; a 100x stiffer
-// anchor gave the same), so
-// the spring is not what remains, and the rest is not explained yet (the smoother issue
-// stays open on it). Tolerance 1e-3. Aligned for the test: no gating, no RANSAC, no
-// Euclidean conversion (the smoother keeps inverse depth), one failed match deletes.
+// of the state), the smoother's is a parameter tied to it by a residual of σ_anchor.
+// Measured over the images where both keep the same features: 6.8e-8 σ and 1.5e-7
+// relative covariance at σ_anchor 1e-6 m (3.2e-5 σ, 2.0e-6 when the smoother solved an
+// image's new features in the same step as its tracked ones, from the pre-update node).
+// What remains is the anchor parameter: the spring grows as σ_anchor² (2.8e-6 σ at 1e-5 m,
+// 2.8e-4 at 1e-4), the round-off of its 1/σ_anchor² information in the joint Cholesky as
+// 1/σ_anchor² (5e-5 relative covariance at 1e-7 m); 1e-6 m is about where the two meet.
+// Tolerance 1e-6. Aligned for the test: no gating, no RANSAC, no Euclidean conversion
+// (the smoother keeps inverse depth), one failed match deletes.
 TEST(SmootherEquivalence, InverseDepthFeaturesAgreeWithTheEkfUpToTheAnchorStiffness) {
   const sim::Simulation s = SimulateFlight(3.0, 13);
   Config c = s.config;
@@ -146,7 +149,7 @@ TEST(SmootherEquivalence, InverseDepthFeaturesAgreeWithTheEkfUpToTheAnchorStiffn
   std::cout << "inverse-depth features: same feature bookkeeping for " << same << " of " << p.ekf.reports.size()
             << " images\n";
   ASSERT_GE(same, 10u);
-  ExpectEquivalent(p, 1e-3, "inverse-depth features", same);
+  ExpectEquivalent(p, 1e-6, "inverse-depth features", same);
 }
 
 // RMS position difference between two runs' frame estimates (same stamps).
@@ -293,15 +296,14 @@ TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   for (const test::NeesOutput output : {test::NeesOutput::kOnline, test::NeesOutput::kFrames}) {
     const test::MonteCarloNees m = test::MeanNeesOverSeeds(
         20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); }, output);
-    const bool newest = output == test::NeesOutput::kOnline;
-    const std::string which = newest ? "smoother newest" : "smoother fixed-lag";
+    const std::string which = output == test::NeesOutput::kOnline ? "smoother newest" : "smoother fixed-lag";
     std::cout << m.Report(which);
     EXPECT_GT(m.position, m.Band(3).first) << which;
     EXPECT_LT(m.position, m.Band(3).second) << which;
     EXPECT_GT(m.vehicle, m.Band(15).first) << which;
     EXPECT_LT(m.vehicle, m.Band(15).second) << which;
+    EXPECT_GT(m.attitude, m.Band(3).first) << which;
     EXPECT_LT(m.attitude, m.Band(3).second) << which;
-    EXPECT_GT(m.attitude, (newest ? 1.0 : 0.9) * m.Band(3).first) << which;
   }
 }
 

@@ -262,7 +262,6 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     nodes_.back()->is_frame = true;
   }
   Node& node = *nodes_.back();
-  const State x = State::FromAmbient(node.x.data());
   const CameraIntrinsics& cam = config_.camera.intrinsics;
   const double sigma_px = config_.camera.pixel_sigma;
   const auto loss = [&]() -> std::unique_ptr<ceres::LossFunction> {
@@ -305,6 +304,16 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       tracked[i] = true;
       ++report.inliers;
     }
+    // Filter-equivalent: the tracked features' update first, then the new features from
+    // the updated node, as the EKF initialises them after its update (from the pre-update
+    // node and in the same step, their parameters and cross covariance follow the node's
+    // step only to first order: 3.2e-5 σ after two images, 2e-6 relative covariance).
+    if (options_.filter_equivalent && report.inliers > 0) {
+      if (updated_node) RelinearizeNewestNode();
+      Solve(1, config_.smoother.function_tolerance);
+      covariance_stale_ = true;
+    }
+    const State x = State::FromAmbient(node.x.data());
     // New inverse-depth features when fewer than the minimum are tracked.
     int n_tracked = static_cast<int>(std::count(tracked.begin(), tracked.end(), true));
     std::vector<bool> candidate(obs.size());
@@ -349,14 +358,12 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     }
   }
   report.vision_update = report.inliers > 0;
-  // Nothing new to fuse (no vision, or no usable observation): the filter-equivalent
-  // mode must not take an extra Gauss-Newton step the EKF does not take.
-  const bool added = report.inliers > 0 || report.initialised > 0;
-  if (added || !options_.filter_equivalent) {
-    if (options_.filter_equivalent) {
-      if (updated_node) RelinearizeNewestNode();
-      Solve(1, config_.smoother.function_tolerance);
-    } else if (counters_.nodes_marginalized == 0) {
+  if (options_.filter_equivalent) {
+    // Updated above; a new feature's residuals vanish at its initial values (no step), as
+    // the EKF's augmentation leaves its state as it is.
+    if (report.initialised > 0) covariance_stale_ = true;
+  } else {
+    if (counters_.nodes_marginalized == 0) {
       Solve(config_.smoother.startup_max_iterations, config_.smoother.startup_function_tolerance);
     } else {
       Solve(config_.smoother.max_iterations, config_.smoother.function_tolerance);

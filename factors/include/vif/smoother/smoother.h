@@ -45,7 +45,10 @@
 /// measurement); before a second update on the same node (zero velocity or vision after
 /// the IMU reading at that stamp) the node's residuals are folded into a linear prior at
 /// the updated values, as the EKF resets its error state (Γ = J_r(δθ)) after each update;
-/// the smoother then computes the EKF's linear algebra in information form.
+/// an image's new features are added after its tracked features' step, at the updated
+/// node, as the EKF initialises them from its updated state (their residuals vanish
+/// there, so they take no step); the smoother then computes the EKF's linear algebra in
+/// information form.
 ///
 /// One persistent ceres::Problem; blocks and residuals are added and removed as the
 /// window slides (the batch builds one more for its final solve).
