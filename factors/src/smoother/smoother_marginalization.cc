@@ -122,13 +122,7 @@ void Smoother::RelinearizeNewestNode() {
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
   LinearizeRows(res_idx, blocks, &A, &r);
-  // Compressed to at most n rows (plus a constant) by a QR of [A r].
-  Eigen::MatrixXd rows(A.rows(), A.cols() + 1);
-  rows << A, r;
-  if (rows.rows() > A.cols()) {
-    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
-    rows = (qr.householderQ().transpose() * rows).topRows(A.cols()).eval();
-  }
+  const Eigen::MatrixXd rows = FoldLeadingColumns(A, r, 0);  // nothing leaves: only compressed
   RemoveResiduals(res_idx);
   AddMarginalizationPrior(rows, blocks);
 }
@@ -194,12 +188,13 @@ Eigen::MatrixXd Smoother::FoldLeadingColumns(const Eigen::MatrixXd& A, const Eig
   // longer see the leaving blocks; they are the prior on the kept ones. No Hessian is
   // formed, so the condition number is not squared (tight process noise next to weak
   // marginals would otherwise cost ~1e-7 relative per slide).
-  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.leftCols(m));
-  const int rank = static_cast<int>(qr.rank());
-  Eigen::MatrixXd rest(total_rows, n - m + 1);
-  rest << A.rightCols(n - m), r;
-  rest = qr.householderQ().transpose() * rest;
-  Eigen::MatrixXd tail = rest.bottomRows(total_rows - rank);
+  Eigen::MatrixXd tail(total_rows, n - m + 1);
+  tail << A.rightCols(n - m), r;
+  if (m > 0) {
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.leftCols(m));
+    const int rank = static_cast<int>(qr.rank());
+    tail = (qr.householderQ().transpose() * tail).bottomRows(total_rows - rank).eval();
+  }
   // Compress to at most n - m rows (plus a constant) with a second QR.
   if (tail.rows() > n - m) {
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr2(tail.leftCols(n - m));

@@ -165,7 +165,8 @@ class Smoother : public Estimator {
   void LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order, Eigen::MatrixXd* A,
                      Eigen::VectorXd* r);
   /// Square-root marginalisation of the first m columns of [A r]: the rows [J r0] of the
-  /// prior on the other columns (none when nothing is left for them).
+  /// prior on the other columns (none when nothing is left for them), compressed by a QR
+  /// to at most their number of rows; m = 0 only compresses.
   static Eigen::MatrixXd FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m);
   /// A MarginalizationPriorFactor with rows [J r0] on `blocks`, linearised at their current
   /// values (none when J is empty or zero).
