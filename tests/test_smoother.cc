@@ -286,12 +286,11 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 
 // Both outputs over the EKF's Monte-Carlo runs: the newest state's marginal as it was
 // made (the measure) and the fixed-lag one (each frame as it leaves the window,
-// with its marginal covariance then). Measured, newest / fixed-lag: position 2.67 / 2.77
-// (band 2.02-4.16), attitude 2.43 / 1.91, vehicle 14.8 / 15.4 (band 12.7-17.5). The
-// fixed-lag attitude is just under the band: its roll/pitch variance is about twice the
-// errors' (the yaw part is consistent). Before the model noise matched the simulator's
-// (accel_xy_sigma 0.1, drag_accel_density 0.03, integration noise 1e-3 / 5e-4) and the
-// runner interpolated the IMU input: newest 2.50 / 1.69 / 9.46, fixed-lag 2.52 / 1.43 / 9.45.
+// with its marginal covariance then). Measured, newest / fixed-lag: position 2.77 / 2.85
+// (band 2.02-4.16), attitude 2.69 / 2.31, vehicle 14.06 / 13.67 (band 12.7-17.5). With
+// the drag taken at the step's start velocity (half a step late) the fixed-lag attitude
+// was 1.91 and its b_a block 4.97: a smoother that marginalised nothing measured the
+// same, so it was the model, not the window.
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   for (const test::NeesOutput output : {test::NeesOutput::kOnline, test::NeesOutput::kFrames}) {
     const test::MonteCarloNees m = test::MeanNeesOverSeeds(
