@@ -67,7 +67,7 @@ TEST(SmootherEquivalence, InertialAndDragOnlyMatchesTheEkfExactly) {
 
 // Zero-velocity updates while the flight's initial 1.5 s rest lasts (off in the
 // simulator's config, whose flight starts hovering): 11 updates, each on the node the
-// IMU reading at that stamp has just updated. Measured: 2.2e-11 σ and 1.1e-11 relative
+// IMU reading at that stamp has just updated. Measured: 2.6e-11 σ and 2.0e-11 relative
 // covariance with σ_z = 0.01 m/s (1.8e-6 and 9e-7 when the smoother solved the second
 // update against a prior still linearised before the first: the rotation Jacobian of
 // the two steps composed, not the EKF's two resets). Tolerance 1e-8.
@@ -102,7 +102,7 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
       if (auto* sm = dynamic_cast<Smoother*>(&e)) sm->AddEuclideanLandmark(l.id, l.p_W, P_X);
     }
   };
-  // Tolerance 1e-8 relative (measured 4.3e-11 σ, 2.2e-11 covariance): exact, because the
+  // Tolerance 1e-8 relative (measured 1.1e-10 σ, 2.1e-11 covariance): exact, because the
   // filter-equivalent smoother keeps each vision Jacobian at the predicted state and takes
   // the image's update from the values the reading at that stamp left, as the EKF does.
   ExpectEquivalent(RunBoth(s, c, true, add), 1e-8, "known Euclidean landmarks");
@@ -111,7 +111,7 @@ TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
 // Inverse-depth features, initialised undelayed by both. Formulation difference: the
 // EKF's anchor is exactly the camera centre at first sight (a deterministic function
 // of the state), the smoother's is a parameter tied to it by a residual of σ_anchor.
-// Measured over the images where both keep the same features: 6.8e-8 σ and 1.5e-7
+// Measured over the images where both keep the same features: 6.8e-8 σ and 2.2e-7
 // relative covariance at σ_anchor 1e-6 m (3.2e-5 σ, 2.0e-6 when the smoother solved an
 // image's new features in the same step as its tracked ones, from the pre-update node).
 // What remains is the anchor parameter: the spring grows as σ_anchor² (2.8e-6 σ at 1e-5 m,

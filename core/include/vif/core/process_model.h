@@ -128,11 +128,9 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
       // The drag at the midpoint velocity v_m (see the file comment).
       M3 K = M3::Zero();  // ∂(drag)/∂v: diag(-k1, -k1, 0)
       K(0, 0) = K(1, 1) = T(-m.k1);
-      Vec3<T> a_start = K * x.v_B;
-      a_start.z() = u.a_B.z() - x.b_a.z();
-      const Vec3<T> v_mid = x.v_B + T(0.5) * h * (-x.w_B.cross(x.v_B) + a_start + g_B);
-      a_B = K * v_mid;
-      a_B.z() = u.a_B.z() - x.b_a.z();
+      const Vec3<T> thrust(T(0), T(0), u.a_B.z() - x.b_a.z());
+      const Vec3<T> v_mid = x.v_B + T(0.5) * h * (-x.w_B.cross(x.v_B) + K * x.v_B + thrust + g_B);
+      a_B = K * v_mid + thrust;
       A_v = K * (M3::Identity() + T(0.5) * h * (-Hat<T>(x.w_B) + K));
       A_theta = T(0.5) * h * K * Hat<T>(g_B);  // ∂g_B/∂δθ = [g_B]×
       A_w = T(0.5) * h * K * Hat<T>(x.v_B);    // ∂(-ω×v)/∂ω = [v]×
