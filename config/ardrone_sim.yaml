@@ -97,6 +97,7 @@ smoother:
   startup_function_tolerance: 1.0e-6
   loss: huber                     # | cauchy | none
   loss_scale_px: 2.0
+  keep_lost_features: true        # a Euclidean feature that leaves the window stays in its state (until evicted or unmatched) and is matched again
 
 frontend:                         # image front end (paper section 4)
   matcher: patch                  # patch (active search in the 3-sigma ellipse of S) | orb (no motion prior)

@@ -95,11 +95,14 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   Smoother smoother(V101FromLog().config);
   RunResult r;
   const Ate a = RunStartToEnd(smoother, &r);
-  // Measured 0.070 m ATE and 0.18 m max. Before the standstill's zero-velocity updates
-  // it diverged (8.6 km): on the ground the drag model's readings looked like 0.1 m/s of
-  // motion and, without parallax, the smoother put every feature at infinity.
-  EXPECT_LT(a.rmse, 0.10);
-  EXPECT_LT(a.max, 0.40);
+  // Measured 0.057 m ATE and 0.12 m max; 0.070 / 0.18 when lost features were
+  // marginalised with their last frame (smoother.keep_lost_features false), as the window
+  // then matched 19 % fewer observations than the EKF. Before the standstill's
+  // zero-velocity updates it diverged (8.6 km): on the ground the drag model's readings
+  // looked like 0.1 m/s of motion and, without parallax, the smoother put every feature at
+  // infinity.
+  EXPECT_LT(a.rmse, 0.075);
+  EXPECT_LT(a.max, 0.25);
   for (const auto& [name, count] : r.estimator_counters) {
     if (name == "prior_rank_deficiencies") {
       EXPECT_EQ(count, 0);
@@ -113,9 +116,9 @@ TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
   options.batch = true;
   Smoother batch(V101FromLog().config, options);
   const Ate a = RunStartToEnd(batch, nullptr);
-  // Measured 0.043 m ATE and 0.088 m max (EKF 0.049 / 0.12, window 0.070 / 0.18).
-  EXPECT_LT(a.rmse, 0.08);
-  EXPECT_LT(a.max, 0.30);
+  // Measured 0.038 m ATE and 0.077 m max (EKF 0.049 / 0.12, window 0.057 / 0.12).
+  EXPECT_LT(a.rmse, 0.06);
+  EXPECT_LT(a.max, 0.15);
 }
 
 }  // namespace

@@ -465,7 +465,8 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
              {"window_frames", "startup_frames", "state_stride", "linear_solver", "batch_linear_solver", "max_iterations", "function_tolerance",
               "batch_max_iterations", "batch_function_tolerance", "startup_max_iterations",
               "startup_function_tolerance",
-              "loss", "loss_scale_px", "imu_gate_probability", "vision_gate_probability"})) {
+              "loss", "loss_scale_px", "imu_gate_probability", "vision_gate_probability",
+              "keep_lost_features"})) {
     return;
   }
   r.Int(m, p, "window_frames", &s->window_frames);
@@ -483,6 +484,7 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   r.Double(m, p, "loss_scale_px", &s->loss_scale_px);
   r.Double(m, p, "imu_gate_probability", &s->imu_gate_probability);
   r.Double(m, p, "vision_gate_probability", &s->vision_gate_probability);
+  r.Bool(m, p, "keep_lost_features", &s->keep_lost_features);
 }
 
 void ReadFrontend(Reader& r, const YAML::Node& root, FrontendConfig* f) {
@@ -879,6 +881,7 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "loss_scale_px", Num(s.loss_scale_px));
   Line(os, 2, "imu_gate_probability", Num(s.imu_gate_probability));
   Line(os, 2, "vision_gate_probability", Num(s.vision_gate_probability));
+  Line(os, 2, "keep_lost_features", Bool(s.keep_lost_features));
   const FrontendConfig& fe = c.frontend;
   os << "frontend:\n";
   Line(os, 2, "matcher", Quoted(fe.matcher));

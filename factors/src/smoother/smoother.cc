@@ -300,7 +300,10 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         continue;
       }
       AddVisionResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.key}});
+      if (f.observed_by.empty() && KeepsWhenLost(f)) ++counters_.lost_features_rematched;
       f.observed_by.insert(node.serial);
+      f.last_seen_ns = t_ns;
+      f.failed = 0;
       tracked[i] = true;
       ++report.inliers;
     }
@@ -322,7 +325,12 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
     int n_active = static_cast<int>(features_.size());
     for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
-      if (n_tracked >= config_.features.min_tracked || n_active >= config_.features.max_in_state) break;
+      if (n_tracked >= config_.features.min_tracked) break;
+      if (n_active >= config_.features.max_in_state) {
+        if (!EvictOldestLostFeature()) break;
+        ++report.evicted;
+        --n_active;
+      }
       const auto init = InitInverseDepth(x, extrinsics_, cam, obs[pick].uv, rho0);
       if (!init) continue;
       auto f = std::make_unique<Feature>();
@@ -332,6 +340,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       problem_->AddParameterBlock(f->y.data(), 6);
       const int64_t key = f->key;
       f->observed_by.insert(node.serial);
+      f->last_seen_ns = t_ns;
       live_keys_[f->id] = key;
       features_[key] = std::move(f);
       AddVisionResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
@@ -357,6 +366,18 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       if (f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(key);
     }
   }
+  if (options_.vision && !options_.filter_equivalent && config_.smoother.keep_lost_features &&
+      predicted_.t_ns == t_ns) {
+    // As the EKF: a feature predicted in view but not matched (or refused by the gate) in
+    // max_failed_associations images is deleted (marginalised after this image's solve).
+    std::set<int64_t> matched;
+    for (size_t i = 0; i < obs.size(); ++i)
+      if (tracked[i]) matched.insert(obs[i].id);
+    for (auto& [key, f] : features_) {
+      if (f->landmark || matched.count(f->id) || !predicted_.by_id.count(f->id)) continue;
+      if (++f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(key);
+    }
+  }
   report.vision_update = report.inliers > 0;
   if (options_.filter_equivalent) {
     // Updated above; a new feature's residuals vanish at its initial values (no step), as
@@ -372,6 +393,10 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     MarginalizeOldNodes();
     ConvertSettledFeatures(&report);
   }
+  // Those the window's slide marginalised already have gone.
+  leaving_features_.erase(std::remove_if(leaving_features_.begin(), leaving_features_.end(),
+                                         [&](int64_t key) { return !features_.count(key); }),
+                          leaving_features_.end());
   if (!leaving_features_.empty()) {
     report.deleted += static_cast<int>(leaving_features_.size());
     Marginalize({}, leaving_features_);
@@ -566,7 +591,8 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"prior_rank_deficiencies", counters_.prior_rank_deficiencies},
           {"covariance_failures", counters_.covariance_failures},
           {"imu_readings_gated", counters_.imu_readings_gated},
-          {"standstill_updates", counters_.standstill_updates}};
+          {"standstill_updates", counters_.standstill_updates},
+          {"lost_features_rematched", counters_.lost_features_rematched}};
 }
 
 std::vector<std::string> Smoother::ConfigWarnings() const {

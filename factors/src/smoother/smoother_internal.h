@@ -29,7 +29,10 @@ struct Smoother::Feature {
   int dim = 6;  ///< 6 inverse depth, 3 Euclidean
   Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
   std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
-  int failed = 0;                 ///< filter-equivalent: consecutive images without a match
+  /// Images without a match: filter-equivalent, consecutive ones; with
+  /// smoother.keep_lost_features, those where it was predicted in view (reset by a match).
+  int failed = 0;
+  int64_t last_seen_ns = 0;  ///< stamp of its last matched observation
   bool landmark = false;          ///< a known landmark (AddEuclideanLandmark): never leaves the window
 };
 

@@ -50,8 +50,10 @@ void Smoother::MarginalizeNodesBefore(size_t keep_from) {
   for (const auto& [key, f] : features_) {
     bool any_kept = false;
     for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
-    // Filter-equivalent: features live as in the EKF, until their failed matches.
-    if (!any_kept && !f->landmark && !options_.filter_equivalent) feature_keys.push_back(key);
+    // Filter-equivalent: features live as in the EKF, until their failed matches. A
+    // Euclidean feature stays too when lost features are kept (UpdateFrame evicts them).
+    if (any_kept || f->landmark || options_.filter_equivalent || KeepsWhenLost(*f)) continue;
+    feature_keys.push_back(key);
   }
   if (options_.filter_equivalent) {
     Marginalize(serials, feature_keys);
@@ -63,6 +65,23 @@ void Smoother::MarginalizeNodesBefore(size_t keep_from) {
   JointCovariance kept = std::move(joint_);
   Marginalize(serials, feature_keys);
   joint_ = std::move(kept);
+}
+
+bool Smoother::KeepsWhenLost(const Feature& f) const {
+  return config_.smoother.keep_lost_features && !options_.filter_equivalent && f.dim == 3 && !f.landmark;
+}
+
+bool Smoother::EvictOldestLostFeature() {
+  const Feature* victim = nullptr;
+  for (const auto& [key, f] : features_) {
+    if (!f->observed_by.empty() || !KeepsWhenLost(*f) ||
+        std::find(leaving_features_.begin(), leaving_features_.end(), key) != leaving_features_.end())
+      continue;
+    if (!victim || f->last_seen_ns < victim->last_seen_ns) victim = f.get();
+  }
+  if (!victim) return false;
+  Marginalize({}, {victim->key});
+  return true;
 }
 
 void Smoother::Marginalize(const std::vector<int64_t>& node_serials,

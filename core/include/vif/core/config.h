@@ -173,6 +173,13 @@ struct SmootherConfig {
   /// χ² gate on each matched observation (2 dof) against its predicted pixel and
   /// innovation covariance S, as the EKF gates it; 1 accepts every observation. In (0, 1].
   double vision_gate_probability = 0.999;
+  /// A Euclidean feature whose last observation leaves the window stays in the window's
+  /// state, held by the marginalisation prior, so that it is matched again when it comes
+  /// back into view, as the EKF keeps its features (features.max_in_state counts it; the
+  /// oldest seen makes room for a new one; features.max_failed_associations images
+  /// without a match while predicted in view delete it). false: it is marginalised with
+  /// its last frame.
+  bool keep_lost_features = true;
 };
 
 /// The image front end (frontend/, paper §4): FAST detection spread over a grid, a

@@ -23,8 +23,13 @@
 ///
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
 /// image node leaves, every node older than the new oldest image node is marginalised
-/// by Schur complement, with every feature that has no observation left in the window;
-/// the prior keeps its linearisation point (first-estimate Jacobians). At the start the
+/// by Schur complement, with every feature that has no observation left in the window,
+/// except, with `smoother.keep_lost_features`, the Euclidean ones: a lost feature stays in
+/// the state, held by the prior, and takes new observations when it is matched again, as
+/// the EKF keeps its features out of view. It leaves (is marginalised) when it makes room
+/// for a new feature under `features.max_in_state` (the one seen longest ago) or after
+/// `features.max_failed_associations` images predicted in view without a match, the EKF's
+/// rules. The prior keeps its linearisation point (first-estimate Jacobians). At the start the
 /// window grows to `startup_frames` image nodes before it first marginalises (down to
 /// `window_frames`), so the initial estimate's errors are corrected before a poor
 /// linearisation point is frozen into the prior; the solves until then run to the
@@ -90,6 +95,7 @@ struct SmootherCounters {
   int64_t covariance_failures = 0;                 ///< marginal covariances not computable (last kept)
   int64_t imu_readings_gated = 0;                  ///< readings refused by the χ² gate (not added)
   int64_t standstill_updates = 0;                  ///< zero-velocity factors added
+  int64_t lost_features_rematched = 0;  ///< observations of kept lost features (keep_lost_features)
 };
 
 class Smoother : public Estimator {
@@ -151,6 +157,12 @@ class Smoother : public Estimator {
   /// (recording the image nodes among them in history_ first).
   void MarginalizeNodesBefore(size_t keep_from);
   void Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys);
+  /// Whether `f` stays in the state when no frame in the window sees it any more
+  /// (smoother.keep_lost_features: a Euclidean feature, outside the filter-equivalent mode).
+  bool KeepsWhenLost(const Feature& f) const;
+  /// Marginalises the lost feature (no observation in the window) seen longest ago, to make
+  /// room for a new one; false when there is none.
+  bool EvictOldestLostFeature();
   /// Filter-equivalent: folds every residual on the newest node into one linear prior at
   /// the current values, so that the next update's step and covariance start from them,
   /// as the EKF's do after its error-state reset. Without it the prior stays at the values
