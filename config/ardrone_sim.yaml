@@ -98,6 +98,8 @@ smoother:
   loss: huber                     # | cauchy | none
   loss_scale_px: 2.0
   keep_lost_features: true        # a Euclidean feature that leaves the window stays in its state (until evicted or unmatched) and is matched again
+  min_tracked: 20                 # new features while fewer are matched (0: features.min_tracked, the EKF's 10)
+  batch_join_tracks: true         # the batch joins a track that came back after leaving the window to its first Euclidean point (off: a tracker reusing ids)
 
 frontend:                         # image front end (paper section 4)
   matcher: patch                  # patch (active search in the 3-sigma ellipse of S) | orb (no motion prior)

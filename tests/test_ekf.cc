@@ -246,34 +246,12 @@ TEST(Ekf, CovarianceStaysSymmetricPositiveDefiniteOverALongRun) {
   }
 }
 
-// ---- Degraded runs: each is reported, never produces NaN, and recovers. ----
+// ---- Degraded runs: the cases every estimator shares are in test_degraded.cc; this
+// one looks into the EKF's state. ----
 
 class EkfDegraded : public ::testing::Test {
  protected:
   void SetUp() override { sim_ = SimulateFlight(20.0, 6); }
-  RunResult Run(const FlightLog& log) {
-    Ekf ekf(sim_.config);
-    RunOptions ro;
-    ro.init_from_ground_truth = true;
-    return RunEstimator(ekf, log, sim_.config, ro);
-  }
-  static int Count(const RunResult& r, const std::string& kind) {
-    int n = 0;
-    for (const auto& e : r.events) n += e.kind == kind ? 1 : 0;
-    return n;
-  }
-  // Position error over the last 3 s of the run (recovery).
-  double FinalError(const RunResult& r, const FlightLog& log) {
-    double e = 0;
-    int n = 0;
-    const int64_t t_last = r.frames.back().t_ns;
-    for (const auto& f : r.frames) {
-      if ((t_last - f.t_ns) * 1e-9 > 3.0) continue;
-      e += (f.x.p_W_B - test::TrueState(log, sim_.config, f.t_ns).p_W_B).squaredNorm();
-      ++n;
-    }
-    return std::sqrt(e / n);
-  }
   static bool AllFinite(const RunResult& r) {
     for (const auto& f : r.frames)
       if (!f.x.ToAmbient().allFinite() || !f.P.allFinite()) return false;
@@ -281,41 +259,6 @@ class EkfDegraded : public ::testing::Test {
   }
   sim::Simulation sim_;
 };
-
-TEST_F(EkfDegraded, ZeroFeaturesForSeveralSeconds) {
-  FlightLog log = sim_.log;
-  const int64_t t0 = log.imu.front().t_ns;
-  for (auto& f : log.features)
-    if (f.t_ns > t0 + 6'000'000'000 && f.t_ns < t0 + 10'000'000'000) f.observations.clear();
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(Count(r, "no_features"), 1);
-  EXPECT_LT(FinalError(r, log), 0.15);
-  const json::Value summary = Summary(r, log);
-  EXPECT_EQ(summary["degraded"]["no_features"].AsInt(), 1);
-}
-
-TEST_F(EkfDegraded, ImuGap) {
-  FlightLog log = sim_.log;
-  const int64_t t0 = log.imu.front().t_ns;
-  log.imu.erase(std::remove_if(log.imu.begin(), log.imu.end(),
-                               [&](const ImuSample& s) {
-                                 return s.t_ns > t0 + 7'000'000'000 && s.t_ns < t0 + 7'200'000'000;
-                               }),
-                log.imu.end());
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(Count(r, "imu_gap"), 1);
-  EXPECT_LT(FinalError(r, log), 0.15);
-}
-
-TEST_F(EkfDegraded, DroppedImages) {
-  FlightLog log = sim_.log;
-  log.images.erase(log.images.begin() + 40, log.images.begin() + 43);
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(Count(r, "dropped_image"), 1);
-}
 
 TEST_F(EkfDegraded, FeatureSeenOnceIsInitialisedThenDeleted) {
   FlightLog log = sim_.log;
@@ -339,23 +282,6 @@ TEST_F(EkfDegraded, FeatureSeenOnceIsInitialisedThenDeleted) {
   int seen_once_in_state = 0;
   for (const auto& f : ekf.features()) seen_once_in_state += f.id >= 1'000'000 ? 1 : 0;
   EXPECT_LE(seen_once_in_state, c.features.max_in_state / 2);
-}
-
-TEST_F(EkfDegraded, AllFeaturesOutliers) {
-  FlightLog log = sim_.log;
-  const int64_t t0 = log.imu.front().t_ns;
-  std::mt19937_64 rng(9);
-  std::uniform_real_distribution<double> u(0, 320), v(0, 240);
-  for (auto& f : log.features)
-    if (f.t_ns > t0 + 8'000'000'000 && f.t_ns < t0 + 9'500'000'000)
-      for (auto& o : f.observations) o.uv = {u(rng), v(rng)};
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  int rejected = 0;
-  for (const auto& rep : r.reports) rejected += rep.rejected_gate + rep.rejected_ransac;
-  EXPECT_GT(rejected, 20);
-  EXPECT_GE(Count(r, "all_outliers"), 1);
-  EXPECT_LT(FinalError(r, log), 0.15);
 }
 
 TEST(EkfPureRotation, HoverWhileYawingStaysFinite) {

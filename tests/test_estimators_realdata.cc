@@ -95,8 +95,9 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   Smoother smoother(V101FromLog().config);
   RunResult r;
   const Ate a = RunStartToEnd(smoother, &r);
-  // Measured 0.057 m ATE and 0.12 m max; 0.070 / 0.18 when lost features were
-  // marginalised with their last frame (smoother.keep_lost_features false), as the window
+  // Measured 0.053 m ATE and 0.13 m max; 0.057 / 0.12 at the EKF's 10 tracked features
+  // (smoother.min_tracked 0), and 0.070 / 0.18 there when lost features were also
+  // marginalised with their last frame (smoother.keep_lost_features false): the window
   // then matched 19 % fewer observations than the EKF. Before the standstill's
   // zero-velocity updates it diverged (8.6 km): on the ground the drag model's readings
   // looked like 0.1 m/s of motion and, without parallax, the smoother put every feature at
@@ -116,9 +117,11 @@ TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
   options.batch = true;
   Smoother batch(V101FromLog().config, options);
   const Ate a = RunStartToEnd(batch, nullptr);
-  // Measured 0.038 m ATE and 0.077 m max (EKF 0.049 / 0.12, window 0.057 / 0.12).
-  EXPECT_LT(a.rmse, 0.06);
-  EXPECT_LT(a.max, 0.15);
+  // Measured 0.030 m ATE and 0.059 m max (EKF 0.049 / 0.12, window 0.053 / 0.13). At 10
+  // tracked features: 0.031 / 0.058, and 0.038 / 0.077 with the features of returning
+  // tracks left apart (smoother.batch_join_tracks false).
+  EXPECT_LT(a.rmse, 0.035);
+  EXPECT_LT(a.max, 0.07);
 }
 
 }  // namespace

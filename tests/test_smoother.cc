@@ -212,6 +212,9 @@ TEST(Smoother, KeptLostFeaturesAreMatchedAgainWhenTheyReturn) {
   const auto run = [&](bool keep) {
     Config c = s.config;
     c.smoother.keep_lost_features = keep;
+    // The EKF's 10 tracked features: fewer tracked, more lost (at the window's default
+    // 20: 25 matched again, 2.4 against 2.9 mm).
+    c.smoother.min_tracked = 10;
     Smoother sm(c);
     RunResult r = RunEstimator(sm, s.log, c, ro);
     const test::Errors e = test::ComputeErrors(r, s.log, s.config);
@@ -231,6 +234,37 @@ TEST(Smoother, KeptLostFeaturesAreMatchedAgainWhenTheyReturn) {
   EXPECT_LT(rms_kept, 0.85 * rms_lost);
 }
 
+// The full batch joins the features of a track that came back after its feature had left
+// the window into its first Euclidean point (smoother.batch_join_tracks), so the track's
+// later observations close the loop to it. Here 20 tracked features are wanted, so the
+// window evicts lost features to make room and some of them come back. Measured on this
+// 30 s flight (seed 1): 11 features joined, RMS position 1.99 mm against 2.03 mm apart;
+// on V1_01 the batch's ATE goes from 0.038 to 0.031 m (test_estimators_realdata).
+TEST(Smoother, BatchJoinsTheFeaturesOfReturningTracks) {
+  const sim::Simulation s = SimulateFlight(30.0, 1);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  const auto run = [&](bool join) {
+    Config c = s.config;
+    c.features.min_tracked = 20;
+    c.smoother.batch_join_tracks = join;
+    SmootherOptions so;
+    so.batch = true;
+    Smoother sm(c, so);
+    const RunResult r = RunEstimator(sm, s.log, c, ro);
+    const test::Errors e = test::ComputeErrors(r, s.log, s.config);
+    EXPECT_TRUE(e.finite);
+    return std::make_pair(e.rms_p.norm(), sm.counters().features_joined);
+  };
+  const auto [rms_joined, joined] = run(true);
+  const auto [rms_apart, apart] = run(false);
+  std::cout << "[ measured ] " << joined << " features joined: RMS position " << rms_joined
+            << " m; left apart: " << rms_apart << " m\n";
+  EXPECT_EQ(apart, 0);
+  EXPECT_GT(joined, 5);
+  EXPECT_LT(rms_joined, rms_apart);
+}
+
 // A settled inverse-depth feature becomes a Euclidean point by a change of variables at
 // the current values, y -> (x0, X_W), with the free anchor x0 marginalised: the window's
 // estimates and covariances stay those of the run that keeps inverse depth, up to the
@@ -248,6 +282,9 @@ TEST(Smoother, ConvertingSettledFeaturesKeepsTheEstimate) {
     // Only converted features can be kept when lost; the run that keeps inverse depth
     // would marginalise them instead, a different estimator.
     c.smoother.keep_lost_features = false;
+    // Measured at 10 tracked features; at the window's default 20, 35 are converted and
+    // the worst difference is 0.29 sigma (covariance 0.8 %): more second-order terms.
+    c.smoother.min_tracked = 10;
     c.smoother.max_iterations = 50;
     c.smoother.function_tolerance = 1e-12;
     Smoother sm(c);
@@ -320,8 +357,9 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 
 // Both outputs over the EKF's Monte-Carlo runs: the newest state's marginal as it was
 // made (the measure) and the fixed-lag one (each frame as it leaves the window,
-// with its marginal covariance then). Measured, newest / fixed-lag: position 2.77 / 2.85
-// (band 2.02-4.16), attitude 2.69 / 2.31, vehicle 14.06 / 13.67 (band 12.7-17.5). With
+// with its marginal covariance then). Measured, newest / fixed-lag: position 2.84 / 2.89
+// (band 2.02-4.16), attitude 3.14 / 2.82, vehicle 14.40 / 14.03 (band 12.7-17.5), with
+// lost features kept and 20 tracked (2.77 / 2.85, 2.69 / 2.31, 14.06 / 13.67 before). With
 // the drag taken at the step's start velocity (half a step late) the fixed-lag attitude
 // was 1.91 and its b_a block 4.97: a smoother that marginalised nothing measured the
 // same, so it was the model, not the window.

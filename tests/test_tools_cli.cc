@@ -260,6 +260,15 @@ TEST_F(ToolsCli, BenchPrintsTheTableAndJson) {
     EXPECT_NEAR(e["ratio_to_baseline"].AsDouble(),
                 e["per_image_median_ms"].AsDouble() / j["baseline"]["median_ms"].AsDouble(), 1e-9);
   }
+  // How many features the timed estimators carried (the speed targets name a count).
+  EXPECT_TRUE(Contains(r.output, "in state")) << r.output;
+  for (const char* v : {"ekf_drag", "smoother_drag"}) {
+    const json::Value& e = j["estimators"][v];
+    EXPECT_GE(e["features_in_state_median"].AsDouble(), e["features_matched_median"].AsDouble()) << v;
+    EXPECT_GT(e["features_matched_median"].AsDouble(), 5.0) << v;
+    EXPECT_LE(e["features_in_state_median"].AsDouble(), Config{}.features.max_in_state) << v;
+  }
+  EXPECT_EQ(j["estimators"]["ekf_drag_no_vision"]["features_in_state_median"].AsDouble(), 0.0);
 }
 
 // ---- demo ----

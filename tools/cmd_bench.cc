@@ -25,7 +25,8 @@ constexpr const char* kUsage =
     "(default 20), each variant started from ground truth and run N times (default 5).\n"
     "Per run: median and 99th percentile of the wall time per image (one camera cycle:\n"
     "the IMU steps since the last image and the vision update) and the realtime factor\n"
-    "(log time / wall time). Reported: the median over the runs of each, and the ratio of\n"
+    "(log time / wall time), and the median number of features in the state after each\n"
+    "image and of those matched in it. Reported: the median over the runs of each, and the ratio of\n"
     "the per-image median to a baseline timed in the same process, a fixed dense workload\n"
     "(P -= L L^T with P 198x198 and L 198x60, the size of a 30-feature EKF update), so\n"
     "numbers from different machines can be compared. These are the numbers the\n"
@@ -90,11 +91,11 @@ int Run(const Args& a) {
   json::Value estimators = json::Value::Object();
   std::ostringstream table;
   table << "variant               " << Cell("ms/image median", 16) << Cell("p99", 9) << Cell("realtime x", 12)
-        << Cell("x baseline", 12) << "\n";
+        << Cell("x baseline", 12) << Cell("in state", 10) << Cell("matched", 9) << "\n";
   ProgressBar bar(ProgressWanted(a.Has("quiet")));
   bool first = true;
   for (const Variant& v : DefaultVariants()) {
-    std::vector<double> medians, p99s, realtimes;
+    std::vector<double> medians, p99s, realtimes, in_state, matched;
     json::Value runs = json::Value::Array();
     for (long long r = 0; r < repeats; ++r) {
       if (!first) bar.Finish();
@@ -113,14 +114,23 @@ int Run(const Args& a) {
       const double med = 1e3 * Percentile(run.frame_seconds, 0.5);
       const double p99 = 1e3 * Percentile(run.frame_seconds, 0.99);
       const double rt = run.wall_seconds > 0 ? run.log_seconds / run.wall_seconds : 0.0;
+      std::vector<double> n_state, n_matched;
+      for (const FrameReport& f : run.reports) {
+        n_state.push_back(f.in_state);
+        n_matched.push_back(f.inliers);
+      }
       medians.push_back(med);
       p99s.push_back(p99);
       realtimes.push_back(rt);
+      in_state.push_back(Percentile(n_state, 0.5));
+      matched.push_back(Percentile(n_matched, 0.5));
       json::Value one = json::Value::Object();
       one.Set("per_image_median_ms", med);
       one.Set("per_image_p99_ms", p99);
       one.Set("realtime_factor", rt);
       one.Set("images", static_cast<int64_t>(run.frames.size()));
+      one.Set("features_in_state_median", in_state.back());
+      one.Set("features_matched_median", matched.back());
       runs.Push(one);
     }
     const double med = Percentile(medians, 0.5), p99 = Percentile(p99s, 0.5), rt = Percentile(realtimes, 0.5);
@@ -132,12 +142,15 @@ int Run(const Args& a) {
     e.Set("per_image_p99_ms", p99);
     e.Set("realtime_factor", rt);
     e.Set("ratio_to_baseline", baseline_ms > 0 ? med / baseline_ms : 0.0);
+    e.Set("features_in_state_median", Percentile(in_state, 0.5));
+    e.Set("features_matched_median", Percentile(matched, 0.5));
     e.Set("runs", runs);
     estimators.Set(v.name, e);
     std::string name = v.name;
     name.resize(22, ' ');
     table << name << Cell(Num(med, 3), 16) << Cell(Num(p99, 3), 9) << Cell(Num(rt, 0), 12)
-          << Cell(Num(baseline_ms > 0 ? med / baseline_ms : 0.0, 2), 12) << "\n";
+          << Cell(Num(baseline_ms > 0 ? med / baseline_ms : 0.0, 2), 12) << Cell(Num(Percentile(in_state, 0.5), 0), 10)
+          << Cell(Num(Percentile(matched, 0.5), 0), 9) << "\n";
   }
   bar.Finish();
   std::cout << "\n" << table.str() << "\nmedians over " << repeats << " run(s) of " << s.stats.images

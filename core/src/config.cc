@@ -466,7 +466,7 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
               "batch_max_iterations", "batch_function_tolerance", "startup_max_iterations",
               "startup_function_tolerance",
               "loss", "loss_scale_px", "imu_gate_probability", "vision_gate_probability",
-              "keep_lost_features"})) {
+              "keep_lost_features", "min_tracked", "batch_join_tracks"})) {
     return;
   }
   r.Int(m, p, "window_frames", &s->window_frames);
@@ -485,6 +485,8 @@ void ReadSmoother(Reader& r, const YAML::Node& root, SmootherConfig* s) {
   r.Double(m, p, "imu_gate_probability", &s->imu_gate_probability);
   r.Double(m, p, "vision_gate_probability", &s->vision_gate_probability);
   r.Bool(m, p, "keep_lost_features", &s->keep_lost_features);
+  r.Int(m, p, "min_tracked", &s->min_tracked);
+  r.Bool(m, p, "batch_join_tracks", &s->batch_join_tracks);
 }
 
 void ReadFrontend(Reader& r, const YAML::Node& root, FrontendConfig* f) {
@@ -725,6 +727,7 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
 
   const SmootherConfig& s = c.smoother;
   v.AtLeast(s.window_frames, 1, "smoother.window_frames");
+  v.AtLeast(s.min_tracked, 0, "smoother.min_tracked");
   v.AtLeast(s.startup_frames, 0, "smoother.startup_frames");
   v.AtLeast(s.state_stride, 0, "smoother.state_stride");
   v.OneOf(s.linear_solver, {"SPARSE_NORMAL_CHOLESKY", "SPARSE_SCHUR", "DENSE_SCHUR"}, "smoother.linear_solver");
@@ -882,6 +885,8 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "imu_gate_probability", Num(s.imu_gate_probability));
   Line(os, 2, "vision_gate_probability", Num(s.vision_gate_probability));
   Line(os, 2, "keep_lost_features", Bool(s.keep_lost_features));
+  Line(os, 2, "min_tracked", std::to_string(s.min_tracked));
+  Line(os, 2, "batch_join_tracks", Bool(s.batch_join_tracks));
   const FrontendConfig& fe = c.frontend;
   os << "frontend:\n";
   Line(os, 2, "matcher", Quoted(fe.matcher));

@@ -5,6 +5,7 @@
 #include <Eigen/OrderingMethods>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
+#include <algorithm>
 #include <set>
 
 namespace vif {
@@ -26,15 +27,29 @@ std::optional<Eigen::MatrixXd> MarginalCovariance(ceres::Problem& problem, const
   if (!problem.Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return std::nullopt;
   const int n = crs.num_cols;
   if (k == 0 || k > n) return std::nullopt;
-  const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor, int>> J_rows(
-      crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()), crs.rows.data(), crs.cols.data(),
-      crs.values.data());
-  // Ceres' CRS holds every entry of each residual block's dense Jacobian, its structural
-  // zeros too (the triangular marginalisation prior, the interval factor's zero blocks):
-  // dropping them makes JᵀJ and its factorisation cheaper.
-  Eigen::SparseMatrix<double> J = J_rows;
-  J.prune(0.0);
-  const Eigen::SparseMatrix<double> H = J.transpose() * J;
+  // H = JᵀJ, block by block: the rows of one residual block share their columns, so each
+  // block adds GᵀG of its dense Jacobian G (a product of Eigen's sparse matrices cost as
+  // much as the factorisation). Ceres' CRS holds each block's structural zeros too (the
+  // triangular marginalisation prior, the interval factor's zero blocks); their products
+  // are left out, so H keeps only the structure the factorisation needs.
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int r0 = 0; r0 < crs.num_rows;) {
+    const int begin = crs.rows[r0], m = crs.rows[r0 + 1] - begin;
+    int r1 = r0 + 1;
+    while (r1 < crs.num_rows && crs.rows[r1 + 1] - crs.rows[r1] == m &&
+           std::equal(crs.cols.begin() + begin, crs.cols.begin() + begin + m, crs.cols.begin() + crs.rows[r1]))
+      ++r1;
+    Eigen::MatrixXd G(r1 - r0, m);
+    for (int i = r0; i < r1; ++i)
+      G.row(i - r0) = Eigen::Map<const Eigen::RowVectorXd>(crs.values.data() + crs.rows[i], m);
+    const Eigen::MatrixXd GtG = G.transpose() * G;
+    for (int b = 0; b < m; ++b)
+      for (int a = 0; a < m; ++a)
+        if (GtG(a, b) != 0.0) entries.emplace_back(crs.cols[begin + a], crs.cols[begin + b], GtG(a, b));
+    r0 = r1;
+  }
+  Eigen::SparseMatrix<double> H(n, n);
+  H.setFromTriplets(entries.begin(), entries.end());
 
   // Elimination order: AMD for the others, then the targets in their given order.
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> amd;

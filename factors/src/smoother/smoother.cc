@@ -272,6 +272,11 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   std::vector<bool> tracked(obs.size(), false);
   std::vector<int64_t> initialised_now;
   if (options_.vision) {
+    struct Accepted {
+      size_t obs_index;
+      std::unique_ptr<ceres::CostFunction> cost;
+    };
+    std::vector<Accepted> accepted;
     for (size_t i = 0; i < obs.size(); ++i) {
       const auto it = live_keys_.find(obs[i].id);
       if (it == live_keys_.end()) continue;
@@ -299,12 +304,27 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         ++counters_.observations_not_projectable;
         continue;
       }
-      AddVisionResidual(std::move(cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.key}});
+      accepted.push_back({i, std::move(cost)});
+    }
+    // As the EKF's RANSAC finding no support: when the gate refuses three in four of the
+    // matched features or more, the image disagrees with the state (a burst of outliers),
+    // and nothing of it is used, not even the few that passed by chance, which would
+    // otherwise seed new features on outliers; its refusals are not held against the
+    // features either, so they are there to match again when the burst ends.
+    const int judged = static_cast<int>(accepted.size()) + report.rejected_gate;
+    if (!options_.filter_equivalent && judged >= 4 && 4 * static_cast<int>(accepted.size()) < judged) {
+      report.all_outliers = true;
+      report.rejected_gate = judged;
+      accepted.clear();
+    }
+    for (Accepted& a : accepted) {
+      Feature& f = *features_.at(live_keys_.at(obs[a.obs_index].id));
+      AddVisionResidual(std::move(a.cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.key}});
       if (f.observed_by.empty() && KeepsWhenLost(f)) ++counters_.lost_features_rematched;
       f.observed_by.insert(node.serial);
       f.last_seen_ns = t_ns;
       f.failed = 0;
-      tracked[i] = true;
+      tracked[a.obs_index] = true;
       ++report.inliers;
     }
     // Filter-equivalent: the tracked features' update first, then the new features from
@@ -324,8 +344,11 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     const double rho0 = 1.0 / config_.features.mean_depth_m;
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
     int n_active = static_cast<int>(features_.size());
+    const int min_tracked = options_.filter_equivalent || config_.smoother.min_tracked == 0
+                                ? config_.features.min_tracked
+                                : config_.smoother.min_tracked;
     for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
-      if (n_tracked >= config_.features.min_tracked) break;
+      if (n_tracked >= min_tracked || report.all_outliers) break;
       if (n_active >= config_.features.max_in_state) {
         if (!EvictOldestLostFeature()) break;
         ++report.evicted;
@@ -367,7 +390,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     }
   }
   if (options_.vision && !options_.filter_equivalent && config_.smoother.keep_lost_features &&
-      predicted_.t_ns == t_ns) {
+      predicted_.t_ns == t_ns && !report.all_outliers) {
     // As the EKF: a feature predicted in view but not matched (or refused by the gate) in
     // max_failed_associations images is deleted (marginalised after this image's solve).
     std::set<int64_t> matched;
@@ -509,6 +532,26 @@ void Smoother::Finish() {
   for (auto& r : residuals_)
     if (!r->summary) archived_residuals_.push_back(std::move(r));
   residuals_.clear();
+  // A track that comes back after its feature left the window is a new feature there; the
+  // batch joins them again, since the track id says it is the same point: every feature
+  // of a track with a Euclidean one becomes the first Euclidean one (its observations
+  // Euclidean reprojections of that point, below). Tracks never settled stay apart.
+  std::map<int64_t, std::vector<int64_t>> keys_of_track;
+  for (const auto& [key, f] : features_)
+    if (!f->landmark && config_.smoother.batch_join_tracks) keys_of_track[f->id].push_back(key);
+  std::map<int64_t, int64_t> joined;  // feature key -> the key it becomes
+  for (const auto& [id, keys] : keys_of_track) {
+    const auto point =
+        std::find_if(keys.begin(), keys.end(), [&](int64_t k) { return features_.at(k)->dim == 3; });
+    if (keys.size() < 2 || point == keys.end()) continue;
+    for (int64_t k : keys)
+      if (k != *point) joined[k] = *point;
+  }
+  for (auto& r : archived_residuals_)
+    for (BlockRef& b : r->blocks)
+      if (const auto it = joined.find(b.key); b.kind == BlockKind::kFeature && it != joined.end()) b.key = it->second;
+  for (const auto& [key, point] : joined) features_.erase(key);
+  counters_.features_joined = static_cast<int64_t>(joined.size());
   // A feature the window converted to Euclidean keeps that parametrisation: its
   // observations folded before the conversion become Euclidean reprojections, and its
   // anchor residual, which only fixed the free anchor, goes.
@@ -592,7 +635,8 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"covariance_failures", counters_.covariance_failures},
           {"imu_readings_gated", counters_.imu_readings_gated},
           {"standstill_updates", counters_.standstill_updates},
-          {"lost_features_rematched", counters_.lost_features_rematched}};
+          {"lost_features_rematched", counters_.lost_features_rematched},
+          {"features_joined", counters_.features_joined}};
 }
 
 std::vector<std::string> Smoother::ConfigWarnings() const {

@@ -180,6 +180,17 @@ struct SmootherConfig {
   /// without a match while predicted in view delete it). false: it is marginalised with
   /// its last frame.
   bool keep_lost_features = true;
+  /// The window initialises new features while fewer than this many are matched in an
+  /// image; 0 uses features.min_tracked (the EKF's), as the filter-equivalent mode always
+  /// does. The window pays about linearly per feature (the Schur complement eliminates
+  /// them), the EKF quadratically, so the window carries more; features.max_in_state
+  /// still caps the features in the state.
+  int min_tracked = 20;
+  /// The full batch joins the features of one track id that the window kept apart (the
+  /// track came back after its feature had left) into its first Euclidean point, so the
+  /// track's later observations close the loop to it. Turn off for a tracker that reuses
+  /// track ids for different points.
+  bool batch_join_tracks = true;
 };
 
 /// The image front end (frontend/, paper §4): FAST detection spread over a grid, a

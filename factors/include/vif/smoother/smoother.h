@@ -13,7 +13,10 @@
 /// stands still; reprojection factors from each image's node to inverse-depth features
 /// (6 numbers, with an InverseDepthAnchorFactor for what the first sight fixes), where
 /// observations failing the χ² gate against their predicted pixel and S (PredictFeatures)
-/// are counted as FrameReport::rejected_gate and left out; once a feature's depth is
+/// are counted as FrameReport::rejected_gate and left out (when it refuses three in four
+/// of an image's matched features or more, none of the image is used and it is reported
+/// as all outliers, as the EKF's RANSAC would find no support); new features while fewer
+/// than `smoother.min_tracked` are matched; once a feature's depth is
 /// settled (the EKF's linearity-index rule, features.linearity_threshold) and its anchor
 /// node has left the window, it becomes a Euclidean point (3 numbers) by a change of
 /// variables at the current values, with the same reprojection residuals (the
@@ -36,7 +39,8 @@
 /// `startup_max_iterations` / `startup_function_tolerance` stopping rule. Batch mode runs
 /// the same window online and keeps every factor it folds; Finish() then solves all of
 /// them together (without the marginalisation priors, which only summarised them),
-/// starting from the window's estimates.
+/// starting from the window's estimates, with the features of a track that came back
+/// after leaving the window joined to its first Euclidean point (`smoother.batch_join_tracks`).
 ///
 /// Outputs. Current() is the newest (online) state with its marginal covariance.
 /// Smoothed() is the fixed-lag smoother's output: every image node as it leaves the
@@ -95,7 +99,8 @@ struct SmootherCounters {
   int64_t covariance_failures = 0;                 ///< marginal covariances not computable (last kept)
   int64_t imu_readings_gated = 0;                  ///< readings refused by the χ² gate (not added)
   int64_t standstill_updates = 0;                  ///< zero-velocity factors added
-  int64_t lost_features_rematched = 0;  ///< observations of kept lost features (keep_lost_features)
+  int64_t lost_features_rematched = 0;  ///< kept lost features matched again (keep_lost_features)
+  int64_t features_joined = 0;  ///< batch: features of a returning track joined to its earlier point
 };
 
 class Smoother : public Estimator {

@@ -1,0 +1,123 @@
+// Degraded input for every estimator (the EKF issue's cases, asked of the smoother and
+// the batch too): features gone for 4 s, an IMU gap, dropped images, every feature an
+// outlier for 1.5 s. Each is reported as an event, never produces NaN, and recovers.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "ekf_test_util.h"
+#include "vif/pipeline/compare.h"
+
+namespace vif {
+namespace {
+
+class Degraded : public ::testing::TestWithParam<std::string> {
+ protected:
+  static const sim::Simulation& Flight() {
+    static const sim::Simulation s = test::SimulateFlight(20.0, 6);
+    return s;
+  }
+  static RunResult Run(const FlightLog& log) {
+    const auto estimator = MakeEstimator(GetParam(), Flight().config, EstimatorOptions{});
+    RunOptions ro;
+    ro.init_from_ground_truth = true;
+    return RunEstimator(*estimator, log, Flight().config, ro);
+  }
+  static int Count(const RunResult& r, const std::string& kind) {
+    return static_cast<int>(std::count_if(r.events.begin(), r.events.end(), [&](const RunEvent& e) { return e.kind == kind; }));
+  }
+  // Position error over the last 3 s of the run (recovery).
+  static double FinalError(const RunResult& r, const FlightLog& log) {
+    double e = 0;
+    int n = 0;
+    const int64_t t_last = r.frames.back().t_ns;
+    for (const auto& f : r.frames) {
+      if ((t_last - f.t_ns) * 1e-9 > 3.0) continue;
+      e += (f.x.p_W_B - test::TrueState(log, Flight().config, f.t_ns).p_W_B).squaredNorm();
+      ++n;
+    }
+    return std::sqrt(e / n);
+  }
+  static bool AllFinite(const RunResult& r) {
+    for (const auto& f : r.frames)
+      if (!f.x.ToAmbient().allFinite() || !f.P.allFinite()) return false;
+    for (const auto& f : r.online)
+      if (!f.x.ToAmbient().allFinite() || !f.P.allFinite()) return false;
+    return !r.frames.empty();
+  }
+  static int64_t T0() { return Flight().log.imu.front().t_ns; }
+};
+
+TEST_P(Degraded, ZeroFeaturesForSeveralSeconds) {
+  FlightLog log = Flight().log;
+  for (auto& f : log.features)
+    if (f.t_ns > T0() + 6'000'000'000 && f.t_ns < T0() + 10'000'000'000) f.observations.clear();
+  const RunResult r = Run(log);
+  EXPECT_TRUE(AllFinite(r));
+  EXPECT_EQ(Count(r, "no_features"), 1);
+  EXPECT_LT(FinalError(r, log), 0.15);
+  EXPECT_EQ(Summary(r, log)["degraded"]["no_features"].AsInt(), 1);
+}
+
+TEST_P(Degraded, ImuGap) {
+  FlightLog log = Flight().log;
+  log.imu.erase(std::remove_if(log.imu.begin(), log.imu.end(),
+                               [&](const ImuSample& s) {
+                                 return s.t_ns > T0() + 7'000'000'000 && s.t_ns < T0() + 7'200'000'000;
+                               }),
+                log.imu.end());
+  const RunResult r = Run(log);
+  EXPECT_TRUE(AllFinite(r));
+  EXPECT_EQ(Count(r, "imu_gap"), 1);
+  EXPECT_LT(FinalError(r, log), 0.15);
+}
+
+TEST_P(Degraded, DroppedImages) {
+  FlightLog log = Flight().log;
+  log.images.erase(log.images.begin() + 40, log.images.begin() + 43);
+  const RunResult r = Run(log);
+  EXPECT_TRUE(AllFinite(r));
+  EXPECT_EQ(Count(r, "dropped_image"), 1);
+  EXPECT_LT(FinalError(r, log), 0.15);
+}
+
+TEST_P(Degraded, AllFeaturesOutliers) {
+  FlightLog log = Flight().log;
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0, 320), v(0, 240);
+  for (auto& f : log.features)
+    if (f.t_ns > T0() + 8'000'000'000 && f.t_ns < T0() + 9'500'000'000)
+      for (auto& o : f.observations) o.uv = {u(rng), v(rng)};
+  const RunResult r = Run(log);
+  EXPECT_TRUE(AllFinite(r));
+  int rejected = 0;
+  for (const auto& rep : r.reports) rejected += rep.rejected_gate + rep.rejected_ransac;
+  EXPECT_GT(rejected, 20);
+  EXPECT_GE(Count(r, "all_outliers"), 1);
+  // Measured 0.64 m (smoother) and 0.91 m (batch) before the smoother refused images the
+  // gate mostly refuses: the few random pixels that passed seeded features on outliers.
+  EXPECT_LT(FinalError(r, log), 0.15);
+}
+
+// Every frame sees a brand-new feature once, and features are scarce: the seen-once
+// features are initialised, then deleted after their failed associations.
+TEST_P(Degraded, FeaturesSeenOnceAreDeleted) {
+  FlightLog log = Flight().log;
+  int64_t next_id = 1'000'000;
+  for (auto& f : log.features) {
+    if (f.observations.size() > 6) f.observations.resize(6);
+    f.observations.push_back({next_id++, Eigen::Vector2d(160, 120)});
+  }
+  const RunResult r = Run(log);
+  EXPECT_TRUE(AllFinite(r));
+  int deleted = 0;
+  for (const auto& rep : r.reports) deleted += rep.deleted;
+  EXPECT_GT(deleted, 10);
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryEstimator, Degraded, ::testing::Values("ekf", "smoother", "batch"),
+                         [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
+
+}  // namespace
+}  // namespace vif
