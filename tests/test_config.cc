@@ -156,15 +156,18 @@ TEST(Config, MoreBadValues) {
   EXPECT_TRUE(Contains(Find(issues, "sim.pixel_noise_px")->why, "not a finite number"));
 }
 
-TEST(Config, StandstillAndGateValuesAreChecked) {
+TEST(Config, StandstillAndSmootherValuesAreChecked) {
   const auto issues = IssuesOf(
       "init:\n  standstill_zero_velocity: sometimes\n  standstill_window_s: 0\n"
       "  standstill_max_accel_change: -1\n  standstill_max_gyro_change: 0\n  standstill_sigma_v: -0.01\n"
-      "smoother:\n  imu_gate_probability: 0\n  vision_gate_probability: 1.5\n  startup_frames: -1\n");
+      "smoother:\n  imu_gate_probability: 0\n  vision_gate_probability: 1.5\n  startup_frames: -1\n"
+      "  min_tracked: -2\n  keep_lost_features: maybe\n  batch_join_tracks: 2\n");
   const std::vector<std::string> keys = {"init.standstill_zero_velocity", "init.standstill_window_s",
                                          "init.standstill_max_accel_change", "init.standstill_max_gyro_change",
                                          "init.standstill_sigma_v", "smoother.imu_gate_probability",
-                                         "smoother.vision_gate_probability", "smoother.startup_frames"};
+                                         "smoother.vision_gate_probability", "smoother.startup_frames",
+                                         "smoother.min_tracked", "smoother.keep_lost_features",
+                                         "smoother.batch_join_tracks"};
   EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
   for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
   // 1 is allowed: it turns the gate off.
