@@ -62,7 +62,7 @@ set_tests_properties(test_downstream_consumer PROPERTIES LABELS install PROCESSO
 
 # --- EKF image-cycle benchmark (Google Benchmark); ctest only smoke-runs it ---
 add_executable(bench_ekf bench_ekf.cc)
-target_link_libraries(bench_ekf PRIVATE vif_core benchmark::benchmark)
+target_link_libraries(bench_ekf PRIVATE vif_factors benchmark::benchmark)
 target_compile_definitions(bench_ekf PRIVATE VIF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 vif_warnings(bench_ekf)
 add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benchmark_repetitions=1)

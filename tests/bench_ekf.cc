@@ -1,4 +1,4 @@
-// Google Benchmark of the EKF's image cycle: 35 IMU samples (prediction + gyro and
+// Google Benchmark of the EKF's image cycle (and of the smoother's, BM_SmootherFlight20s below): 35 IMU samples (prediction + gyro and
 // accel-drag update each) and one vision update with 30 features in the state.
 // Target (issue): median cycle < 1 ms on the development machine.
 //
@@ -19,8 +19,13 @@
 // - BM_EkfFlightSegment: every cycle from the snapshot to the end of the flight (feature
 //   initialisation, FIFO eviction and inverse-depth -> Euclidean conversion included);
 //   the per-cycle distribution is printed at the end.
+// - BM_SmootherFlight20s: the sliding-window smoother (default config, 30 features in its
+//   state) over vif bench's flight, the built-in 20 s aggressive flight from ground truth;
+//   one iteration is one run, timed by its image cycles (the IMU steps since the last image
+//   and the window's update), whose distribution is printed at the end. Target (issue):
+//   median image cycle < 15 ms.
 // - BM_BaselineMatmul198: a 198x198 dense product (198 = 18 + 30·6, the size of the full
-//   covariance), to express the cycle as a machine-independent ratio.
+//   covariance), to express the cycles as machine-independent ratios.
 // Default: 9 repetitions, aggregates only; the same flags on the command line win.
 #include <benchmark/benchmark.h>
 
@@ -38,6 +43,7 @@
 #include "vif/ekf/ekf.h"
 #include "vif/pipeline/runner.h"
 #include "vif/sim/simulator.h"
+#include "vif/smoother/smoother.h"
 
 namespace {
 
@@ -311,6 +317,28 @@ int main(int argc, char** argv) {
     st.SetItemsProcessed(2 * st.iterations());
   }));
 
+  vif::Config flight_config;
+  flight_config.sim.duration_s = 20.0;
+  flight_config.sim.seed = 1;
+  const vif::sim::Simulation flight = vif::sim::Simulate(flight_config);
+  std::vector<double> smoother_samples_s;
+  common(benchmark::RegisterBenchmark("BM_SmootherFlight20s", [&](benchmark::State& st) {
+    size_t images = 0;
+    for (auto _ : st) {
+      vif::Smoother smoother(flight.config);
+      vif::RunOptions ro;
+      ro.init_from_ground_truth = true;
+      ro.quiet = true;
+      const vif::RunResult r = vif::RunEstimator(smoother, flight.log, flight.config, ro);
+      double seconds = 0;
+      for (const double s : r.frame_seconds) seconds += s;
+      smoother_samples_s.insert(smoother_samples_s.end(), r.frame_seconds.begin(), r.frame_seconds.end());
+      images += r.frame_seconds.size();
+      st.SetIterationTime(seconds);
+    }
+    st.SetItemsProcessed(static_cast<int64_t>(images));
+  })->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond));
+
   const Eigen::Index n = dim;
   const Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n), B = Eigen::MatrixXd::Random(n, n);
   Eigen::MatrixXd C(n, n);
@@ -337,5 +365,12 @@ int main(int argc, char** argv) {
   if (cycle && base)
     std::printf("ratio image cycle / 198x198 matmul: %.2f (matmul median %.1f us)\n",
                 *cycle / *base, *base / 1e3);
+  if (!smoother_samples_s.empty()) {
+    PrintDistribution("BM_SmootherFlight20s, each image cycle", smoother_samples_s);
+    const double median = Percentile(smoother_samples_s, 0.5);
+    std::printf("smoother median image cycle: %.2f ms (target < 15 ms: %s)\n", 1e3 * median,
+                median < 15e-3 ? "met" : "NOT met");
+    if (base) std::printf("ratio smoother image cycle / 198x198 matmul: %.1f\n", 1e9 * median / *base);
+  }
   return 0;
 }
