@@ -1,5 +1,6 @@
-// Google Benchmark of the EKF's image cycle (and of the smoother's, BM_SmootherFlight20s below): 35 IMU samples (prediction + gyro and
-// accel-drag update each) and one vision update with 30 features in the state.
+// Google Benchmark of the EKF's image cycle (and of the smoother's, BM_SmootherFlight20s
+// below): 35 IMU samples (prediction + gyro and accel-drag update each) and one vision
+// update with 30 features in the state.
 // Target (issue): median cycle < 1 ms on the development machine.
 //
 // Setup, outside every timed region: a simulated 8 s flight (config/ardrone_sim.yaml,

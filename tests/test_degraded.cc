@@ -47,16 +47,22 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     return !r.frames.empty();
   }
   static int64_t T0() { return Flight().log.imu.front().t_ns; }
+  // Runs `log` and expects finite estimates, the degradation reported once as `event`, and
+  // recovery.
+  static RunResult ExpectReportedOnceAndRecovered(const FlightLog& log, const std::string& event) {
+    RunResult r = Run(log);
+    EXPECT_TRUE(AllFinite(r));
+    EXPECT_EQ(Count(r, event), 1);
+    EXPECT_LT(FinalError(r, log), 0.15);
+    return r;
+  }
 };
 
 TEST_P(Degraded, ZeroFeaturesForSeveralSeconds) {
   FlightLog log = Flight().log;
   for (auto& f : log.features)
     if (f.t_ns > T0() + 6'000'000'000 && f.t_ns < T0() + 10'000'000'000) f.observations.clear();
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(Count(r, "no_features"), 1);
-  EXPECT_LT(FinalError(r, log), 0.15);
+  const RunResult r = ExpectReportedOnceAndRecovered(log, "no_features");
   EXPECT_EQ(Summary(r, log)["degraded"]["no_features"].AsInt(), 1);
 }
 
@@ -67,19 +73,13 @@ TEST_P(Degraded, ImuGap) {
                                  return s.t_ns > T0() + 7'000'000'000 && s.t_ns < T0() + 7'200'000'000;
                                }),
                 log.imu.end());
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(Count(r, "imu_gap"), 1);
-  EXPECT_LT(FinalError(r, log), 0.15);
+  ExpectReportedOnceAndRecovered(log, "imu_gap");
 }
 
 TEST_P(Degraded, DroppedImages) {
   FlightLog log = Flight().log;
   log.images.erase(log.images.begin() + 40, log.images.begin() + 43);
-  const RunResult r = Run(log);
-  EXPECT_TRUE(AllFinite(r));
-  EXPECT_EQ(Count(r, "dropped_image"), 1);
-  EXPECT_LT(FinalError(r, log), 0.15);
+  ExpectReportedOnceAndRecovered(log, "dropped_image");
 }
 
 TEST_P(Degraded, AllFeaturesOutliers) {

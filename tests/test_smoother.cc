@@ -163,6 +163,16 @@ double RmsPositionDifference(const RunResult& a, const RunResult& b) {
   return std::sqrt(sum / std::max<size_t>(1, a.frames.size()));
 }
 
+// One run of a smoother with `c` from ground truth: its result and its counters.
+std::pair<RunResult, SmootherCounters> RunFromTruth(const sim::Simulation& s, const Config& c,
+                                                    const SmootherOptions& so = {}) {
+  Smoother sm(c, so);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  RunResult r = RunEstimator(sm, s.log, c, ro);
+  return {std::move(r), sm.counters()};
+}
+
 // As the window grows, the fixed-lag smoother's output approaches the full batch; a
 // window longer than the log never marginalises and is the batch up to its stopping rule.
 TEST(Smoother, GrowingWindowApproachesTheFullBatch) {
@@ -207,26 +217,23 @@ TEST(Smoother, SlidingWindowIsAccurateOnTheAggressiveFlight) {
 // 61 lost features matched again, 54 features initialised; marginalised, 5.1 mm and 119.
 TEST(Smoother, KeptLostFeaturesAreMatchedAgainWhenTheyReturn) {
   const sim::Simulation s = SimulateFlight(30.0, 1);
-  RunOptions ro;
-  ro.init_from_ground_truth = true;
   const auto run = [&](bool keep) {
     Config c = s.config;
     c.smoother.keep_lost_features = keep;
     // The EKF's 10 tracked features: fewer tracked, more lost (at the window's default
     // 20: 25 matched again, 2.4 against 2.9 mm).
     c.smoother.min_tracked = 10;
-    Smoother sm(c);
-    RunResult r = RunEstimator(sm, s.log, c, ro);
+    const auto [r, counters] = RunFromTruth(s, c);
     const test::Errors e = test::ComputeErrors(r, s.log, s.config);
     EXPECT_TRUE(e.finite);
     int64_t initialised = 0;
     for (const FrameReport& f : r.reports) initialised += f.initialised;
-    return std::make_tuple(e.rms_p.norm(), sm.counters(), initialised);
+    return std::make_tuple(e.rms_p.norm(), counters, initialised);
   };
   const auto [rms_kept, kept, init_kept] = run(true);
   const auto [rms_lost, lost, init_lost] = run(false);
   std::cout << "[ measured ] kept: RMS position " << rms_kept << " m, " << kept.lost_features_rematched
-            << " observations of lost features, " << init_kept << " features initialised; marginalised with "
+            << " lost features matched again, " << init_kept << " features initialised; marginalised with "
             << "their last frame: " << rms_lost << " m, " << init_lost << " initialised\n";
   EXPECT_EQ(lost.lost_features_rematched, 0);
   EXPECT_GT(kept.lost_features_rematched, 30);
@@ -236,25 +243,21 @@ TEST(Smoother, KeptLostFeaturesAreMatchedAgainWhenTheyReturn) {
 
 // The full batch joins the features of a track that came back after its feature had left
 // the window into its first Euclidean point (smoother.batch_join_tracks), so the track's
-// later observations close the loop to it. Here 20 tracked features are wanted, so the
-// window evicts lost features to make room and some of them come back. Measured on this
+// later observations close the loop to it. The window wants 20 tracked features (its
+// default), so it evicts lost features to make room and some of them come back. Measured on this
 // 30 s flight (seed 1): 11 features joined, RMS position 1.99 mm against 2.03 mm apart;
 // on V1_01 the batch's ATE goes from 0.038 to 0.031 m (test_estimators_realdata).
 TEST(Smoother, BatchJoinsTheFeaturesOfReturningTracks) {
   const sim::Simulation s = SimulateFlight(30.0, 1);
-  RunOptions ro;
-  ro.init_from_ground_truth = true;
   const auto run = [&](bool join) {
     Config c = s.config;
-    c.features.min_tracked = 20;
     c.smoother.batch_join_tracks = join;
     SmootherOptions so;
     so.batch = true;
-    Smoother sm(c, so);
-    const RunResult r = RunEstimator(sm, s.log, c, ro);
+    const auto [r, counters] = RunFromTruth(s, c, so);
     const test::Errors e = test::ComputeErrors(r, s.log, s.config);
     EXPECT_TRUE(e.finite);
-    return std::make_pair(e.rms_p.norm(), sm.counters().features_joined);
+    return std::make_pair(e.rms_p.norm(), counters.features_joined);
   };
   const auto [rms_joined, joined] = run(true);
   const auto [rms_apart, apart] = run(false);
@@ -274,8 +277,6 @@ TEST(Smoother, BatchJoinsTheFeaturesOfReturningTracks) {
 // 1.3 sigma and 93 % (at the default stopping rule the correct conversion gives 0.20 sigma).
 TEST(Smoother, ConvertingSettledFeaturesKeepsTheEstimate) {
   const sim::Simulation s = SimulateFlight(10.0, 3);
-  RunOptions ro;
-  ro.init_from_ground_truth = true;
   const auto run = [&](bool convert) {
     Config c = s.config;
     c.features.convert_to_euclidean = convert;
@@ -287,9 +288,7 @@ TEST(Smoother, ConvertingSettledFeaturesKeepsTheEstimate) {
     c.smoother.min_tracked = 10;
     c.smoother.max_iterations = 50;
     c.smoother.function_tolerance = 1e-12;
-    Smoother sm(c);
-    RunResult r = RunEstimator(sm, s.log, c, ro);
-    return std::make_pair(std::move(r), sm.counters());
+    return RunFromTruth(s, c);
   };
   const auto [kept, kept_counters] = run(false);
   const auto [converted, converted_counters] = run(true);

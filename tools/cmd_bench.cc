@@ -26,11 +26,11 @@ constexpr const char* kUsage =
     "Per run: median and 99th percentile of the wall time per image (one camera cycle:\n"
     "the IMU steps since the last image and the vision update) and the realtime factor\n"
     "(log time / wall time), and the median number of features in the state after each\n"
-    "image and of those matched in it. Reported: the median over the runs of each, and the ratio of\n"
-    "the per-image median to a baseline timed in the same process, a fixed dense workload\n"
-    "(P -= L L^T with P 198x198 and L 198x60, the size of a 30-feature EKF update), so\n"
-    "numbers from different machines can be compared. These are the numbers the\n"
-    "estimators' speed targets are read from.\n"
+    "image and of those matched in it. Reported: the median over the runs of each, and\n"
+    "the ratio of the per-image median to a baseline timed in the same process, a fixed\n"
+    "dense workload (P -= L L^T with P 198x198 and L 198x60, the size of a 30-feature\n"
+    "EKF update), so numbers from different machines can be compared. These are the\n"
+    "numbers the estimators' speed targets are read from.\n"
     "\n"
     "Examples:\n"
     "  vif bench\n"
@@ -134,6 +134,7 @@ int Run(const Args& a) {
       runs.Push(one);
     }
     const double med = Percentile(medians, 0.5), p99 = Percentile(p99s, 0.5), rt = Percentile(realtimes, 0.5);
+    const double state_med = Percentile(in_state, 0.5), matched_med = Percentile(matched, 0.5);
     json::Value e = json::Value::Object();
     e.Set("estimator", v.estimator);
     e.Set("model", ToString(v.model));
@@ -142,15 +143,15 @@ int Run(const Args& a) {
     e.Set("per_image_p99_ms", p99);
     e.Set("realtime_factor", rt);
     e.Set("ratio_to_baseline", baseline_ms > 0 ? med / baseline_ms : 0.0);
-    e.Set("features_in_state_median", Percentile(in_state, 0.5));
-    e.Set("features_matched_median", Percentile(matched, 0.5));
+    e.Set("features_in_state_median", state_med);
+    e.Set("features_matched_median", matched_med);
     e.Set("runs", runs);
     estimators.Set(v.name, e);
     std::string name = v.name;
     name.resize(22, ' ');
     table << name << Cell(Num(med, 3), 16) << Cell(Num(p99, 3), 9) << Cell(Num(rt, 0), 12)
-          << Cell(Num(baseline_ms > 0 ? med / baseline_ms : 0.0, 2), 12) << Cell(Num(Percentile(in_state, 0.5), 0), 10)
-          << Cell(Num(Percentile(matched, 0.5), 0), 9) << "\n";
+          << Cell(Num(baseline_ms > 0 ? med / baseline_ms : 0.0, 2), 12) << Cell(Num(state_med, 0), 10)
+          << Cell(Num(matched_med, 0), 9) << "\n";
   }
   bar.Finish();
   std::cout << "\n" << table.str() << "\nmedians over " << repeats << " run(s) of " << s.stats.images

@@ -274,6 +274,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   if (options_.vision) {
     struct Accepted {
       size_t obs_index;
+      Feature* feature;
       std::unique_ptr<ceres::CostFunction> cost;
     };
     std::vector<Accepted> accepted;
@@ -304,21 +305,24 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         ++counters_.observations_not_projectable;
         continue;
       }
-      accepted.push_back({i, std::move(cost)});
+      accepted.push_back({i, &f, std::move(cost)});
     }
     // As the EKF's RANSAC finding no support: when the gate refuses three in four of the
     // matched features or more, the image disagrees with the state (a burst of outliers),
     // and nothing of it is used, not even the few that passed by chance, which would
     // otherwise seed new features on outliers; its refusals are not held against the
     // features either, so they are there to match again when the burst ends.
+    constexpr int kMinJudged = 4;       // fewer matched features say too little
+    constexpr int kPassedOneIn = 4;     // the image is refused when under 1 in 4 pass
     const int judged = static_cast<int>(accepted.size()) + report.rejected_gate;
-    if (!options_.filter_equivalent && judged >= 4 && 4 * static_cast<int>(accepted.size()) < judged) {
+    if (!options_.filter_equivalent && judged >= kMinJudged &&
+        kPassedOneIn * static_cast<int>(accepted.size()) < judged) {
       report.all_outliers = true;
       report.rejected_gate = judged;
       accepted.clear();
     }
     for (Accepted& a : accepted) {
-      Feature& f = *features_.at(live_keys_.at(obs[a.obs_index].id));
+      Feature& f = *a.feature;
       AddVisionResidual(std::move(a.cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.key}});
       if (f.observed_by.empty() && KeepsWhenLost(f)) ++counters_.lost_features_rematched;
       f.observed_by.insert(node.serial);
@@ -537,8 +541,9 @@ void Smoother::Finish() {
   // of a track with a Euclidean one becomes the first Euclidean one (its observations
   // Euclidean reprojections of that point, below). Tracks never settled stay apart.
   std::map<int64_t, std::vector<int64_t>> keys_of_track;
-  for (const auto& [key, f] : features_)
-    if (!f->landmark && config_.smoother.batch_join_tracks) keys_of_track[f->id].push_back(key);
+  if (config_.smoother.batch_join_tracks)
+    for (const auto& [key, f] : features_)
+      if (!f->landmark) keys_of_track[f->id].push_back(key);
   std::map<int64_t, int64_t> joined;  // feature key -> the key it becomes
   for (const auto& [id, keys] : keys_of_track) {
     const auto point =

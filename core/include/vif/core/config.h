@@ -91,7 +91,7 @@ struct ModelConfig {
   ProcessModelKind kind = ProcessModelKind::kDrag;
   double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
   double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
-  double drag_accel_density = 0.0015;          ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
+  double drag_accel_density = 0.0015;         ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
   double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
   double position_integration_density = 1e-4;  ///< process noise on ṗ (m/√s)
   double attitude_integration_density = 5e-5;  ///< process noise on q̇ (rad/√s)
