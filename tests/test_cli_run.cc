@@ -4,7 +4,9 @@
 
 #include "support/test_support.h"
 #include "vif/core/config.h"
+#include "vif/eval/evaluate.h"
 #include "vif/io/json.h"
+#include "vif/io/trajectory_io.h"
 #include "vif/sim/simulator.h"
 
 namespace vif {
@@ -109,6 +111,31 @@ TEST_F(CliRun, NonStaticStartWithoutGroundTruthInitExitsOneWithAClearMessage) {
                         (dir_ / "moving").string() + " --out " + (dir_ / "run2").string());
   EXPECT_EQ(r.exit_status, 1) << r.output;
   EXPECT_NE(r.output.find("not static"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace vif
+
+namespace vif {
+namespace {
+
+// --imu-rate writes a pose at every IMU sample for every estimator: the smoothers' poses
+// between their nodes are dead-reckoned from the smoothed nodes, so stamps increase and
+// the poses stay on the flight.
+TEST_F(CliRun, ImuRateOutputHasAPoseAtEveryImuSampleForEveryEstimator) {
+  const Trajectory gt = ReadTrajectory(dir_ / "flight" / "mav0" / "state_groundtruth_estimate0" / "data.csv");
+  for (const std::string estimator : {"ekf", "smoother", "batch"}) {
+    const std::filesystem::path out = dir_ / ("run_" + estimator);
+    const auto r = RunVif("run --estimator " + estimator + " --config " + ConfigPath() + " --log " +
+                          (dir_ / "flight").string() + " --out " + out.string() +
+                          " --init-from-gt --imu-rate --duration 3 --quiet");
+    ASSERT_EQ(r.exit_status, 0) << estimator << ": " << r.output;
+    const Trajectory est = ReadTrajectory(out / "trajectory.tum");
+    EXPECT_EQ(est.poses.size(), 600u) << estimator;  // 3 s at 200 Hz
+    eval::EvaluationOptions o;
+    o.alignment = eval::AlignmentMode::kNone;
+    EXPECT_LT(eval::Evaluate(gt, est, o).ate_m.max, 0.05) << estimator;
+  }
 }
 
 }  // namespace

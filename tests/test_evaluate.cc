@@ -164,9 +164,14 @@ TEST(Alignment, Sim3RecoversAKnownTransformExactly) {
   EXPECT_LT((r.transform.t_G_E - t).norm(), 1e-11);
   EXPECT_LT(r.ate_m.max, 1e-11);
   EXPECT_LT(r.rotation_deg.max, 1e-8);
-  // se3 cannot fix the scale.
+  // se3 cannot fix the scale, but reports the sim3 scale beside its ATE.
   o.alignment = AlignmentMode::kSe3;
-  EXPECT_GT(Evaluate(gt, est, o).ate_m.rmse, 0.1);
+  const EvaluationResult se3 = Evaluate(gt, est, o);
+  EXPECT_GT(se3.ate_m.rmse, 0.1);
+  EXPECT_EQ(se3.scale, 1.0);
+  ASSERT_TRUE(se3.sim3_scale.has_value());
+  EXPECT_NEAR(*se3.sim3_scale, s, 1e-12);
+  EXPECT_NEAR(ToJson(se3)["sim3_scale"].AsDouble(), s, 1e-12);
 }
 
 TEST(Alignment, Se3MatchesUmeyamaOnNoisyData) {
@@ -256,10 +261,52 @@ TEST(Alignment, TooFewPairsAndDegenerateInputAreClearErrors) {
   EXPECT_NE(ErrorOf(gt, est, o).find("est.txt: only 2 pose(s) associated with ground truth; se3 "
                                      "alignment needs at least 3"),
             std::string::npos);
+}
+
+TEST(Alignment, PositionsThatDoNotFixTheTransformAreRefused) {
+  // A standing estimate 1 cm off a standing ground truth: sim3 gave scale 0 and ATE 0.
+  Trajectory gt = MakeTrajectory(200, 0.05, 8);
+  for (auto& p : gt.poses) p.p = Eigen::Vector3d(0.3, -1.7, 0.9);
   Trajectory still = gt;
-  for (auto& p : still.poses) p.p = Eigen::Vector3d(1, 2, 3);
-  o.alignment = AlignmentMode::kSim3;
-  EXPECT_NE(ErrorOf(gt, still, o).find("all estimate positions coincide"), std::string::npos);
+  for (auto& p : still.poses) p.p += Eigen::Vector3d(0.01, 0, 0);
+  EvaluationOptions o;
+  o.est_name = "est.txt";
+  for (AlignmentMode m : {AlignmentMode::kSim3, AlignmentMode::kSe3, AlignmentMode::kPosYaw}) {
+    o.alignment = m;
+    EXPECT_NE(ErrorOf(gt, still, o).find("est.txt: " + ToString(m) + " alignment is degenerate"),
+              std::string::npos)
+        << ToString(m);
+  }
+  o.alignment = AlignmentMode::kNone;
+  EXPECT_NEAR(Evaluate(gt, still, o).ate_m.rmse, 0.01, 1e-12);
+
+  // Two poses 0.5 mm apart with posyaw: the yaw came from noise (151 degrees off).
+  const Trajectory moving = MakeTrajectory(2, 0.0005, 9);
+  Trajectory yawed = Transform(moving, 1.0, Yaw(2.6), Eigen::Vector3d(0.2, 0, 0));
+  AddPositionNoise(&yawed, 0.001, 10);
+  o.alignment = AlignmentMode::kPosYaw;
+  EXPECT_NE(ErrorOf(moving, yawed, o).find("horizontal plane"), std::string::npos);
+
+  // A straight line leaves the rotation about it free: se3 and sim3 refuse, posyaw fixes it.
+  Trajectory line = MakeTrajectory(100, 0.1, 11);
+  for (size_t i = 0; i < line.poses.size(); ++i)
+    line.poses[i].p = Eigen::Vector3d(0.1, 0.05, 0.01) * static_cast<double>(i);
+  o.alignment = AlignmentMode::kSe3;
+  EXPECT_NE(ErrorOf(line, line, o).find("off their main axis"), std::string::npos);
+  o.alignment = AlignmentMode::kPosYaw;
+  EXPECT_LT(Evaluate(line, line, o).ate_m.max, 1e-9);
+}
+
+TEST(Metrics, PositionsTooLargeToEvaluateAreRefusedByPose) {
+  const Trajectory gt = MakeTrajectory(50, 0.1, 12);
+  Trajectory est = gt;
+  est.poses[7].p.x() = 1e300;  // finite, but its square is not
+  EvaluationOptions o;
+  o.alignment = AlignmentMode::kNone;
+  o.est_name = "est.txt";
+  const std::string e = ErrorOf(gt, est, o);
+  EXPECT_NE(e.find("est.txt"), std::string::npos) << e;
+  EXPECT_NE(e.find("pose 8"), std::string::npos) << e;
 }
 
 // --- metrics ---------------------------------------------------------------

@@ -80,7 +80,7 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
                            "ekf_drag_no_vision"}) {
     const json::Value& e = m[name];
     for (const char* key : {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m",
-                            "rms_xyz_m", "rot_rmse_deg", "scale", "rpe", "nees", "timing"})
+                            "rms_xyz_m", "rot_rmse_deg", "scale", "sim3_scale", "rpe", "nees", "timing"})
       EXPECT_NE(e.Find(key), nullptr) << name << " lacks " << key;
     EXPECT_EQ(e["rms_xyz_m"].size(), 3u);
     EXPECT_GT(e["timing"]["per_image"]["median_ms"].AsDouble(), 0.0);
@@ -88,7 +88,7 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
   EXPECT_DOUBLE_EQ(m["ekf_drag"]["ate_rmse_m"].AsDouble(), r.variants[0].evaluation.ate_m.rmse);
 
   const std::string report = test::ReadFile(out / "report.md");
-  for (const char* s : {"| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | rot (deg) | ms/image median",
+  for (const char* s : {"| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | sim3 scale | rot (deg) | ms/image median",
                         "| ekf_drag | ", "| smoother_drag | ", "| batch_drag | ", "| ekf_strapdown | ",
                         "| smoother_strapdown | ", "| ekf_drag_no_vision | ", "## Consistency",
                         "## Provenance", "- config: config/test.yaml", "- log: /simulated/flight",

@@ -89,7 +89,8 @@ void PrintTable(const eval::EvaluationResult& r, const std::string& gt_path,
   o << "association   " << eval::ToString(r.association.method) << ", max dt "
     << json::FormatNumber(r.association.max_dt_s) << " s: " << r.pairs << " pairs, coverage "
     << Num(100.0 * r.coverage, 1) << " %\n";
-  o << "alignment     " << eval::ToString(r.alignment) << " (scale " << Num(r.scale, 6) << ")\n";
+  o << "alignment     " << eval::ToString(r.alignment) << " (scale " << Num(r.scale, 6)
+    << "); sim3 scale " << (r.sim3_scale ? Num(*r.sim3_scale, 6) : std::string("undefined")) << "\n";
   o << "\n";
   const auto& a = r.ate_m;
   o << "ATE (m)       rmse " << Num(a.rmse, 6) << "  mean " << Num(a.mean, 6) << "  median "

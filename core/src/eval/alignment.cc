@@ -1,8 +1,10 @@
 #include "vif/eval/alignment.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace vif::eval {
@@ -18,6 +20,29 @@ void CheckSizes(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G, size_t
     throw std::invalid_argument(std::string(what) + " alignment needs at least " +
                                 std::to_string(minimum) + " associated positions, got " +
                                 std::to_string(p_E.cols()));
+}
+
+/// RMS spread of centred points along the k-th largest principal axis (k = 0, 1, ...).
+template <int Rows>
+double PrincipalSpread(const Eigen::Matrix<double, Rows, Eigen::Dynamic>& centred, int k) {
+  const Eigen::Matrix<double, Rows, Rows> scatter =
+      centred * centred.transpose() / static_cast<double>(centred.cols());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Rows, Rows>> eig(scatter,
+                                                                             Eigen::EigenvaluesOnly);
+  // Eigenvalues come in increasing order.
+  const double lambda = eig.eigenvalues()(Rows - 1 - k);
+  return std::sqrt(std::max(0.0, lambda));
+}
+
+/// Throws when `spread_m` is below kMinAlignmentSpreadM: the alignment's rotation (or
+/// scale) would then be fixed by noise, and every metric after it would be wrong.
+void CheckSpread(double spread_m, const char* which, const char* what, const char* directions) {
+  if (spread_m >= kMinAlignmentSpreadM) return;
+  std::ostringstream os;
+  os << what << " alignment is degenerate: the " << which << " positions spread only " << spread_m
+     << " m (RMS) " << directions << ", and at least " << kMinAlignmentSpreadM
+     << " m is needed to fix the alignment; use --align none, or a longer stretch of motion";
+  throw std::invalid_argument(os.str());
 }
 
 }  // namespace
@@ -64,6 +89,10 @@ Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_
   const Eigen::Vector3d mu_G = p_G.rowwise().mean();
   const Eigen::Matrix3Xd a_E = p_E.colwise() - mu_E;
   const Eigen::Matrix3Xd a_G = p_G.colwise() - mu_G;
+  const char* what = with_scale ? "sim3" : "se3";
+  const char* off_axis = "off their main axis (a rotation needs two directions)";
+  CheckSpread(PrincipalSpread<3>(a_E, 1), "estimate's", what, off_axis);
+  CheckSpread(PrincipalSpread<3>(a_G, 1), "ground truth's", what, off_axis);
   const Eigen::Matrix3d sigma = a_G * a_E.transpose() / n;
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Vector3d s_diag(1, 1, 1);
@@ -72,8 +101,6 @@ Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_
   T.R_G_E = svd.matrixU() * s_diag.asDiagonal() * svd.matrixV().transpose();
   if (with_scale) {
     const double var_E = a_E.squaredNorm() / n;
-    if (!(var_E > 0))
-      throw std::invalid_argument("sim3 alignment: all estimate positions coincide, scale is undefined");
     T.scale = svd.singularValues().dot(s_diag) / var_E;
   }
   T.t_G_E = mu_G - T.scale * T.R_G_E * mu_E;
@@ -84,6 +111,11 @@ Similarity3 AlignPositionYaw(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd
   CheckSizes(p_E, p_G, 2, "posyaw");
   const Eigen::Vector3d mu_E = p_E.rowwise().mean();
   const Eigen::Vector3d mu_G = p_G.rowwise().mean();
+  const char* horizontal = "in the horizontal plane (the yaw needs one horizontal direction)";
+  CheckSpread(PrincipalSpread<2>(Eigen::Matrix2Xd((p_E.colwise() - mu_E).topRows<2>()), 0),
+              "estimate's", "posyaw", horizontal);
+  CheckSpread(PrincipalSpread<2>(Eigen::Matrix2Xd((p_G.colwise() - mu_G).topRows<2>()), 0),
+              "ground truth's", "posyaw", horizontal);
   double c = 0, s = 0;
   for (Eigen::Index i = 0; i < p_E.cols(); ++i) {
     const Eigen::Vector3d b = p_E.col(i) - mu_E;

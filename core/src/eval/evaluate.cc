@@ -168,6 +168,19 @@ json::Value VectorJson(const Eigen::Vector3d& v) {
   return a;
 }
 
+/// Throws when a position is so large that squared errors overflow: the metrics would be
+/// inf or NaN. Names the first such pose (1-based) and its stamp.
+void CheckEvaluable(const Trajectory& t, const std::string& name) {
+  for (size_t k = 0; k < t.poses.size(); ++k) {
+    // Squares of sums of positions must stay finite, with room for thousands of terms.
+    if (std::isfinite(1e6 * t.poses[k].p.squaredNorm())) continue;
+    std::ostringstream os;
+    os << "pose " << k + 1 << " (t = " << t.poses[k].t_s << " s) has position ("
+       << t.poses[k].p.transpose() << ") m, too large to evaluate";
+    throw InputError(name, 0, os.str());
+  }
+}
+
 }  // namespace
 
 std::string RpeLengthKey(double length_m) {
@@ -210,12 +223,21 @@ EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
     p_E.col(static_cast<Eigen::Index>(k)) = est.poses[r.pair_indices[k].est].p;
     p_G.col(static_cast<Eigen::Index>(k)) = gt.poses[r.pair_indices[k].gt].p;
   }
+  CheckEvaluable(est, options.est_name);
+  CheckEvaluable(gt, options.gt_name);
   try {
     r.transform = Align(p_E, p_G, options.alignment);
   } catch (const std::invalid_argument& e) {
     throw InputError(options.est_name, 0, e.what());
   }
   r.scale = r.transform.scale;
+  if (n >= MinimumPoints(AlignmentMode::kSim3)) {
+    try {
+      r.sim3_scale = options.alignment == AlignmentMode::kSim3 ? r.scale : AlignUmeyama(p_E, p_G, true).scale;
+    } catch (const std::invalid_argument&) {
+      // Too little spread to fix a scale: sim3_scale stays unset.
+    }
+  }
 
   std::vector<TrajectoryPose> G(n), E(n);
   std::vector<double> rot_deg(n);
@@ -253,6 +275,7 @@ json::Value ToJson(const EvaluationResult& r) {
   o.Set("rms_xyz_m", VectorJson(r.rms_xyz_m));
   o.Set("rot_rmse_deg", r.rotation_deg.rmse);
   o.Set("scale", r.scale);
+  o.Set("sim3_scale", r.sim3_scale ? json::Value(*r.sim3_scale) : json::Value());
   json::Value rpe = json::Value::Object();
   for (const RpeStats& s : r.rpe) {
     json::Value e = StatsJson(s.translation_m);

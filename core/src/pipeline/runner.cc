@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -74,6 +75,51 @@ struct TimelineFrame {
   const std::vector<FeatureObservation>* obs;
   const ImageStamp* image;  ///< null when the frame comes from features0 alone
 };
+
+/// One propagation step of the run: the input held over it and the stamp it ends at.
+struct PropagationStep {
+  BodyImu<double> u;
+  double dt;
+  int64_t t_end_ns;
+};
+
+/// The smoothed states at every stamp of `stamps`: each is the latest smoothed state at or
+/// before it, carried forward by the process model over the run's own propagation steps
+/// (\f$ x \leftarrow f(x, u, \Delta t) \f$, \f$ P \leftarrow F P F^\top + Q \f$). Stamps
+/// before the first smoothed state keep their value in `online`.
+std::vector<StateEstimate> DeadReckonFromSmoothed(const std::vector<StateEstimate>& smoothed,
+                                                  const std::vector<PropagationStep>& steps,
+                                                  const std::vector<StateEstimate>& online,
+                                                  const ProcessModelParams& model) {
+  // Smoothed nodes sit on step boundaries; the tolerance absorbs the rounding of the
+  // nodes' nanosecond stamps accumulated over the steps.
+  constexpr int64_t kSameStampNs = 1000;
+  std::vector<StateEstimate> out;
+  out.reserve(online.size());
+  size_t next_smoothed = 0, next_step = 0;
+  std::optional<StateEstimate> x;
+  int64_t t_ns = smoothed.front().t_ns;
+  const auto absorb_smoothed = [&] {
+    while (next_smoothed < smoothed.size() && smoothed[next_smoothed].t_ns <= t_ns + kSameStampNs)
+      x = smoothed[next_smoothed++];
+  };
+  for (const StateEstimate& at : online) {
+    while (next_step < steps.size() && steps[next_step].t_end_ns <= at.t_ns) {
+      const PropagationStep& st = steps[next_step++];
+      absorb_smoothed();
+      if (x) PredictStateAndCovariance(model, &x->x, &x->P, st.u, st.dt);
+      t_ns = st.t_end_ns;
+    }
+    absorb_smoothed();
+    if (!x) {
+      out.push_back(at);
+      continue;
+    }
+    out.push_back(*x);
+    out.back().t_ns = at.t_ns;
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -214,6 +260,7 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   int64_t last_frame_t = -1;
   double cycle_seconds = 0;
 
+  std::vector<PropagationStep> steps_taken;  // kept for the IMU-rate output of a smoother
   const auto check_finite = [&](int64_t t) {
     const StateEstimate c = estimator.Current();
     if (!c.x.ToAmbient().allFinite() || !c.P.allFinite())
@@ -231,7 +278,10 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
     const double step_ns = static_cast<double>(span) / steps;
     for (int s = 0; s < steps; ++s) {
       const double a = static_cast<double>(cur) + s * step_ns;
-      estimator.Propagate(InterpolateInput(u0, u1, t0, t1, a, a + step_ns), dt / steps);
+      const BodyImu<double> u = InterpolateInput(u0, u1, t0, t1, a, a + step_ns);
+      estimator.Propagate(u, dt / steps);
+      if (options.output_imu_rate)
+        steps_taken.push_back({u, dt / steps, s + 1 == steps ? target : cur + std::llround((s + 1) * step_ns)});
     }
     cur = target;
   };
@@ -302,7 +352,11 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
     cycle_seconds += step_s;
     if (options.output_imu_rate) {
       check_finite(t_b);
-      result.imu_rate.push_back(estimator.Current());
+      // A smoother's current state is its newest node's, older than t_b between nodes;
+      // its IMU-rate output is dead-reckoned from the smoothed nodes once the run ends.
+      StateEstimate at = estimator.Current();
+      at.t_ns = t_b;
+      result.imu_rate.push_back(at);
     }
   }
   if (standstill_frames > 0) {
@@ -319,6 +373,9 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   if (!smoothed.empty()) {
     result.online = std::move(result.frames);
     result.frames = smoothed;
+    if (options.output_imu_rate)
+      result.imu_rate = DeadReckonFromSmoothed(smoothed, steps_taken, result.imu_rate,
+                                               ProcessModelParams::FromConfig(config));
   }
   result.estimator_counters = estimator.Counters();
   result.log_seconds = (cur - init.t_ns) * kNsToS;

@@ -620,19 +620,19 @@ CompareResult Compare(const Config& config, const FlightLog& log, const CompareO
 
 std::string ReportTable(const std::vector<VariantResult>& results) {
   std::ostringstream s;
-  s << "| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | rot (deg) | ms/image median | "
-       "ms/image p99 | realtime x | coverage |\n"
-    << "|---|---|---|---|---|---|---|---|---|---|\n";
+  s << "| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | sim3 scale | rot (deg) | "
+       "ms/image median | ms/image p99 | realtime x | coverage |\n"
+    << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : results) {
     if (!r.ok()) {
-      s << "| " << r.variant.name << " | failed | - | - | - | - | - | - | - | - |\n";
+      s << "| " << r.variant.name << " | failed | - | - | - | - | - | - | - | - | - |\n";
       continue;
     }
     const json::Value t = Summary(r.run, FlightLog{})["timing"];
     const auto& e = r.evaluation;
     s << "| " << r.variant.name << " | " << Fixed(e.rms_xyz_m.x(), 3) << " | " << Fixed(e.rms_xyz_m.y(), 3)
       << " | " << Fixed(e.rms_xyz_m.z(), 3) << " | " << Fixed(e.ate_m.rmse, 3) << " | "
-      << Fixed(e.rotation_deg.rmse, 2) << " | " << Fixed(t["per_image"]["median_ms"].AsDouble(), 3)
+      << (e.sim3_scale ? Fixed(*e.sim3_scale, 4) : std::string("-")) << " | " << Fixed(e.rotation_deg.rmse, 2) << " | " << Fixed(t["per_image"]["median_ms"].AsDouble(), 3)
       << " | " << Fixed(t["per_image"]["p99_ms"].AsDouble(), 3) << " | "
       << Fixed(t["realtime_factor"].AsDouble(), 0) << " | " << Fixed(100 * e.coverage, 1) << " % |\n";
   }

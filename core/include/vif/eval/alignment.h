@@ -29,6 +29,13 @@ std::string ToString(AlignmentMode mode);
 /// Inverse of ToString; std::nullopt for any other text.
 std::optional<AlignmentMode> ParseAlignmentMode(const std::string& text);
 
+/// Least RMS spread (m) of the associated positions, in each trajectory, along the
+/// directions an alignment needs: the second principal axis for se3 and sim3 (a rotation
+/// is fixed by two directions), the first horizontal one for posyaw. Below it the
+/// rotation and scale would be fixed by noise (a standing estimate 1 cm off the ground
+/// truth gets scale 0 and ATE 0 from sim3), so the alignment is refused.
+inline constexpr double kMinAlignmentSpreadM = 0.01;
+
 /// Fewest associated positions a mode needs (0, 3, 3, 2).
 size_t MinimumPoints(AlignmentMode mode);
 
@@ -50,8 +57,8 @@ struct Similarity3 {
 /// \f$ R = U S V^T \f$ (S = diag(1,1,±1) making det R = +1),
 /// \f$ s = \mathrm{tr}(DS)/\sigma_E^2 \f$ if `with_scale` else 1,
 /// \f$ t = \mu_G - s R \mu_E \f$. Columns of `p_E` and `p_G` are paired.
-/// Throws std::invalid_argument on size mismatch, fewer than 3 points, or
-/// (with scale) estimate points that all coincide.
+/// Throws std::invalid_argument on size mismatch, fewer than 3 points, or either
+/// point set spreading less than kMinAlignmentSpreadM off its main axis.
 Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G,
                          bool with_scale);
 
@@ -59,7 +66,8 @@ Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_
 /// centred points a, b (a from G, b from E),
 /// \f$ \psi = \mathrm{atan2}(\sum a_y b_x - a_x b_y,\ \sum a_x b_x + a_y b_y) \f$,
 /// \f$ t = \mu_G - R_z(\psi)\mu_E \f$. Needs gravity-aligned worlds (z up in both).
-/// Throws std::invalid_argument on size mismatch or fewer than 2 points.
+/// Throws std::invalid_argument on size mismatch, fewer than 2 points, or either
+/// point set spreading less than kMinAlignmentSpreadM horizontally.
 Similarity3 AlignPositionYaw(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G);
 
 /// Dispatches on `mode` (kNone gives the identity).

@@ -73,6 +73,10 @@ struct EvaluationResult {
   AlignmentMode alignment = AlignmentMode::kPosYaw;
   Similarity3 transform;     ///< T_GE applied to the estimate
   double scale = 1;          ///< transform.scale (1 unless sim3)
+  /// Scale of the sim3 alignment of the same pairs, whatever `alignment` is: how much
+  /// larger the estimate's trajectory is than the ground truth's. Unset when the
+  /// positions do not fix a sim3 alignment (fewer than 3 pairs, or too little spread).
+  std::optional<double> sim3_scale;
   ErrorStats ate_m;          ///< ATE statistics (m)
   Eigen::Vector3d rms_xyz_m = Eigen::Vector3d::Zero();  ///< per-axis RMS of the ATE vector
   ErrorStats rotation_deg;   ///< absolute rotation error statistics (deg)
@@ -90,7 +94,7 @@ EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
                           const EvaluationOptions& options);
 
 /// JSON form. Keys, in order: pairs, coverage, ate_rmse_m, ate_mean_m,
-/// ate_median_m, ate_max_m, rms_xyz_m [x,y,z], rot_rmse_deg, scale,
+/// ate_median_m, ate_max_m, rms_xyz_m [x,y,z], rot_rmse_deg, scale, sim3_scale,
 /// rpe {"<length m>": {rmse, mean, median, max, min, std, count, rot_rmse_deg,
 /// rot_mean_deg}}, then ate_min_m, ate_std_m, ate_sse_m2, rot_mean_deg,
 /// rot_max_deg, nees (null or {count, skipped, pose_mean, position_mean,
