@@ -477,7 +477,7 @@ TEST(EvaluateJson, HasTheContractKeys) {
   const EvaluationResult r = Evaluate(gt, est, o);
   const json::Value j = ToJson(r);
   const char* keys[] = {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m",
-                        "ate_max_m", "rms_xyz_m", "rot_rmse_deg", "scale", "rpe"};
+                        "ate_max_m", "rms_xyz_m", "rot_rmse_deg", "scale", "sim3_scale", "rpe"};
   for (size_t k = 0; k < 10; ++k) {
     ASSERT_LT(k, j.members().size());
     EXPECT_EQ(j.members()[k].first, keys[k]);
