@@ -77,6 +77,7 @@ vif_test(test_tools_progress LIBS vif_core)
 target_sources(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools/progress.cc ${PROJECT_SOURCE_DIR}/tools/cli.cc)
 target_include_directories(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 vif_test(test_tools_cli LIBS vif_core)
+vif_test(test_output_folder LIBS vif_core)
 
 # --- image front end (issue 5): tracker, renderer, real-frame tracking (RealData* split off) ---
 vif_test_split_realdata(test_frontend LIBS vif_frontend)

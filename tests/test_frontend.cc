@@ -481,6 +481,24 @@ TEST(Renderer, WritesImagesAndTruthBesideTheLog) {
   EXPECT_EQ(test::ReadFile(dir / "log/mav0/cam0/data" / f), test::ReadFile(dir2 / "log/mav0/cam0/data" / f));
 }
 
+TEST(Renderer, NeverReplacesImagesItDidNotRender) {
+  test::TempDir dir;
+  Config c;
+  c.sim.duration_s = 1;
+  const sim::Simulation s = sim::Simulate(c);
+  sim::WriteSimulation(s, dir / "log");
+  // A recorded camera folder: images without the render marker.
+  test::WriteFile(dir / "log/mav0/cam0/data/1403715273262142976.png", "recorded");
+  EXPECT_THROW(frontend::RenderFlightImages(s, dir / "log", frontend::RenderOptions{}), InputError);
+  EXPECT_EQ(test::ReadFile(dir / "log/mav0/cam0/data/1403715273262142976.png"), "recorded");
+  for (const auto& e : fs::directory_iterator(dir / "log/mav0/cam0"))
+    EXPECT_EQ(e.path().filename().string().find(".data."), std::string::npos) << e.path();
+  // Rendered images are replaced by a new rendering.
+  fs::remove_all(dir / "log/mav0/cam0/data");
+  frontend::RenderFlightImages(s, dir / "log", frontend::RenderOptions{});
+  EXPECT_NO_THROW(frontend::RenderFlightImages(s, dir / "log", frontend::RenderOptions{}));
+}
+
 TEST(FrontendConfig, KeysParseValidateAndRoundTrip) {
   const Config c = LoadConfigFromString(
       "frontend:\n  matcher: orb\n  patch_size: 9\n  min_ncc: 0.7\n  warp_patch: false\n", "t.yaml");

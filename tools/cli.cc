@@ -53,6 +53,12 @@ std::string Args::Require(const std::string& name) const {
   return it->second;
 }
 
+std::string Args::OutputPath(const std::string& name, const std::string& fallback) const {
+  const std::string value = fallback.empty() || Has(name) ? Require(name) : fallback;
+  if (value.empty()) throw UsageError("flag '--" + name + "' wants a path to write, got ''");
+  return value;
+}
+
 double Args::GetDouble(const std::string& name, double fallback) const {
   if (!Has(name)) return fallback;
   const std::string s = Get(name);

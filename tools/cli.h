@@ -36,6 +36,9 @@ class Args {
   bool Has(const std::string& name) const { return values_.count(name) > 0; }
   std::string Get(const std::string& name, const std::string& fallback = "") const;
   std::string Require(const std::string& name) const;
+  /// The output path given by flag `name` (required when `fallback` is empty); an empty
+  /// value is a usage error, as an empty path names nothing to write.
+  std::string OutputPath(const std::string& name, const std::string& fallback = "") const;
   double GetDouble(const std::string& name, double fallback) const;
   long long GetInt(const std::string& name, long long fallback) const;
   bool help() const { return help_; }

@@ -11,6 +11,7 @@
 #include "progress.h"
 #include "vif/core/config.h"
 #include "vif/io/json.h"
+#include "vif/io/output_folder.h"
 #include "vif/pipeline/compare.h"
 #include "vif/sim/simulator.h"
 
@@ -76,10 +77,12 @@ int Run(const Args& a) {
   if (!(duration > 2)) throw UsageError("flag '--duration' wants more than 2 seconds (the flight hovers for 1.5 s first)");
   const long long repeats = a.GetInt("repeats", 5);
   if (repeats < 1 || repeats > 1000) throw UsageError("flag '--repeats' wants an integer from 1 to 1000");
-  if (a.Has("json")) {
-    const std::filesystem::path parent = std::filesystem::path(a.Get("json")).parent_path();
+  const std::string json_path = a.Has("json") ? a.OutputPath("json") : "";
+  if (!json_path.empty()) {
+    const std::filesystem::path parent = std::filesystem::path(json_path).parent_path();
     if (!parent.empty() && !std::filesystem::is_directory(parent))
-      throw InputError(a.Get("json"), 0, "cannot write: the folder " + parent.string() + " does not exist");
+      throw InputError(json_path, 0, "cannot write: the folder " + parent.string() + " does not exist");
+    io::CheckJsonOutput(json_path, "bench", {});
   }
   Config config;
   config.sim.duration_s = duration;
@@ -157,7 +160,7 @@ int Run(const Args& a) {
   std::cout << "\n" << table.str() << "\nmedians over " << repeats << " run(s) of " << s.stats.images
             << " images each; baseline (dense 198x198 update) " << Num(baseline_ms, 4) << " ms\n";
 
-  if (a.Has("json")) {
+  if (!json_path.empty()) {
     json::Value j = json::Value::Object();
     j.Set("vif_version", VIF_VERSION);
     json::Value flight = json::Value::Object();
@@ -174,8 +177,8 @@ int Run(const Args& a) {
     baseline.Set("median_ms", baseline_ms);
     j.Set("baseline", baseline);
     j.Set("estimators", estimators);
-    json::WriteFile(j, a.Get("json"));
-    std::cout << "wrote " << a.Get("json") << "\n";
+    io::WriteJsonOutput(j, json_path, "bench", {});
+    std::cout << "wrote " << json_path << "\n";
   }
   return kExitOk;
 }

@@ -10,6 +10,7 @@
 #include "vif/core/config.h"
 #include "vif/io/euroc.h"
 #include "vif/io/json.h"
+#include "vif/io/output_folder.h"
 
 namespace vif::cli {
 namespace {
@@ -67,6 +68,8 @@ int Run(const Args& a) {
       throw UsageError("flag '--end' must be after --start (seconds from the first IMU sample)");
   }
   if (!fs::is_directory(log_dir)) throw InputError(log_dir.string(), 0, "no such log folder (--log wants an ASL folder holding mav0/)");
+  const std::string json_path = a.Has("json") ? a.OutputPath("json") : "";
+  if (!json_path.empty()) io::CheckJsonOutput(json_path, "calibrate-drag", {log_dir, a.Get("config")});
   Config base;
   if (a.Has("config")) base = LoadConfig(a.Get("config"), log_dir);
   options.q_B_I_reference = base.imu.q_B_I;
@@ -88,11 +91,11 @@ int Run(const Args& a) {
             << "  residual sigma  " << Num(fit.residual_std_xy.x(), 4) << ", " << Num(fit.residual_std_xy.y(), 4)
             << " m/s^2 per raw sample (model.accel_xy_sigma); low-passed "
             << Num(fit.lowpass_residual_std_xy.x(), 4) << ", " << Num(fit.lowpass_residual_std_xy.y(), 4) << "\n";
-  if (a.Has("json")) {
+  if (!json_path.empty()) {
     json::Value j = calib::ToJson(fit);
     j.Set("log", log_dir.string());
-    json::WriteFile(j, a.Get("json"));
-    std::cout << "wrote " << a.Get("json") << "\n";
+    io::WriteJsonOutput(j, json_path, "calibrate-drag", {log_dir, a.Get("config")});
+    std::cout << "wrote " << json_path << "\n";
   }
   if (a.Has("write-config")) {
     WriteConfig(calib::ApplyDragFit(base, fit), a.Get("write-config"));

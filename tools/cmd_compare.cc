@@ -11,6 +11,7 @@
 #include "progress.h"
 #include "vif/core/config.h"
 #include "vif/io/euroc.h"
+#include "vif/io/output_folder.h"
 #include "vif/pipeline/compare.h"
 
 namespace vif::cli {
@@ -32,10 +33,11 @@ constexpr const char* kUsage =
     "  plots/          position, velocity and attitude against ground truth with +-3 sigma\n"
     "                  error bounds per variant, NEES and a top view: PNGs rendered by gnuplot,\n"
     "                  with their data and scripts (re-render: cd DIR/plots && gnuplot X.gp)\n"
-    "DIR is written beside itself first and swapped in when complete; an existing DIR is\n"
-    "replaced only if it is empty or a previous comparison. The estimate is aligned to the\n"
-    "ground truth first (default posyaw; use none when the run starts from ground truth,\n"
-    "as in simulation). $VIF_GNUPLOT names the gnuplot program (default gnuplot).\n"
+    "DIR is written beside itself first and swapped in when complete, and only when at least\n"
+    "one variant succeeded; an existing DIR is replaced only if it is empty or a previous\n"
+    "comparison (it holds .vif-output naming compare), never the log or the config (see\n"
+    "README, Output folders). The estimate is aligned to the ground truth first (default\n"
+    "posyaw; use none when the run starts from ground truth, as in simulation). $VIF_GNUPLOT names the gnuplot program (default gnuplot).\n"
     "\n"
     "Examples:\n"
     "  vif simulate --out /tmp/flight --duration 30\n"
@@ -71,7 +73,7 @@ std::vector<Variant> ChooseVariants(const std::string& list) {
 int Run(const Args& a) {
   const fs::path config_path = a.Require("config");
   const fs::path log_dir = a.Require("log");
-  const fs::path out = a.Require("out");
+  const fs::path out = a.OutputPath("out");
   CompareOptions options;
   options.variants = ChooseVariants(a.Get("variants"));
   const std::string align = a.Get("align", "posyaw");
@@ -83,6 +85,7 @@ int Run(const Args& a) {
     if (!(d > 0)) throw UsageError("flag '--duration' wants a positive number of seconds");
     options.run.duration_s = d;
   }
+  io::CheckOutputFolder(out, "compare", {log_dir, config_path});  // before the long part
   const Config config = LoadConfig(config_path, log_dir);
   const FlightLog log = ReadFlightLog(log_dir);
   options.run.init_from_ground_truth = a.Has("init-from-gt") || config.init.from_ground_truth;
@@ -91,7 +94,8 @@ int Run(const Args& a) {
   options.config_name = config_path.string();
   options.generated_at = UtcTimestamp();
   for (const auto& w : log.warnings) std::cerr << "vif compare: warning: " << w << "\n";
-  return RunComparison(config, log, options, out, a.Has("quiet"), "vif compare");
+  return RunComparison(options, out, a.Has("quiet"), "vif compare",
+                       [&](const CompareOptions& o) { return Compare(config, log, o, out); });
 }
 
 }  // namespace
@@ -105,8 +109,8 @@ std::string UtcTimestamp() {
   return buf;
 }
 
-int RunComparison(const Config& config, const FlightLog& log, CompareOptions options,
-                  const fs::path& out, bool quiet, const std::string& who) {
+int RunComparison(CompareOptions options, const fs::path& out, bool quiet, const std::string& who,
+                  const std::function<CompareResult(const CompareOptions&)>& compare) {
   ProgressBar bar(ProgressWanted(quiet));
   const size_t n = options.variants.size();
   options.run.quiet = quiet;
@@ -115,25 +119,23 @@ int RunComparison(const Config& config, const FlightLog& log, CompareOptions opt
     if (i > 0) bar.Finish();
     bar.Start("[" + std::to_string(i + 1) + "/" + std::to_string(n) + "] " + v.name);
   };
-  const CompareResult result = Compare(config, log, options, out);
+  const CompareResult result = compare(options);
   bar.Finish();
   std::cout << "\n" << ReportTable(result.variants) << "\n";
-  size_t failed = 0;
   for (const auto& r : result.variants) {
     if (r.ok()) continue;
-    ++failed;
     std::cerr << who << ": variant " << r.variant.name << " failed: " << r.error << "\n";
   }
   if (result.plots.attempted && !result.plots.rendered)
     std::cerr << who << ": warning: plots not rendered: " << result.plots.message << "\n";
+  if (!AnyVariantOk(result)) {
+    std::cerr << who << ": error: every variant failed; " << out.string() << " left as it was\n";
+    return kExitBadInput;
+  }
   std::cout << "report:  " << (out / "report.md").string() << "\n"
             << "metrics: " << (out / "metrics.json").string() << "\n";
   if (result.plots.rendered)
     std::cout << "plots:   " << (out / "plots").string() << " (" << result.plots.pngs.size() << " PNGs)\n";
-  if (failed == result.variants.size()) {
-    std::cerr << who << ": error: every variant failed\n";
-    return kExitBadInput;
-  }
   return kExitOk;
 }
 

@@ -4,6 +4,7 @@
 
 #include "commands.h"
 #include "vif/core/config.h"
+#include "vif/io/output_folder.h"
 #include "vif/pipeline/compare.h"
 #include "vif/sim/simulator.h"
 
@@ -20,8 +21,9 @@ Command DemoCommand() {
       "simulator's ground truth, evaluates them without alignment and writes the\n"
       "comparison (report.md, metrics.json, plots/, one run folder per variant) and the\n"
       "simulated log (flight/) into DIR (default ./vif-demo). Prints the table and where\n"
-      "the report is. An existing DIR is replaced only if it is a previous demo or\n"
-      "comparison (or empty).\n\n"
+      "the report is. DIR is written beside itself and swapped in when complete; an\n"
+      "existing DIR is replaced only if it is empty or a previous demo (it holds\n"
+      ".vif-output naming demo; see README, Output folders).\n\n"
       "Examples:\n"
       "  vif demo && less vif-demo/report.md\n"
       "  vif demo --out /tmp/demo --duration 20 --quiet\n\n"
@@ -31,7 +33,7 @@ Command DemoCommand() {
              {"no-plots", false, "skip the plots"},
              {"quiet", false, "no progress bar"}};
   c.run = [](const Args& a) -> int {
-    const std::filesystem::path out = a.Get("out", "vif-demo");
+    const std::filesystem::path out = a.OutputPath("out", "vif-demo");
     const std::filesystem::path config_path = std::filesystem::path(VIF_CONFIG_DIR) / "ardrone_sim.yaml";
     Config config = std::filesystem::exists(config_path) ? LoadConfig(config_path) : Config{};
     if (a.Has("duration")) {
@@ -39,9 +41,10 @@ Command DemoCommand() {
       if (!(d > 2)) throw UsageError("flag '--duration' wants more than 2 seconds (the flight hovers for 1.5 s first)");
       config.sim.duration_s = d;
     }
+    io::OutputFolder folder(out, "demo", {config.source_file});
     std::cout << "vif demo: simulating the " << config.sim.duration_s << " s aggressive flight...\n";
     sim::Simulation s = sim::Simulate(config);
-    s.log.root = out / "flight";  // where the log is written once the comparison is in place
+    s.log.root = out / "flight";  // where the log is once the demo folder is in place
     CompareOptions options;
     options.variants = DefaultVariants();
     options.run.init_from_ground_truth = true;
@@ -50,9 +53,15 @@ Command DemoCommand() {
     if (const char* gp = std::getenv("VIF_GNUPLOT")) options.plots.gnuplot = gp;
     options.config_name = std::filesystem::exists(config_path) ? config_path.string() : "(built in)";
     options.generated_at = UtcTimestamp();
-    const int status = RunComparison(s.config, s.log, options, out, a.Has("quiet"), "vif demo");
-    sim::WriteSimulation(s, out / "flight");
-    std::cout << "flight:  " << (out / "flight").string() << " (the simulated log)\n";
+    const int status = RunComparison(options, out, a.Has("quiet"), "vif demo", [&](const CompareOptions& o) {
+      CompareResult result = CompareInto(s.config, s.log, o, folder.staging(), folder.path());
+      if (AnyVariantOk(result)) {
+        sim::WriteSimulation(s, folder.staging() / "flight");
+        folder.Commit();
+      }
+      return result;
+    });
+    if (status == kExitOk) std::cout << "flight:  " << (out / "flight").string() << " (the simulated log)\n";
     return status;
   };
   return c;

@@ -11,6 +11,7 @@
 #include "commands.h"
 #include "vif/eval/evaluate.h"
 #include "vif/io/json.h"
+#include "vif/io/output_folder.h"
 #include "vif/io/trajectory_io.h"
 
 namespace vif::cli {
@@ -30,6 +31,8 @@ constexpr const char* kUsage =
     "(default 0.02 s). The estimate is aligned to the ground truth first (default\n"
     "posyaw: translation + yaw, for gravity-aligned worlds). RPE is computed over\n"
     "sub-trajectories of the given travelled lengths in metres (default 1,2,5).\n"
+    "--json writes the metrics with \"vif_output\": \"evaluate\"; an existing FILE is replaced\n"
+    "only if it is such a file, never --gt or --est (see README, Output folders).\n"
     "\n"
     "Examples:\n"
     "  vif evaluate --gt mav0/state_groundtruth_estimate0/data.csv --est out/trajectory.tum\n"
@@ -121,6 +124,8 @@ void PrintTable(const eval::EvaluationResult& r, const std::string& gt_path,
 int Run(const Args& args) {
   const std::string gt_path = args.Require("gt");
   const std::string est_path = args.Require("est");
+  const std::string json_path = args.Has("json") ? args.OutputPath("json") : "";
+  if (!json_path.empty()) io::CheckJsonOutput(json_path, "evaluate", {gt_path, est_path});
 
   eval::EvaluationOptions options;
   const std::string align = args.Get("align", "posyaw");
@@ -155,12 +160,12 @@ int Run(const Args& args) {
   const eval::EvaluationResult result = eval::Evaluate(gt, est, options);
 
   PrintTable(result, gt_path, gt_format, est_path, est_format);
-  if (args.Has("json")) {
+  if (!json_path.empty()) {
     json::Value j = eval::ToJson(result);
     j.Set("gt_file", gt_path);
     j.Set("est_file", est_path);
-    json::WriteFile(j, args.Get("json"));
-    std::cout << "\nwrote " << args.Get("json") << "\n";
+    io::WriteJsonOutput(j, json_path, "evaluate", {gt_path, est_path});
+    std::cout << "\nwrote " << json_path << "\n";
   }
   return kExitOk;
 }
@@ -177,7 +182,7 @@ Command EvaluateCommand() {
            {"association", true, "nearest (evo, default) | greedy (TUM benchmark)"},
            {"max-dt", true, "largest stamp difference in s (default 0.01 nearest, 0.02 greedy)"},
            {"rpe-lengths", true, "RPE lengths in m, comma separated, or none (default 1,2,5)"},
-           {"json", true, "also write the metrics as JSON to this file (atomically)"}},
+           {"json", true, "also write the metrics as JSON to this file (atomically; replaces only an earlier one)"}},
           Run};
 }
 

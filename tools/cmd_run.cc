@@ -8,6 +8,7 @@
 #include "vif/frontend/tracker.h"          // front end (issue 5)
 #include "vif/frontend/tracking_report.h"  // front end (issue 5)
 #include "vif/io/euroc.h"
+#include "vif/io/output_folder.h"
 #include "vif/pipeline/runner.h"
 #include "vif/smoother/smoother.h"
 
@@ -25,7 +26,9 @@ Command RunCommand() {
       "(full state and covariance diagonal), timing.csv, summary.json and config.yaml.\n"
       "Features come from the log's features0; a log with cam0 images and no features0 (or\n"
       "--track) is tracked by the image front end (frontend.matcher, or --matcher), and spans\n"
-      "where it lost track are reported (summary.json events 'lost_track').\n\n"
+      "where it lost track are reported (summary.json events 'lost_track').\n"
+      "An existing DIR is replaced only if it is empty or an earlier run folder (it holds\n"
+      ".vif-output naming run), never the log or the config (see README, Output folders).\n\n"
       "Examples:\n"
       "  vif simulate --out /tmp/flight\n"
       "  vif run --estimator ekf --config config/ardrone_sim.yaml --log /tmp/flight --out /tmp/run\n"
@@ -34,7 +37,7 @@ Command RunCommand() {
   c.flags = {{"estimator", true, "ekf | smoother | batch"},
              {"config", true, "rig and estimator config (YAML)"},
              {"log", true, "ASL/EuRoC folder holding mav0/"},
-             {"out", true, "run folder to write (replaced only when the run succeeds)"},
+             {"out", true, "run folder to write (replaced only when the run succeeds, and only an empty or earlier run folder)"},
              {"model", true, "process model: drag (default) | strapdown | constvel"},
              {"init-from-gt", false, "initialise from the log's first ground-truth state"},
              {"no-vision", false, "inertial + drag only"},
@@ -48,8 +51,10 @@ Command RunCommand() {
     if (estimator != "ekf" && estimator != "smoother" && estimator != "batch")
       throw UsageError("--estimator must be ekf, smoother or batch, got '" + estimator + "'");
     const std::filesystem::path log_dir = a.Require("log");
-    const std::filesystem::path out = a.Require("out");
-    Config config = LoadConfig(a.Require("config"), log_dir);
+    const std::filesystem::path out = a.OutputPath("out");
+    const std::filesystem::path config_path = a.Require("config");
+    io::CheckOutputFolder(out, "run", {log_dir, config_path});  // before the run, not after it
+    Config config = LoadConfig(config_path, log_dir);
     if (a.Has("model")) config.model.kind = ParseProcessModelKind(a.Get("model"));
     if (a.Has("imu-rate")) config.ekf.output_imu_rate = true;
     RunOptions options;

@@ -1,13 +1,16 @@
 // vif simulate: fly the simulated quadrotor (or take a real log) and write an ASL folder.
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <optional>
+#include <vector>
 
 #include "commands.h"
 #include "vif/core/config.h"
 #include "vif/core/error.h"
 #include "vif/frontend/renderer.h"  // front end (issue 5): --images
+#include "vif/io/output_folder.h"
 #include "vif/sim/simulator.h"
 
 namespace vif::cli {
@@ -24,7 +27,8 @@ const char* const kUsage =
     "mav0/{imu0,cam0,features0,state_groundtruth_estimate0,landmarks0}/data.csv,\n"
     "imu0/sensor.yaml, cam0/sensor.yaml and the effective config as sim_config.yaml.\n"
     "The folder is written beside DIR first and renamed into place; an existing DIR is\n"
-    "replaced only if it is a flight log or empty.\n"
+    "replaced only if it is empty or an earlier simulation (it holds .vif-output naming\n"
+    "simulate), never a recorded log or an input (see README, Output folders).\n"
     "With --images the camera images of the textured room are rendered too, as\n"
     "mav0/cam0/data/<t>.png (8-bit gray), with the tracker's ground truth beside them\n"
     "(mav0/cam0/landmark_pixels.csv: noise-free landmark pixels; render.yaml); --motion-blur\n"
@@ -70,7 +74,7 @@ std::string Fixed(double x, int digits) {
 }
 
 int Run(const Args& args) {
-  const fs::path out = args.Require("out");
+  const fs::path out = args.OutputPath("out");
   std::optional<fs::path> from_log;
   if (args.Has("from-log")) from_log = fs::path(args.Get("from-log"));
   if (from_log && args.Has("replay")) throw UsageError("--replay and --from-log exclude each other");
@@ -102,17 +106,28 @@ int Run(const Args& args) {
     config.sim.replay_file = args.Get("replay");
   }
 
+  // --log-dir is read through the config's $LOG; WriteSimulation knows the other inputs.
+  std::vector<fs::path> more_inputs;
+  if (args.Has("log-dir")) more_inputs.push_back(args.Get("log-dir"));
+  std::vector<fs::path> inputs = more_inputs;
+  inputs.insert(inputs.end(), {config.source_file, config.sim.replay_file, from_log.value_or(fs::path())});
+  io::CheckOutputFolder(out, "simulate", inputs);  // before simulating, not after it
+
   sim::SimulationRequest request;
   request.from_log = from_log;
   const sim::Simulation result = sim::Simulate(config, request);
-  sim::WriteSimulation(result, out);
-  // --- front end (issue 5): render the camera images of the room.
+  // --- front end (issue 5): the camera images of the room are rendered into the folder
+  // before it is put in place.
+  std::optional<frontend::RenderSummary> rendered;
+  std::function<void(const fs::path&)> render;
   if (args.Has("images")) {
     ro.seed = config.sim.seed;
-    const frontend::RenderSummary rs = frontend::RenderFlightImages(result, out, ro);
-    std::cout << "vif simulate: rendered " << rs.images << " images into " << rs.image_dir.string() << " in "
-              << Fixed(rs.seconds, 1) << " s\n";
+    render = [&](const fs::path& dir) { rendered = frontend::RenderFlightImages(result, dir, ro); };
   }
+  sim::WriteSimulation(result, out, more_inputs, render);
+  if (rendered)
+    std::cout << "vif simulate: rendered " << rendered->images << " images into "
+              << (out / "mav0" / "cam0" / "data").string() << " in " << Fixed(rendered->seconds, 1) << " s\n";
   // --- end front end ---
 
   const sim::SimulationStats& s = result.stats;

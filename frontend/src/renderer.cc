@@ -15,6 +15,7 @@
 
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
+#include "vif/io/output_folder.h"
 
 namespace vif::frontend {
 namespace {
@@ -336,11 +337,9 @@ RenderSummary RenderFlightImages(const sim::Simulation& sim, const fs::path& log
   const int64_t gt_hi = log.ground_truth.empty() ? 0 : log.ground_truth.back().t_ns;
   const int samples = options.motion_blur_s > 0 ? std::max(2, options.blur_samples) : 1;
 
-  std::error_code ec;
-  const fs::path tmp = cam_dir / ".data.partial";
-  fs::remove_all(tmp, ec);
-  if (!fs::create_directories(tmp, ec))
-    throw InputError(tmp.string(), 0, "cannot create the image folder: " + ec.message());
+  // The images replace cam0/data only when it is absent, empty or rendered before.
+  io::OutputFolder images(cam_dir / "data", "render", {});
+  const fs::path& tmp = images.staging();
   std::exception_ptr failure;
   std::mutex failure_mutex;
   const int threads = std::max(1, options.threads);
@@ -375,10 +374,7 @@ RenderSummary RenderFlightImages(const sim::Simulation& sim, const fs::path& log
   for (int w = 1; w < threads; ++w) pool.emplace_back(work, w);
   work(0);
   for (auto& t : pool) t.join();
-  if (failure) {
-    fs::remove_all(tmp, ec);
-    std::rethrow_exception(failure);
-  }
+  if (failure) std::rethrow_exception(failure);
 
   // Truth beside the images: noise-free landmark pixels, and how the images were made.
   std::ostringstream truth;
@@ -407,24 +403,13 @@ RenderSummary RenderFlightImages(const sim::Simulation& sim, const fs::path& log
        << "motion_blur_s: " << io::FormatDouble(options.motion_blur_s) << "\n"
        << "blur_samples: " << samples << "\n"
        << "seed: " << options.seed << "\n";
-  try {
-    io::WriteFileAtomic(cam_dir / "landmark_pixels.csv", truth.str());
-    io::WriteFileAtomic(cam_dir / "render.yaml", yaml.str());
-  } catch (...) {
-    fs::remove_all(tmp, ec);
-    throw;
-  }
-  const fs::path data = cam_dir / "data";
-  const fs::path old = cam_dir / ".data.old";
-  fs::remove_all(old, ec);
-  if (fs::exists(data)) fs::rename(data, old, ec);
-  fs::rename(tmp, data, ec);
-  if (ec) throw InputError(data.string(), 0, "cannot move the rendered images into place: " + ec.message());
-  fs::remove_all(old, ec);
+  io::WriteFileAtomic(cam_dir / "landmark_pixels.csv", truth.str());
+  io::WriteFileAtomic(cam_dir / "render.yaml", yaml.str());
+  images.Commit();
 
   RenderSummary summary;
   summary.images = log.images.size();
-  summary.image_dir = data;
+  summary.image_dir = cam_dir / "data";
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return summary;
 }

@@ -4,11 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <map>
-#include <random>
 #include <sstream>
 
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
+#include "vif/io/output_folder.h"
 #include "vif/io/trajectory_io.h"
 #include "vif/pipeline/standstill.h"
 
@@ -417,57 +417,39 @@ json::Value Summary(const RunResult& r, const FlightLog& log) {
 
 void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
                     const std::filesystem::path& out_dir) {
-  namespace fs = std::filesystem;
-  const fs::path parent = out_dir.has_parent_path() ? out_dir.parent_path() : fs::path(".");
-  std::error_code ec;
-  fs::create_directories(parent, ec);
-  if (!fs::is_directory(parent)) throw InputError(parent.string(), 0, "cannot create the output folder");
-  std::random_device entropy;
-  std::mt19937_64 name_rng(entropy());
-  const fs::path tmp = parent / (out_dir.filename().string() + ".tmp-" + std::to_string(name_rng() % 1000000));
-  fs::create_directories(tmp, ec);
-  if (ec) throw InputError(tmp.string(), 0, "cannot create a folder: " + ec.message());
-  try {
-    const std::vector<StateEstimate>& est =
-        result.imu_rate.empty() ? result.frames : result.imu_rate;
-    WriteTrajectoryTum(ToImuTrajectory(est, config), tmp / "trajectory.tum");
-    if (!result.online.empty())
-      WriteTrajectoryTum(ToImuTrajectory(result.online, config), tmp / "trajectory_online.tum");
+  io::OutputFolder out(out_dir, "run", {log.root, config.source_file});
+  const std::filesystem::path& dir = out.staging();
+  const std::vector<StateEstimate>& est =
+      result.imu_rate.empty() ? result.frames : result.imu_rate;
+  WriteTrajectoryTum(ToImuTrajectory(est, config), dir / "trajectory.tum");
+  if (!result.online.empty())
+    WriteTrajectoryTum(ToImuTrajectory(result.online, config), dir / "trajectory_online.tum");
 
-    std::ostringstream st;
-    st << "#t_ns,p_W_B_x,p_W_B_y,p_W_B_z,v_B_x,v_B_y,v_B_z,q_W_B_w,q_W_B_x,q_W_B_y,q_W_B_z,"
-          "w_B_x,w_B_y,w_B_z,b_g_x,b_g_y,b_g_z,b_a_x,b_a_y,b_a_z";
-    for (const char* b : {"p", "v", "theta", "w", "bg", "ba"})
-      for (const char* a : {"x", "y", "z"}) st << ",var_" << b << "_" << a;
+  std::ostringstream st;
+  st << "#t_ns,p_W_B_x,p_W_B_y,p_W_B_z,v_B_x,v_B_y,v_B_z,q_W_B_w,q_W_B_x,q_W_B_y,q_W_B_z,"
+        "w_B_x,w_B_y,w_B_z,b_g_x,b_g_y,b_g_z,b_a_x,b_a_y,b_a_z";
+  for (const char* b : {"p", "v", "theta", "w", "bg", "ba"})
+    for (const char* a : {"x", "y", "z"}) st << ",var_" << b << "_" << a;
+  st << "\n";
+  for (const auto& e : result.frames) {
+    st << e.t_ns;
+    const AmbientVector<double> a = e.x.ToAmbient();
+    for (int k = 0; k < Ambient::kDim; ++k) st << "," << io::FormatDouble(a[k]);
+    for (int k = 0; k < Tangent::kDim; ++k) st << "," << io::FormatDouble(e.P(k, k));
     st << "\n";
-    for (const auto& e : result.frames) {
-      st << e.t_ns;
-      const AmbientVector<double> a = e.x.ToAmbient();
-      for (int k = 0; k < Ambient::kDim; ++k) st << "," << io::FormatDouble(a[k]);
-      for (int k = 0; k < Tangent::kDim; ++k) st << "," << io::FormatDouble(e.P(k, k));
-      st << "\n";
-    }
-    WriteFileAtomically(tmp / "states.csv", st.str());
-
-    std::ostringstream tm;
-    tm << "#kind,index,seconds\n";
-    for (size_t k = 0; k < result.frame_seconds.size(); ++k)
-      tm << "image," << k << "," << io::FormatDouble(result.frame_seconds[k]) << "\n";
-    for (size_t k = 0; k < result.imu_seconds.size(); ++k)
-      tm << "imu," << k << "," << io::FormatDouble(result.imu_seconds[k]) << "\n";
-    WriteFileAtomically(tmp / "timing.csv", tm.str());
-    json::WriteFile(Summary(result, log), tmp / "summary.json");
-    WriteConfig(config, tmp / "config.yaml");
-  } catch (...) {
-    fs::remove_all(tmp, ec);
-    throw;
   }
-  // Swap: the old result (if any) is removed only once the new one is complete.
-  const fs::path old = parent / (out_dir.filename().string() + ".old-" + std::to_string(name_rng() % 1000000));
-  if (fs::exists(out_dir)) fs::rename(out_dir, old, ec);
-  fs::rename(tmp, out_dir, ec);
-  if (ec) throw InputError(out_dir.string(), 0, "cannot move the result into place: " + ec.message());
-  fs::remove_all(old, ec);
+  WriteFileAtomically(dir / "states.csv", st.str());
+
+  std::ostringstream tm;
+  tm << "#kind,index,seconds\n";
+  for (size_t k = 0; k < result.frame_seconds.size(); ++k)
+    tm << "image," << k << "," << io::FormatDouble(result.frame_seconds[k]) << "\n";
+  for (size_t k = 0; k < result.imu_seconds.size(); ++k)
+    tm << "imu," << k << "," << io::FormatDouble(result.imu_seconds[k]) << "\n";
+  WriteFileAtomically(dir / "timing.csv", tm.str());
+  json::WriteFile(Summary(result, log), dir / "summary.json");
+  WriteConfig(config, dir / "config.yaml");
+  out.Commit();
 }
 
 }  // namespace vif

@@ -9,6 +9,7 @@
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
 #include "vif/io/euroc.h"
+#include "vif/io/output_folder.h"
 #include "vif/io/trajectory_io.h"
 #include "vif/sim/quadrotor.h"
 
@@ -238,18 +239,6 @@ Simulation SimulateFromLog(const Config& config, const Timing& timing, const fs:
   return sim;
 }
 
-/// Throws InputError(out_dir, why) unless out_dir may be replaced by a simulation.
-void CheckReplaceable(const fs::path& out_dir) {
-  if (!fs::exists(out_dir)) return;
-  if (!fs::is_directory(out_dir))
-    throw InputError(out_dir.string(), 0, "exists and is not a folder; refusing to replace it");
-  if (fs::is_empty(out_dir) || fs::exists(out_dir / "mav0") || fs::exists(out_dir / "sim_config.yaml"))
-    return;
-  throw InputError(out_dir.string(), 0,
-                   "exists and does not look like a flight log (no mav0/, no sim_config.yaml); "
-                   "refusing to replace it");
-}
-
 std::string Numbers(const std::vector<double>& v) {
   std::string s = "[";
   for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + io::FormatDouble(v[i]);
@@ -295,43 +284,25 @@ Simulation Simulate(const Config& config, const SimulationRequest& request) {
   return sim;
 }
 
-void WriteSimulation(const Simulation& sim, const fs::path& out_dir) {
-  fs::path out = fs::absolute(out_dir).lexically_normal();
-  if (out.filename().empty()) out = out.parent_path();
-  try {
-    CheckReplaceable(out);
-    if (sim.source_log && fs::exists(out) && fs::equivalent(out, *sim.source_log))
-      throw InputError(out.string(), 0, "the output folder is the --from-log source; refusing to overwrite it");
-    const fs::path tmp = out.parent_path() / ("." + out.filename().string() + ".partial");
-    fs::remove_all(tmp);
-    fs::create_directories(tmp);
-    try {
-      WriteFlightLog(sim.log, tmp);
-      const fs::path imu_yaml = tmp / "mav0/imu0/sensor.yaml";
-      const fs::path source_imu_yaml =
-          sim.source_log ? *sim.source_log / "mav0/imu0/sensor.yaml" : fs::path();
-      if (!source_imu_yaml.empty() && fs::exists(source_imu_yaml))
-        io::WriteFileAtomic(imu_yaml, io::ReadTextFile(source_imu_yaml));
-      else
-        io::WriteFileAtomic(imu_yaml, ImuSensorYaml(sim.config.imu));
-      io::WriteFileAtomic(tmp / "mav0/cam0/sensor.yaml", CameraSensorYaml(sim.config.camera, sim.config.imu));
-      WriteConfig(sim.config, tmp / "sim_config.yaml");
-    } catch (...) {
-      fs::remove_all(tmp);
-      throw;
-    }
-    if (fs::exists(out)) {
-      const fs::path old = out.parent_path() / ("." + out.filename().string() + ".old");
-      fs::remove_all(old);
-      fs::rename(out, old);
-      fs::rename(tmp, out);
-      fs::remove_all(old);
-    } else {
-      fs::rename(tmp, out);
-    }
-  } catch (const fs::filesystem_error& e) {
-    throw InputError(out.string(), 0, std::string("cannot write the simulation: ") + e.what());
-  }
+void WriteSimulation(const Simulation& sim, const fs::path& out_dir, const std::vector<fs::path>& more_inputs,
+                     const std::function<void(const fs::path& dir)>& also) {
+  std::vector<fs::path> inputs = more_inputs;
+  inputs.push_back(sim.config.source_file);
+  inputs.push_back(sim.config.sim.replay_file);
+  if (sim.source_log) inputs.push_back(*sim.source_log);
+  io::OutputFolder out(out_dir, "simulate", inputs);
+  const fs::path& dir = out.staging();
+  WriteFlightLog(sim.log, dir);
+  const fs::path imu_yaml = dir / "mav0/imu0/sensor.yaml";
+  const fs::path source_imu_yaml = sim.source_log ? *sim.source_log / "mav0/imu0/sensor.yaml" : fs::path();
+  if (!source_imu_yaml.empty() && fs::exists(source_imu_yaml))
+    io::WriteFileAtomic(imu_yaml, io::ReadTextFile(source_imu_yaml));
+  else
+    io::WriteFileAtomic(imu_yaml, ImuSensorYaml(sim.config.imu));
+  io::WriteFileAtomic(dir / "mav0/cam0/sensor.yaml", CameraSensorYaml(sim.config.camera, sim.config.imu));
+  WriteConfig(sim.config, dir / "sim_config.yaml");
+  if (also) also(dir);
+  out.Commit();
 }
 
 std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2,

@@ -13,7 +13,6 @@
 #include <iterator>
 #include <limits>
 #include <optional>
-#include <random>
 #include <sstream>
 
 #include "vif/core/chi2.h"
@@ -21,6 +20,7 @@
 #include "vif/core/so3.h"
 #include "vif/ekf/ekf.h"
 #include "vif/io/json.h"
+#include "vif/io/output_folder.h"
 #include "vif/sim/simulator.h"
 
 namespace vif {
@@ -410,18 +410,6 @@ std::string Report(const std::vector<VariantResult>& results, const PlotReport& 
   return s.str();
 }
 
-/// Whether `dir` may be replaced by a comparison: absent, empty, or a previous one.
-void CheckReplaceable(const fs::path& dir) {
-  std::error_code ec;
-  if (!fs::exists(dir, ec)) return;
-  if (!fs::is_directory(dir, ec)) throw InputError(dir.string(), 0, "exists and is not a folder");
-  if (fs::is_empty(dir, ec)) return;
-  if (fs::exists(dir / "metrics.json") || fs::exists(dir / "report.md")) return;
-  throw InputError(dir.string(), 0,
-                   "exists and is not a vif comparison (no metrics.json or report.md); refusing to "
-                   "replace it: choose another output folder or remove it");
-}
-
 }  // namespace
 
 std::vector<std::string> KnownEstimators() { return {"ekf", "smoother", "batch"}; }
@@ -539,83 +527,72 @@ std::vector<SeriesRow> ComparisonSeries(const RunResult& run, const FlightLog& l
   return rows;
 }
 
-CompareResult Compare(const Config& config, const FlightLog& log, const CompareOptions& options,
-                      const fs::path& out_dir_in) {
+CompareResult CompareInto(const Config& config, const FlightLog& log, const CompareOptions& options,
+                          const fs::path& dir, const fs::path& shown_dir) {
   if (log.ground_truth.empty())
     throw InputError(log.root.string(), 0,
                      "no ground truth (mav0/state_groundtruth_estimate0/data.csv) to compare against");
   if (options.variants.empty()) throw std::invalid_argument("Compare: no variants given");
-  fs::path out_dir = out_dir_in.lexically_normal();
-  if (out_dir.filename().empty()) out_dir = out_dir.parent_path();
-  CheckReplaceable(out_dir);
-  const fs::path parent = out_dir.has_parent_path() ? out_dir.parent_path() : fs::path(".");
-  std::error_code ec;
-  fs::create_directories(parent, ec);
-  if (!fs::is_directory(parent)) throw InputError(parent.string(), 0, "cannot create the output folder");
-  std::random_device entropy;
-  std::mt19937_64 name_rng(entropy());
-  const fs::path tmp = parent / (out_dir.filename().string() + ".tmp-" + std::to_string(name_rng() % 1000000));
-  fs::create_directories(tmp, ec);
-  if (ec) throw InputError(tmp.string(), 0, "cannot create a folder: " + ec.message());
-
   CompareResult result;
-  try {
-    json::Value metrics = json::Value::Object();
-    for (size_t i = 0; i < options.variants.size(); ++i) {
-      const Variant& v = options.variants[i];
-      if (options.on_variant) options.on_variant(i, v);
-      VariantResult r;
-      r.variant = v;
-      r.config = config;
-      r.config.model.kind = v.model;
-      try {
-        EstimatorOptions eo;
-        eo.vision = v.vision;
-        const std::unique_ptr<Estimator> estimator = MakeEstimator(v.estimator, r.config, eo);
-        r.run = RunEstimator(*estimator, log, r.config, options.run);
-        WriteRunFolder(r.run, log, r.config, tmp / v.name);
-        std::vector<int64_t> stamps;
-        for (const auto& f : r.run.frames) stamps.push_back(f.t_ns);
-        eval::EvaluationOptions eo_eval;
-        eo_eval.alignment = options.alignment;
-        eo_eval.association.max_dt_s = kAssociationDtS;
-        eo_eval.rpe_lengths_m = kRpeLengthsM;
-        eo_eval.gt_name = log.root.string() + " ground truth";
-        eo_eval.est_name = v.name;
-        r.evaluation = eval::Evaluate(GroundTruthForEvaluation(log, stamps),
-                                      EstimateTrajectory(r.run.frames, r.config), eo_eval);
-        json::Value m = eval::ToJson(r.evaluation);
-        m.Set("timing", Summary(r.run, log)["timing"]);
-        metrics.Set(v.name, m);
-      } catch (const EstimatorError& e) {
-        r.error = e.what();
-      } catch (const InputError& e) {
-        r.error = e.what();
-      }
-      if (!r.ok()) {
-        json::Value m = json::Value::Object();
-        m.Set("error", r.error);
-        metrics.Set(v.name, m);
-      }
-      result.variants.push_back(std::move(r));
+  json::Value metrics = json::Value::Object();
+  for (size_t i = 0; i < options.variants.size(); ++i) {
+    const Variant& v = options.variants[i];
+    if (options.on_variant) options.on_variant(i, v);
+    VariantResult r;
+    r.variant = v;
+    r.config = config;
+    r.config.model.kind = v.model;
+    try {
+      EstimatorOptions eo;
+      eo.vision = v.vision;
+      const std::unique_ptr<Estimator> estimator = MakeEstimator(v.estimator, r.config, eo);
+      r.run = RunEstimator(*estimator, log, r.config, options.run);
+      WriteRunFolder(r.run, log, r.config, dir / v.name);
+      std::vector<int64_t> stamps;
+      for (const auto& f : r.run.frames) stamps.push_back(f.t_ns);
+      eval::EvaluationOptions eo_eval;
+      eo_eval.alignment = options.alignment;
+      eo_eval.association.max_dt_s = kAssociationDtS;
+      eo_eval.rpe_lengths_m = kRpeLengthsM;
+      eo_eval.gt_name = log.root.string() + " ground truth";
+      eo_eval.est_name = v.name;
+      r.evaluation = eval::Evaluate(GroundTruthForEvaluation(log, stamps),
+                                    EstimateTrajectory(r.run.frames, r.config), eo_eval);
+      json::Value m = eval::ToJson(r.evaluation);
+      m.Set("timing", Summary(r.run, log)["timing"]);
+      metrics.Set(v.name, m);
+    } catch (const EstimatorError& e) {
+      r.error = e.what();
+    } catch (const InputError& e) {
+      r.error = e.what();
     }
-    json::WriteFile(metrics, tmp / "metrics.json");
-    if (options.plots.enabled) {
-      const std::vector<std::string> scripts =
-          WritePlotFiles(result.variants, log, eval::ToString(options.alignment), tmp / "plots");
-      result.plots = RenderPlots(tmp / "plots", scripts, options.plots.gnuplot, out_dir / "plots");
+    if (!r.ok()) {
+      json::Value m = json::Value::Object();
+      m.Set("error", r.error);
+      metrics.Set(v.name, m);
     }
-    WriteFileAtomically(tmp / "report.md", Report(result.variants, result.plots, log, options));
-  } catch (...) {
-    fs::remove_all(tmp, ec);
-    throw;
+    result.variants.push_back(std::move(r));
   }
-  const fs::path old = parent / (out_dir.filename().string() + ".old-" + std::to_string(name_rng() % 1000000));
-  if (fs::exists(out_dir)) fs::rename(out_dir, old, ec);
-  fs::rename(tmp, out_dir, ec);
-  if (ec) throw InputError(out_dir.string(), 0, "cannot move the result into place: " + ec.message());
-  fs::remove_all(old, ec);
+  json::WriteFile(metrics, dir / "metrics.json");
+  if (options.plots.enabled) {
+    const std::vector<std::string> scripts =
+        WritePlotFiles(result.variants, log, eval::ToString(options.alignment), dir / "plots");
+    result.plots = RenderPlots(dir / "plots", scripts, options.plots.gnuplot, shown_dir / "plots");
+  }
+  WriteFileAtomically(dir / "report.md", Report(result.variants, result.plots, log, options));
   return result;
+}
+
+CompareResult Compare(const Config& config, const FlightLog& log, const CompareOptions& options,
+                      const fs::path& out_dir) {
+  io::OutputFolder out(out_dir, "compare", {log.root, config.source_file});
+  CompareResult result = CompareInto(config, log, options, out.staging(), out.path());
+  if (AnyVariantOk(result)) out.Commit();
+  return result;
+}
+
+bool AnyVariantOk(const CompareResult& result) {
+  return std::any_of(result.variants.begin(), result.variants.end(), [](const VariantResult& r) { return r.ok(); });
 }
 
 std::string ReportTable(const std::vector<VariantResult>& results) {

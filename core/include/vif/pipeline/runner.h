@@ -129,9 +129,11 @@ Trajectory ToImuTrajectory(const std::vector<StateEstimate>& estimates, const Co
 json::Value Summary(const RunResult& result, const FlightLog& log);
 
 /// Writes trajectory.tum, states.csv, timing.csv, summary.json and config.yaml into
-/// `out_dir`, all or nothing: a temporary sibling folder is filled, then swapped in.
+/// `out_dir`, all or nothing, as an output folder of kind "run" (io::OutputFolder: replaces
+/// only an empty folder or a previous run folder, never the log or the config file).
 /// trajectory.tum and states.csv hold `frames` (for a smoother, its smoothed states);
 /// a smoother's online estimates go to trajectory_online.tum beside them.
+/// \throws InputError when the rule refuses `out_dir` or writing fails.
 void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
                     const std::filesystem::path& out_dir);
 

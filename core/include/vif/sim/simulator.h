@@ -35,6 +35,7 @@
 /// byte-identical output.
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <random>
 #include <string>
@@ -89,11 +90,16 @@ Simulation Simulate(const Config& config, const SimulationRequest& request = {})
 
 /// Writes `sim` as an ASL folder at `out_dir`: mav0/{imu0, cam0, features0,
 /// state_groundtruth_estimate0, landmarks0}/data.csv, EuRoC-style imu0/sensor.yaml and
-/// cam0/sensor.yaml, and the effective config as sim_config.yaml. Everything is written
-/// to a temporary sibling folder first and renamed into place; an existing `out_dir` is
-/// replaced only when it looks like a flight log (holds mav0/ or sim_config.yaml) or is
-/// empty. \throws InputError when writing fails or `out_dir` is something else.
-void WriteSimulation(const Simulation& sim, const std::filesystem::path& out_dir);
+/// cam0/sensor.yaml, and the effective config as sim_config.yaml, all or nothing, as an
+/// output folder of kind "simulate" (io::OutputFolder): an existing `out_dir` is replaced
+/// only when it is empty or a previous simulation, never when it holds or lies inside an
+/// input (the config file, the replay file, the --from-log source, or `more_inputs`).
+/// `also`, when given, writes more into the folder before it is put in place (the
+/// rendered images); its failure leaves `out_dir` as it was.
+/// \throws InputError when the rule refuses `out_dir` or writing fails.
+void WriteSimulation(const Simulation& sim, const std::filesystem::path& out_dir,
+                     const std::vector<std::filesystem::path>& more_inputs = {},
+                     const std::function<void(const std::filesystem::path& dir)>& also = {});
 
 /// Landmarks uniformly at random on the six faces of `room`, round(density · area)
 /// per face, ids from 0 in order floor, ceiling, x-min, x-max, y-min, y-max walls.

@@ -3,7 +3,8 @@
 /// Runs several estimator variants on one log and evaluates each against the log's
 /// ground truth: the library side of `vif compare`, `vif demo` and `vif bench`.
 ///
-/// Output folder of Compare (written beside `out_dir` first, then swapped in):
+/// Output folder of Compare (written beside `out_dir` first, then swapped in; see
+/// vif/io/output_folder.h for when an existing one is replaced):
 /// - `<variant>/`: each variant's run folder (WriteRunFolder);
 /// - `metrics.json`: one entry per variant with the evaluate keys (eval::ToJson) plus
 ///   `timing` (summary.json's), or `{"error": why}` for a variant that failed;
@@ -108,15 +109,26 @@ Trajectory GroundTruthTrajectory(const FlightLog& log);
 /// of a whole-log problem are not computed), so its NEES and ±3σ bands are absent.
 std::vector<Variant> DefaultVariants();
 
-/// Runs every variant and writes `out_dir` (see the file comment), all or nothing:
-/// a temporary sibling folder is filled, then swapped in. An existing `out_dir` is
-/// replaced only when it is empty or holds a previous comparison (metrics.json or
-/// report.md). A variant whose run or evaluation fails (EstimatorError, InputError) is
-/// reported with its error and does not stop the others. Plots that cannot be rendered
-/// leave their data and scripts and a message in the result.
-/// \throws InputError when the log has no ground truth or `out_dir` is something else.
+/// Runs every variant and writes the comparison (see the file comment) into the existing
+/// folder `dir`, which the caller owns (no replacement rule applies here); `shown_dir` is
+/// where the folder will be once in place, for messages. A variant whose run or evaluation
+/// fails (EstimatorError, InputError) is reported with its error and does not stop the
+/// others. Plots that cannot be rendered leave their data and scripts and a message in
+/// the result. \throws InputError when the log has no ground truth.
+CompareResult CompareInto(const Config& config, const FlightLog& log, const CompareOptions& options,
+                          const std::filesystem::path& dir, const std::filesystem::path& shown_dir);
+
+/// CompareInto as an output folder of kind "compare" (io::OutputFolder), all or nothing:
+/// an existing `out_dir` is replaced only when it is empty or a previous comparison, never
+/// when it holds or lies inside the log or the config file; and only when at least one
+/// variant succeeded (AnyVariantOk), so a comparison where every variant failed leaves
+/// `out_dir` as it was. \throws InputError when the log has no ground truth or the rule
+/// refuses `out_dir`.
 CompareResult Compare(const Config& config, const FlightLog& log, const CompareOptions& options,
                       const std::filesystem::path& out_dir);
+
+/// Whether at least one variant of `result` succeeded.
+bool AnyVariantOk(const CompareResult& result);
 
 /// The Table-1-style table as Markdown: RMS x/y/z, ATE RMSE, rotation RMSE, time per
 /// image (median, p99), realtime factor and coverage per variant.

@@ -116,9 +116,12 @@ struct RenderSummary {
 /// gray PNG) for a log that WriteSimulation has written there, with the truth beside them:
 /// `mav0/cam0/landmark_pixels.csv` (`#timestamp [ns],landmark_id,u [px],v [px]`: the
 /// noise-free projection of every landmark in front of the camera inside the image) and
-/// `mav0/cam0/render.yaml` (room box and render options). The images go to a temporary
-/// sibling folder first, renamed into place when all are written.
-/// \throws InputError when `log_dir` holds no mav0/cam0 or a file cannot be written.
+/// `mav0/cam0/render.yaml` (room box and render options). The images are an output folder
+/// of kind "render" (io::OutputFolder): they go to a temporary sibling folder first, put in
+/// place when all are written, and replace cam0/data only when it is absent, empty or
+/// rendered before (never a recorded log's images).
+/// \throws InputError when `log_dir` holds no mav0/cam0, its cam0/data is not replaceable,
+/// or a file cannot be written.
 RenderSummary RenderFlightImages(const sim::Simulation& sim, const std::filesystem::path& log_dir,
                                  const RenderOptions& options);
 
