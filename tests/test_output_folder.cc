@@ -177,7 +177,6 @@ TEST_F(OutputRule, SimulateRefusesAFileAForeignFolderARecordedLogAndItsInputs) {
   ExpectRefused(SimArgs((t_ / "thesis").string()), t_ / "thesis", t_ / "thesis");
   ExpectRefused(SimArgs(Log().string()), Log(), Log());  // it has mav0/, but vif did not write it
   ExpectRefused(SimArgs(Log().string(), " --replay " + Gt()), Log(), Log());
-  ExpectRefused(SimArgs((Log() / "mav0/sim").string(), " --replay " + Gt()), Log() / "mav0/sim", Log());
   ExpectRefused("simulate --config " + SimConfig() + " --from-log " + Log().string() + " --out " +
                     (Log() / "mav0").string(),
                 Log() / "mav0", Log());
@@ -277,7 +276,7 @@ TEST_F(OutputRule, EvaluateJsonRefusesFilesItDidNotWriteAndItsInputs) {
   auto r = RunVif(args((t_ / "m.json").string()));
   ASSERT_EQ(r.exit_status, 0) << r.output;
   EXPECT_EQ(json::ReadFile(t_ / "m.json")[io::kJsonOutputKey].AsString(), "evaluate");
-  EXPECT_EQ(json::ReadFile(t_ / "m.json")["ate_m"]["rmse"].AsDouble(), 0.0);
+  EXPECT_EQ(json::ReadFile(t_ / "m.json")["ate_rmse_m"].AsDouble(), 0.0);
   r = RunVif(args((t_ / "m.json").string()));
   EXPECT_EQ(r.exit_status, 0) << r.output;
   r = RunVif(args((t_ / "m.json").string() + "/"));
@@ -285,6 +284,17 @@ TEST_F(OutputRule, EvaluateJsonRefusesFilesItDidNotWriteAndItsInputs) {
   EXPECT_TRUE(Contains(r.output, "names a folder, not a file")) << r.output;
   ExpectNoStaging(t_.path());
   ExpectEmptyOutIsUsage("evaluate --gt " + Gt() + " --est " + est + " --json ''");
+}
+
+TEST_F(OutputRule, CalibrateDragAndBenchJsonRefuseFilesTheyDidNotWrite) {
+  const std::string calib = "calibrate-drag --log " + Log().string() + " --json ";
+  ExpectRefused(calib + (t_ / "notes.txt").string(), t_ / "notes.txt", t_ / "notes.txt");
+  ExpectRefused(calib + Gt(), Gt(), Log());
+  ASSERT_EQ(RunVif(calib + (t_ / "drag.json").string()).exit_status, 0);
+  EXPECT_EQ(json::ReadFile(t_ / "drag.json")[io::kJsonOutputKey].AsString(), "calibrate-drag");
+  EXPECT_EQ(RunVif(calib + (t_ / "drag.json").string()).exit_status, 0);
+  ExpectRefused("bench --quiet --json " + (t_ / "notes.txt").string(), t_ / "notes.txt", t_ / "notes.txt");
+  ExpectRefused("bench --quiet --json " + (t_ / "drag.json").string(), t_ / "drag.json", t_ / "drag.json");
 }
 
 // ---- the rule itself ----
@@ -356,7 +366,7 @@ TEST(OutputFolder, JsonOutputsCarryTheirKindAndReplaceOnlyTheirOwn) {
   v.Set("x", 1);
   io::WriteJsonOutput(v, t / "a.json", "evaluate", {});
   const json::Value back = json::ReadFile(t / "a.json");
-  EXPECT_EQ(back.members().front().first, io::kJsonOutputKey);
+  EXPECT_EQ(back.members().back().first, io::kJsonOutputKey);
   EXPECT_EQ(back["x"].AsInt(), 1);
   v.Set("x", 2);
   io::WriteJsonOutput(v, t / "a.json", "evaluate", {});

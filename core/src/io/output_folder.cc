@@ -204,11 +204,8 @@ void WriteJsonOutput(json::Value value, const fs::path& out, const std::string& 
                      const std::vector<fs::path>& inputs) {
   CheckJsonOutput(out, kind, inputs);
   const fs::path target = ResolveOutputPath(out);
-  json::Value tagged = json::Value::Object();
-  tagged.Set(kJsonOutputKey, kind);
-  for (const auto& [key, v] : value.members())
-    if (key != kJsonOutputKey) tagged.Set(key, v);
-  const std::string text = json::Dump(tagged, 2);
+  value.Set(kJsonOutputKey, kind);
+  const std::string text = json::Dump(value, 2);
 
   const fs::path tmp = SiblingName(target, "tmp");
   {

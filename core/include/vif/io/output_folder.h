@@ -90,8 +90,9 @@ class OutputFolder {
 void CheckJsonOutput(const std::filesystem::path& out, const std::string& kind,
                      const std::vector<std::filesystem::path>& inputs);
 
-/// Writes `value` (an object) with `vif_output: kind` added, as JSON at `out` under the
-/// rule of CheckJsonOutput, atomically: a hidden sibling file, then a rename.
+/// Writes `value` (an object) with `vif_output: kind` set (last, after its own keys), as
+/// JSON at `out` under the rule of CheckJsonOutput, atomically: a hidden sibling file,
+/// then a rename.
 /// \throws InputError when the rule refuses `out` or writing fails.
 void WriteJsonOutput(json::Value value, const std::filesystem::path& out, const std::string& kind,
                      const std::vector<std::filesystem::path>& inputs);
