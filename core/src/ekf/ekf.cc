@@ -45,7 +45,8 @@ void Ekf::Propagate(const BodyImu<double>& u, double dt) {
 std::vector<std::pair<std::string, int64_t>> Ekf::Counters() const {
   return {{"imu_readings_gated", imu_readings_gated_},
           {"standstill_updates", standstill_updates_},
-          {"covariance_repairs", covariance_repairs_}};
+          {"covariance_repairs", covariance_repairs_},
+          {"features_behind_anchor", features_behind_anchor_}};
 }
 
 void Ekf::UpdateImu(const BodyImu<double>& u) {

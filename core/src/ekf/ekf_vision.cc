@@ -285,10 +285,18 @@ void Ekf::AddInverseDepthFeature(int64_t t_ns, const FeatureObservation& ob) {
 void Ekf::ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs,
                          const std::vector<bool>& tracked, FrameReport* report) {
   const FeatureConfig& fc = config_.features;
-  // Delete features after too many failed association attempts.
+  // Delete features after too many failed association attempts, and inverse-depth
+  // features whose inverse depth is no longer positive: such a point lies behind its
+  // anchor, and its predicted parallax runs against the camera's motion. Without parallax
+  // (a vehicle at rest) small pose errors read as baseline and walk ρ below zero; a map
+  // whose majority is such points turns the first motion's velocity around.
   std::vector<int> drop;
-  for (size_t i = 0; i < features_.size(); ++i)
-    if (features_[i].failed >= fc.max_failed_associations) drop.push_back(static_cast<int>(i));
+  for (size_t i = 0; i < features_.size(); ++i) {
+    const MapFeature& f = features_[i];
+    const bool behind_anchor = f.kind == FeatureKind::kInverseDepth && !(f.param[5] > 0.0);
+    if (behind_anchor) ++features_behind_anchor_;
+    if (f.failed >= fc.max_failed_associations || behind_anchor) drop.push_back(static_cast<int>(i));
+  }
   report->deleted = static_cast<int>(drop.size());
   RemoveFeatures(drop);
 

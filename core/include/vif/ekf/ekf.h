@@ -75,8 +75,9 @@ class Ekf : public Estimator {
   /// Features in the state that project into the image, with pixel and S = H P Hᵀ + R.
   std::vector<FeaturePrediction> PredictFeatures() override;
   void UpdateStandstill(double sigma_v_m_s) override;
-  /// imu_readings_gated (gyro + accel-drag readings the χ² gate refused), standstill_updates
-  /// and covariance_repairs.
+  /// imu_readings_gated (gyro + accel-drag readings the χ² gate refused), standstill_updates,
+  /// covariance_repairs and features_behind_anchor (inverse-depth features deleted because
+  /// their inverse depth fell to zero or below).
   std::vector<std::pair<std::string, int64_t>> Counters() const override;
 
   /// The whole covariance (vehicle + features), with pending cross terms applied.
@@ -132,6 +133,7 @@ class Ekf : public Estimator {
   int covariance_repairs_ = 0;
   int64_t imu_readings_gated_ = 0;
   int64_t standstill_updates_ = 0;
+  int64_t features_behind_anchor_ = 0;  ///< inverse-depth features deleted for ρ <= 0
 };
 
 }  // namespace vif
