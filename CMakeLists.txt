@@ -10,6 +10,23 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(VIF_BUILD_TESTS "Build the gtest suites and benchmarks" ON)
+option(VIF_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VIF_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
+
+# Sanitizers apply to every target of the build (libraries, tools, tests), so a report
+# in any of them stops the process: -fno-sanitize-recover makes UBSan fatal too.
+if(VIF_SANITIZE OR VIF_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(VIF_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VIF_FUZZ needs clang (configure with -DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # Coverage instrumentation for libFuzzer everywhere; only the harnesses link its main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -31,6 +48,9 @@ add_subdirectory(core)
 add_subdirectory(factors)
 add_subdirectory(frontend)
 add_subdirectory(tools)
+if(VIF_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(VIF_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -88,3 +88,8 @@ target_compile_definitions(bench_frontend PRIVATE VIF_SOURCE_DIR="${PROJECT_SOUR
 vif_warnings(bench_frontend)
 add_test(NAME bench_frontend_smoke COMMAND bench_frontend --benchmark_min_time=0.01 --benchmark_repetitions=1)
 set_tests_properties(bench_frontend_smoke PROPERTIES LABELS bench)
+
+# --- fuzz harnesses replayed over their seed corpus and kept crash inputs (tests/fuzz) ---
+if(NOT VIF_FUZZ)
+  add_subdirectory(fuzz)
+endif()

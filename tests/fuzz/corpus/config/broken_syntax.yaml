@@ -1,0 +1,2 @@
+ekf: {max_features: -1, chi2_gate: .inf
+sim: [
