@@ -14,10 +14,12 @@ option(VIF_SANITIZE "Build everything with AddressSanitizer and UndefinedBehavio
 option(VIF_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
 
 # Sanitizers apply to every target of the build (libraries, tools, tests), so a report
-# in any of them stops the process: -fno-sanitize-recover makes UBSan fatal too.
+# in any of them stops the process: -fno-sanitize-recover makes UBSan fatal too. -O1
+# (after the build type's -O3, so it wins) is the level the sanitizers are meant for and
+# compiles the Eigen-heavy sources in a fraction of the time; -g1 gives file:line stacks.
 if(VIF_SANITIZE OR VIF_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
-                      -fno-omit-frame-pointer -g1)
+                      -fno-omit-frame-pointer -O1 -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(VIF_FUZZ)

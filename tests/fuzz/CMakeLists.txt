@@ -21,3 +21,6 @@ foreach(harness ${VIF_FUZZ_HARNESSES})
     set_tests_properties(fuzz_regressions_${harness} PROPERTIES LABELS fuzz)
   endif()
 endforeach()
+# The config harness's $LOG holds the EuRoC sensor.yaml files of the sensor_yaml corpus.
+target_compile_definitions(fuzz_config PRIVATE
+                           VIF_FUZZ_SENSOR_YAML_DIR="${CMAKE_CURRENT_SOURCE_DIR}/corpus/sensor_yaml")

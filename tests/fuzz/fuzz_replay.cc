@@ -11,7 +11,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto file = vif::fuzz::Scratch().Write("replay.txt", vif::fuzz::AsText(data, size));
   try {
     const vif::Trajectory recorded = vif::ReadTrajectory(file);
-    const vif::SplineReference reference(recorded.poses, Eigen::Quaterniond::Identity(), file.string());
+    const vif::sim::SplineReference reference(recorded.poses, Eigen::Quaterniond::Identity(), file.string());
     reference.Evaluate(0.5 * reference.duration());
   } catch (const vif::InputError&) {
   }
