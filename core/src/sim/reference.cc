@@ -13,6 +13,10 @@ namespace {
 constexpr int kDegree = 5;              // quintic: C^4, so snap is continuous
 constexpr int kOrder = kDegree + 1;     // control points per segment
 constexpr int kDerivatives = 5;         // value and derivatives 1..4
+// The fit solves for one control point per knot interval, so its size follows the span of
+// the poses, not their number: 100000 intervals (20000 s at the default 0.2 s spacing)
+// bound its memory and time, and keep the interval count far inside int.
+constexpr double kMaxSegments = 1e5;
 
 /// Value and first four derivatives of a scalar function of time.
 using Jet5 = std::array<double, kDerivatives>;
@@ -174,6 +178,10 @@ SplineReference::SplineReference(const std::vector<TrajectoryPose>& poses,
       throw InputError(source, 0, "pose times must increase (pose " + std::to_string(i) + ")");
   duration_s_ = poses.back().t_s - poses.front().t_s;
   if (duration_s_ < 1.0) throw InputError(source, 0, "a replay needs at least 1 s of poses");
+  if (!(duration_s_ / knot_spacing_s_ <= kMaxSegments))
+    throw InputError(source, 0, "the poses span " + std::to_string(duration_s_) +
+                                    " s; a replay spans at most " +
+                                    std::to_string(kMaxSegments * knot_spacing_s_) + " s");
 
   // The yaw axis: the body axis with the smallest mean |z| in W.
   std::vector<Eigen::Matrix3d> R_W_B(poses.size());
