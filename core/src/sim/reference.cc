@@ -14,9 +14,9 @@ constexpr int kDegree = 5;              // quintic: C^4, so snap is continuous
 constexpr int kOrder = kDegree + 1;     // control points per segment
 constexpr int kDerivatives = 5;         // value and derivatives 1..4
 // The fit solves for one control point per knot interval, so its size follows the span of
-// the poses, not their number: 100000 intervals (20000 s at the default 0.2 s spacing)
+// the poses, not their number: 20000 intervals (4000 s at the default 0.2 s spacing)
 // bound its memory and time, and keep the interval count far inside int.
-constexpr double kMaxSegments = 1e5;
+constexpr double kMaxSegments = 2e4;
 
 /// Value and first four derivatives of a scalar function of time.
 using Jet5 = std::array<double, kDerivatives>;
