@@ -17,7 +17,7 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DVIF_FUZZ=ON -DVIF_BUIL
       -DCMAKE_CXX_COMPILER=clang++
 cmake --build "$build" -j2 --target "${harnesses[@]/#/fuzz_}"
 
-export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0"
+export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 work="$build/fuzz-work"
 failed=()
