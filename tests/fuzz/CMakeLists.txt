@@ -5,6 +5,10 @@
 # good), so every build checks them, with or without clang.
 set(VIF_FUZZ_HARNESSES imu_csv feature_csv groundtruth_csv trajectory sensor_yaml config replay)
 
+if(NOT VIF_FUZZ)
+  add_library(vif_fuzz_replay_main OBJECT replay_main.cc)
+  vif_warnings(vif_fuzz_replay_main)
+endif()
 foreach(harness ${VIF_FUZZ_HARNESSES})
   set(target fuzz_${harness})
   add_executable(${target} ${target}.cc)
@@ -14,7 +18,7 @@ foreach(harness ${VIF_FUZZ_HARNESSES})
   if(VIF_FUZZ)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   else()
-    target_sources(${target} PRIVATE replay_main.cc)
+    target_sources(${target} PRIVATE $<TARGET_OBJECTS:vif_fuzz_replay_main>)
     file(GLOB inputs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${harness}/*
                                        ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${harness}/*)
     add_test(NAME fuzz_regressions_${harness} COMMAND ${target} ${inputs})
