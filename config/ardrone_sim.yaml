@@ -10,6 +10,7 @@ imu:                              # 200 Hz, ADIS16448-like noise
   accel_random_walk: 3.0e-3       # m/s^3/sqrt(Hz)
   q_B_I: [1, 0, 0, 0]             # IMU frame = thrust-aligned body frame (w, x, y, z)
   max_gap_s: 0.02                 # a longer pause between samples is reported as an IMU gap
+  max_bridged_gap_s: 1.0          # a longer gap is not bridged: the run ends there
 
 camera:                           # front camera, 320x240 at 7 Hz, ~93 deg horizontal field of view
   intrinsics:
@@ -128,3 +129,11 @@ sim:                              # a Vicon-room flight like the paper's
   initial_gyro_bias: [0.003, -0.002, 0.001]   # rad/s
   initial_accel_bias: [0.05, -0.03, 0.02]     # m/s^2
   max_landmark_range_m: 8.0
+
+limits:                           # plausibility limits: the log readers refuse values beyond them
+  max_accel_m_s2: 160             # |specific force| of an IMU sample (about 16 g)
+  max_gyro_rad_s: 35              # |angular rate| of an IMU sample (about 2000 deg/s)
+  max_position_m: 10000           # |ground-truth position|
+  max_speed_m_s: 100              # |ground-truth velocity|
+  pixel_margin_px: 100            # feature pixels may lie this far outside the image
+  max_time_jump_s: 3600           # forward step between consecutive stamps of one stream

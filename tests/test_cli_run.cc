@@ -2,6 +2,8 @@
 // input, and a good run's folder.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "support/test_support.h"
 #include "vif/core/config.h"
 #include "vif/io/json.h"
@@ -109,6 +111,52 @@ TEST_F(CliRun, NonStaticStartWithoutGroundTruthInitExitsOneWithAClearMessage) {
                         (dir_ / "moving").string() + " --out " + (dir_ / "run2").string());
   EXPECT_EQ(r.exit_status, 1) << r.output;
   EXPECT_NE(r.output.find("not static"), std::string::npos) << r.output;
+}
+
+TEST_F(CliRun, ReaderWarningsAreShownEvenWhenTheRunThenFails) {
+  Config c = LoadConfig(ConfigPath());
+  c.sim.duration_s = 4.0;
+  sim::Simulation s = sim::Simulate(c);
+  const int64_t cut = s.log.imu.front().t_ns + 3'000'000'000;  // starts in flight: static init fails
+  s.log.imu.erase(s.log.imu.begin(), std::find_if(s.log.imu.begin(), s.log.imu.end(),
+                                                  [&](const ImuSample& x) { return x.t_ns >= cut; }));
+  sim::WriteSimulation(s, dir_ / "moving");
+  const auto imu = dir_ / "moving" / "mav0" / "imu0" / "data.csv";
+  test::WriteFile(imu, test::ReadFile(imu) + "end of export,,,,,,\n");
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "moving").string() +
+                        " --out " + (dir_ / "run2").string());
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("not static"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("warning: " + imu.string()), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the file ends with 1 line(s) that are not data rows"), std::string::npos) << r.output;
+}
+
+TEST_F(CliRun, ALogWithNothingToSeeExitsOneUnlessNoVision) {
+  std::filesystem::remove_all(dir_ / "flight" / "mav0" / "cam0");
+  std::filesystem::remove_all(dir_ / "flight" / "mav0" / "features0");
+  const std::string run = "run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+                          " --init-from-gt --quiet --out ";
+  auto r = RunVif(run + (dir_ / "run").string());
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("the log has neither mav0/cam0/data.csv nor mav0/features0/data.csv"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "run"));
+  r = RunVif(run + (dir_ / "run").string() + " --no-vision");
+  EXPECT_EQ(r.exit_status, 0) << r.output;
+}
+
+TEST_F(CliRun, ALogBeyondTheConfigsPlausibilityLimitsNamesFileLineAndLimit) {
+  const auto gt = dir_ / "flight" / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  std::string text = test::ReadFile(gt);
+  const size_t line3 = text.find('\n', text.find('\n') + 1) + 1;
+  const size_t comma = text.find(',', line3);
+  text.replace(comma + 1, text.find(',', comma + 1) - comma - 1, "1e300");  // p_x on line 3
+  test::WriteFile(gt, text);
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+                        " --init-from-gt --quiet --out " + (dir_ / "run").string());
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find(gt.string() + ":3: position (p_x, p_y, p_z) [1e+300"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "run"));
 }
 
 }  // namespace

@@ -70,7 +70,7 @@ TEST(Config, WriteAndReloadIsBitExact) {
   c.imu.q_B_I = Eigen::Quaterniond(Eigen::AngleAxisd(1.0 / 3.0, Eigen::Vector3d(1, 2, 3).normalized()));
   c.camera.p_B_C = Eigen::Vector3d(1.0 / 7.0, -2e-17, 3.0e5);
   c.camera.intrinsics.distortion = Distortion::kEquidistant;
-  c.camera.intrinsics.k = {{0.01, -1.0 / 3.0, 1e-300, 0}};
+  c.camera.intrinsics.k = {{0.01, -1.0 / 300.0, 1e-300, 0}};
   c.model.kind = ProcessModelKind::kStrapdown;
   c.ekf.seed = 18446744073709551615ull;
   c.features.convert_to_euclidean = false;
@@ -110,7 +110,7 @@ TEST(Config, ValidationCollectsEveryProblemAtOnce) {
       "  loss: tukey\n");                        // 14: unknown loss
   ASSERT_EQ(issues.size(), 7u) << ConfigError::Format(issues);
   const std::vector<std::pair<std::string, std::string>> expected = {
-      {"imu.gyro_noise_density", "must be a finite number > 0 (got -1e-04) (line 2)"},
+      {"imu.gyro_noise_density", "must be a finite number in (0, 1000] (got -1e-04) (line 2)"},
       {"imu.R_B_I", "not a rotation matrix"},
       {"imu.colour", "unknown key (valid here: sensor_yaml, rate_hz"},
       {"camera.intrinsics.fx", "expected a number, got 'fast' (line 7)"},
@@ -173,6 +173,90 @@ TEST(Config, StandstillAndSmootherValuesAreChecked) {
   // 1 is allowed: it turns the gate off.
   EXPECT_EQ(LoadConfigFromString("smoother:\n  imu_gate_probability: 1\n", "test.yaml").smoother.imu_gate_probability,
             1.0);
+}
+
+TEST(Config, PlausibilityLimitsAreReadValidatedAndEmitted) {
+  const Config d;
+  EXPECT_EQ(d.limits.max_accel_m_s2, 160.0);
+  EXPECT_EQ(d.limits.max_gyro_rad_s, 35.0);
+  EXPECT_EQ(d.limits.max_position_m, 1e4);
+  EXPECT_EQ(d.limits.max_speed_m_s, 100.0);
+  EXPECT_EQ(d.limits.pixel_margin_px, 100.0);
+  EXPECT_EQ(d.limits.max_time_jump_s, 3600.0);
+  EXPECT_EQ(d.imu.max_bridged_gap_s, 1.0);
+  const Config c = LoadConfigFromString(
+      "imu:\n  max_bridged_gap_s: 2.5\n"
+      "limits:\n  max_accel_m_s2: 200\n  max_gyro_rad_s: 40\n  max_position_m: 500\n  max_speed_m_s: 30\n"
+      "  pixel_margin_px: 0\n  max_time_jump_s: 60\n",
+      "test.yaml");
+  EXPECT_EQ(c.imu.max_bridged_gap_s, 2.5);
+  EXPECT_EQ(c.limits.max_accel_m_s2, 200.0);
+  EXPECT_EQ(c.limits.max_gyro_rad_s, 40.0);
+  EXPECT_EQ(c.limits.max_position_m, 500.0);
+  EXPECT_EQ(c.limits.max_speed_m_s, 30.0);
+  EXPECT_EQ(c.limits.pixel_margin_px, 0.0);
+  EXPECT_EQ(c.limits.max_time_jump_s, 60.0);
+  const std::string yaml = ConfigToYaml(c);
+  EXPECT_TRUE(Contains(yaml, "  max_bridged_gap_s: 2.5\n")) << yaml;
+  EXPECT_TRUE(Contains(yaml, "limits:\n  max_accel_m_s2: 200\n  max_gyro_rad_s: 40\n  max_position_m: 500\n"
+                             "  max_speed_m_s: 30\n  pixel_margin_px: 0\n  max_time_jump_s: 60\n"))
+      << yaml;
+  EXPECT_EQ(ConfigToYaml(LoadConfigFromString(yaml, "back.yaml")), yaml);
+
+  const auto issues = IssuesOf(
+      "imu:\n  max_bridged_gap_s: 0.01\n"
+      "limits:\n  max_accel_m_s2: 0\n  max_gyro_rad_s: -1\n  max_position_m: .inf\n  max_speed_m_s: 0\n"
+      "  pixel_margin_px: -1\n  max_time_jump_s: 0\n  max_jerk: 3\n");
+  const std::vector<std::string> keys = {"imu.max_bridged_gap_s",  "limits.max_accel_m_s2", "limits.max_gyro_rad_s",
+                                         "limits.max_position_m",  "limits.max_speed_m_s",  "limits.pixel_margin_px",
+                                         "limits.max_time_jump_s", "limits.max_jerk"};
+  EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
+  for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
+  EXPECT_TRUE(Contains(Find(issues, "imu.max_bridged_gap_s")->why, "must be >= imu.max_gap_s = 0.02 (got 0.01) (line 2)"))
+      << Find(issues, "imu.max_bridged_gap_s")->why;
+  EXPECT_TRUE(Contains(Find(issues, "limits.max_gyro_rad_s")->why, "(line 5)"));
+}
+
+TEST(Config, AbsurdNoiseAndModelValuesNameTheirKey) {
+  const auto issues = IssuesOf(
+      "imu:\n  gyro_noise_density: 1e300\n  accel_noise_density: 1e300\n"
+      "camera:\n  pixel_sigma: 1e300\n"
+      "model:\n  k1: 1e200\n  gravity: 1e10\n  drag_accel_density: 1e300\n"
+      "init:\n  sigma_yaw_deg: 1e5\n"
+      "sim:\n  duration_s: 1e9\n  k1: 1e200\n");
+  const std::vector<std::string> keys = {"imu.gyro_noise_density", "imu.accel_noise_density", "camera.pixel_sigma",
+                                         "model.k1",               "model.gravity",           "model.drag_accel_density",
+                                         "init.sigma_yaw_deg",     "sim.duration_s",          "sim.k1"};
+  EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
+  for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
+  EXPECT_TRUE(Contains(Find(issues, "model.k1")->why, "must be a finite number in (0, 100] (got 1e+200) (line 7)"))
+      << Find(issues, "model.k1")->why;
+  EXPECT_TRUE(Contains(Find(issues, "imu.gyro_noise_density")->why, "in (0, 1000] (got 1e+300) (line 2)"))
+      << Find(issues, "imu.gyro_noise_density")->why;
+  EXPECT_TRUE(Contains(Find(issues, "sim.duration_s")->why, "must lie in [init.static_window_s = 1, 7200] s"))
+      << Find(issues, "sim.duration_s")->why;
+  EXPECT_NE(Find(IssuesOf("sim:\n  duration_s: 0.001\n"), "sim.duration_s"), nullptr);
+}
+
+TEST(Config, DistortionThatFoldsOverTheImageIsRefused) {
+  const auto issues = IssuesOf("camera:\n  intrinsics:\n    coefficients: [1e6, -1e6, 1e3, 1e3]\n");
+  ASSERT_EQ(issues.size(), 1u) << ConfigError::Format(issues);
+  EXPECT_EQ(issues[0].key, "camera.intrinsics.coefficients");
+  EXPECT_TRUE(Contains(issues[0].why, "the radtan distortion is not invertible over the image")) << issues[0].why;
+  EXPECT_TRUE(Contains(issues[0].why, "(line 3)")) << issues[0].why;
+  // An equidistant lens that cannot reach the image corner within 89 deg.
+  const auto short_lens = IssuesOf(
+      "camera:\n  intrinsics:\n    distortion: equidistant\n    coefficients: [0.01, -0.3333, 0, 0]\n");
+  ASSERT_EQ(short_lens.size(), 1u) << ConfigError::Format(short_lens);
+  EXPECT_EQ(short_lens[0].key, "camera.intrinsics.coefficients");
+  // Real lenses pass: the default rig, a strong barrel radtan, a fisheye.
+  EXPECT_TRUE(ValidateConfig(Config{}).empty());
+  Config c;
+  c.camera.intrinsics.k = {{-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05}};  // EuRoC cam0
+  EXPECT_TRUE(ValidateConfig(c).empty()) << ConfigError::Format(ValidateConfig(c));
+  c.camera.intrinsics.distortion = Distortion::kEquidistant;
+  c.camera.intrinsics.k = {{0.1, 0.01, 0.001, 0.0001}};
+  EXPECT_TRUE(ValidateConfig(c).empty()) << ConfigError::Format(ValidateConfig(c));
 }
 
 TEST(Config, DuplicateKeysAreReported) {
@@ -242,6 +326,24 @@ TEST(Config, RelativeSensorYamlAndOverrides) {
   const Eigen::Matrix3d R_B_I = Eigen::Vector3d(-1, -1, 1).asDiagonal();
   EXPECT_LT((c.camera.q_B_C.toRotationMatrix() - R_B_I * R_I_C).norm(), 1e-12);
   EXPECT_LT((c.camera.p_B_C - Eigen::Vector3d(-0.1, -0.2, 0.3)).norm(), 1e-15);
+}
+
+TEST(Config, LogVariableIsRelativeToTheWorkingDirectory) {
+  test::TempDir dir;
+  fs::create_directories(dir / "cfg");
+  fs::create_directories(dir / "work" / "log");
+  test::WriteFile(dir / "work" / "log" / "cam.yaml", kCamYaml);
+  test::WriteFile(dir / "cfg" / "rig.yaml", "camera:\n  sensor_yaml: $LOG/cam.yaml\n");
+  const fs::path cwd = fs::current_path();
+  fs::current_path(dir / "work");
+  Config c;
+  try {
+    c = LoadConfig(dir / "cfg" / "rig.yaml", fs::path("log"));
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << e.what();
+  }
+  fs::current_path(cwd);
+  EXPECT_EQ(c.camera.intrinsics.width, 640);
 }
 
 TEST(Config, BadSensorYamlIsReportedWithItsFileAndLine) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -289,6 +290,106 @@ TEST(EurocRead, MissingImageFilesAreAWarning) {
   EXPECT_TRUE(Contains(log.warnings[0], f.string() + ":3: 1 of 2 image files are missing")) << log.warnings[0];
 }
 
+TEST(EurocRead, AFileWhoseEveryRowFailsIsAnErrorNotATrailer) {
+  test::TempDir dir;
+  WriteImu(dir, "1000,0,0,0,0,0,9.8\n");
+  const fs::path f = dir.path() / "mav0" / "features0" / "data.csv";
+  fs::create_directories(f.parent_path());
+  test::WriteFile(f, "#timestamp [ns],feature_id,u [px],v [px]\n100,1.32000e+02,10,20\n100,1.33000e+02,11,21\n");
+  std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":2: '100,1.32000e+02,10,20': column 2 (feature_id): expected an integer"))
+      << msg;
+  // Ground truth written with ';' separators: every row has one column.
+  const fs::path gt = dir.path() / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  fs::create_directories(gt.parent_path());
+  fs::remove(f);
+  test::WriteFile(gt, "#t,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n"
+                      "1000;0;0;0;1;0;0;0;0;0;0;0;0;0;0;0;0\n2000;0;0;0;1;0;0;0;0;0;0;0;0;0;0;0;0\n");
+  msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, gt.string() + ":2: ")) << msg;
+  EXPECT_TRUE(Contains(msg, "has 1 columns, expected 17")) << msg;
+}
+
+TEST(EurocRead, NonPrintableBytesAreEscapedInMessages) {
+  test::TempDir dir;
+  const char rows[] = "1000,0,0,0,0,0,9.8\n2000,0,0\0,0,0,0,9.8\n3000,0,0,0,0,0,9.8\n";
+  WriteImu(dir, std::string(rows, sizeof(rows) - 1));
+  const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_EQ(msg.find('\0'), std::string::npos);
+  EXPECT_TRUE(Contains(msg, ":3: '2000,0,0\\x00,0,0,0,9.8': column 3 (w_y): expected a number")) << msg;
+  EXPECT_TRUE(Contains(msg, "(and a valid row follows on line 4)")) << msg;
+}
+
+TEST(EurocRead, ImplausibleImuValuesAreRefusedWithLineAndLimit) {
+  test::TempDir dir;
+  const fs::path f = WriteImu(dir, "1000,0,0,0,0,0,9.8\n2000,0,0,0,0,0,1e300\n");
+  std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: specific force (a_x, a_y, a_z) [0, 0, 1e+300]")) << msg;
+  EXPECT_TRUE(Contains(msg, "beyond limits.max_accel_m_s2 = 160")) << msg;
+  WriteImu(dir, "1000,0,0,0,0,0,9.8\n2000,40,0,0,0,0,9.8\n");
+  msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: angular rate (w_x, w_y, w_z)")) << msg;
+  EXPECT_TRUE(Contains(msg, "limits.max_gyro_rad_s = 35")) << msg;
+  LogReadOptions wide;
+  wide.limits.max_gyro_rad_s = 50;
+  EXPECT_EQ(ReadFlightLog(dir.path(), wide).imu.size(), 2u);
+}
+
+TEST(EurocRead, ForwardTimestampJumpBeyondTheLimitIsRefused) {
+  test::TempDir dir;
+  // +1e6 s on the last row.
+  const fs::path f = WriteImu(dir, "1000,0,0,0,0,0,9.8\n2000,0,0,0,0,0,9.8\n1000000000002000,0,0,0,0,0,9.8\n");
+  const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":4: timestamp jumps 1e+06 s forward from line 3 (limits.max_time_jump_s 3600)"))
+      << msg;
+}
+
+TEST(EurocRead, ImplausibleGroundTruthIsRefusedWithLineAndLimit) {
+  test::TempDir dir;
+  WriteImu(dir, "1000,0,0,0,0,0,9.8\n");
+  const fs::path f = dir.path() / "mav0" / "state_groundtruth_estimate0" / "data.csv";
+  fs::create_directories(f.parent_path());
+  const std::string header = "#t,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n";
+  test::WriteFile(f, header + "1000,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n2000,1e300,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n");
+  std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: position (p_x, p_y, p_z) [1e+300, 0, 0]")) << msg;
+  EXPECT_TRUE(Contains(msg, "limits.max_position_m = 10000")) << msg;
+  test::WriteFile(f, header + "1000,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n2000,0,0,0,1,0,0,0,0,0,-300,0,0,0,0,0,0\n");
+  msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: velocity (v_x, v_y, v_z)")) << msg;
+  EXPECT_TRUE(Contains(msg, "limits.max_speed_m_s = 100")) << msg;
+}
+
+TEST(EurocRead, FeaturePixelsFarOutsideTheImageAreRefused) {
+  test::TempDir dir;
+  WriteImu(dir, "1000,0,0,0,0,0,9.8\n");
+  const fs::path f = dir.path() / "mav0" / "features0" / "data.csv";
+  fs::create_directories(f.parent_path());
+  test::WriteFile(f, "#timestamp [ns],feature_id,u [px],v [px]\n100,1,-50,20\n100,2,3000,21\n");
+  LogReadOptions o = LogReadOptionsFor(Config{});  // 320 x 240
+  const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path(), o); });
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: pixel (3000, 21) lies more than limits.pixel_margin_px = 100 px "
+                            "outside the 320 x 240 image")) << msg;
+  o.limits.pixel_margin_px = 3000;
+  EXPECT_EQ(ReadFlightLog(dir.path(), o).features.size(), 1u);
+}
+
+TEST(EurocRead, FeatureStampsWithoutAnImageAreAWarning) {
+  test::TempDir dir;
+  WriteImu(dir, "1000,0,0,0,0,0,9.8\n");
+  const fs::path cam = dir.path() / "mav0" / "cam0" / "data.csv";
+  fs::create_directories(cam.parent_path());
+  test::WriteFile(cam, "#timestamp [ns],filename\n100,100.png\n200,200.png\n");
+  const fs::path f = dir.path() / "mav0" / "features0" / "data.csv";
+  fs::create_directories(f.parent_path());
+  test::WriteFile(f, "#timestamp [ns],feature_id,u [px],v [px]\n100,1,10,20\n150,1,11,21\n150,2,1,2\n"
+                     "200,1,12,22\n250,1,13,23\n");
+  const FlightLog log = ReadFlightLog(dir.path());
+  ASSERT_EQ(log.warnings.size(), 1u) << JoinWarnings(log.warnings);
+  EXPECT_EQ(log.warnings[0], f.string() + ":3: 2 of 4 feature stamps have no image in " + cam.string() +
+                                 " (first here); their features are not used");
+}
+
 // ---------- write / read round trip ----------
 
 double RandomDouble(std::mt19937_64& rng) {
@@ -327,7 +428,12 @@ TEST(EurocWrite, RoundTripIsBitExact) {
 
   test::TempDir dir;
   WriteFlightLog(log, dir.path());
-  const FlightLog back = ReadFlightLog(dir.path());
+  // The random values are far beyond any plausible sensor; this test is about the bits.
+  LogReadOptions unlimited;
+  for (double* limit : {&unlimited.limits.max_accel_m_s2, &unlimited.limits.max_gyro_rad_s,
+                        &unlimited.limits.max_position_m, &unlimited.limits.max_speed_m_s})
+    *limit = std::numeric_limits<double>::max();
+  const FlightLog back = ReadFlightLog(dir.path(), unlimited);
   ASSERT_EQ(back.imu.size(), log.imu.size());
   for (size_t i = 0; i < log.imu.size(); ++i) {
     EXPECT_EQ(back.imu[i].t_ns, log.imu[i].t_ns);
@@ -373,7 +479,7 @@ TEST(EurocWrite, RoundTripIsBitExact) {
   imu_only.imu = log.imu;
   WriteFlightLog(imu_only, dir.path());
   EXPECT_EQ(test::ReadFile(dir.path() / "mav0" / "imu0" / "data.csv"), imu_text);
-  const FlightLog reread = ReadFlightLog(dir.path());
+  const FlightLog reread = ReadFlightLog(dir.path(), unlimited);
   EXPECT_TRUE(reread.images.empty());
   EXPECT_TRUE(reread.features.empty());
   EXPECT_TRUE(reread.ground_truth.empty());

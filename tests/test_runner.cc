@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@ class RecordingEstimator : public Estimator {
     P_ = P0;
   }
   void Propagate(const BodyImu<double>& u, double dt) override {
+    if (steps.size() >= max_steps) throw std::runtime_error("more than " + std::to_string(max_steps) + " steps");
     steps.push_back({t_s_, t_s_ + dt, u});
     t_s_ += dt;
   }
@@ -35,6 +37,7 @@ class RecordingEstimator : public Estimator {
   StateEstimate Current() const override { return {static_cast<int64_t>(std::llround(t_s_ * 1e9)), x_, P_}; }
 
   std::vector<Step> steps;
+  size_t max_steps = 1000000;  ///< a run that bridges a gap step by step beyond this fails fast
 
  private:
   double t_s_ = 0;
@@ -78,6 +81,70 @@ TEST(Runner, EachStepGetsTheSamplesInterpolatedAtItsMidpoint) {
   EXPECT_LE(longest, 0.005 + 1e-9);
   const auto gaps = std::count_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; });
   EXPECT_EQ(gaps, 1);
+}
+
+/// 200 Hz for 0.3 s (61 samples), stamps from 0.
+FlightLog ShortImuLog() {
+  FlightLog log;
+  for (int k = 0; k <= 60; ++k) {
+    const double t = 0.005 * k;
+    log.imu.push_back({static_cast<int64_t>(std::llround(t * 1e9)), Gyro(t), Accel(t)});
+  }
+  return log;
+}
+
+TEST(Runner, AJumpLongerThanTheBridgedGapEndsTheRunAsAnImuGap) {
+  Config c;
+  c.init.standstill_zero_velocity = false;
+  FlightLog log = ShortImuLog();
+  log.imu.back().t_ns += 1'000'000'000'000'000;  // +1e6 s on the last row
+  for (const int64_t t_ns : {100'000'000LL, 200'000'000LL}) log.features.push_back({t_ns, {}});
+  RecordingEstimator est;
+  RunOptions ro;
+  ro.initial = StateEstimate{0, State(), TangentMatrix::Identity()};
+  const RunResult r = RunEstimator(est, log, c, ro);
+  // The 59 intervals before the jump, none across it.
+  EXPECT_EQ(est.steps.size(), 59u);
+  EXPECT_NEAR(est.steps.back().t1_s, 0.295, 1e-9);
+  EXPECT_EQ(r.frames.size(), 2u);
+  const auto gap = std::find_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; });
+  ASSERT_NE(gap, r.events.end());
+  EXPECT_EQ(std::count_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; }), 1);
+  EXPECT_NE(gap->detail.find("longer than imu.max_bridged_gap_s = 1 s: not bridged; the run ends here"),
+            std::string::npos)
+      << gap->detail;
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_EQ(r.warnings.back(), gap->detail);
+}
+
+TEST(Runner, AGapUpToTheBridgedLimitIsStillBridged) {
+  Config c;
+  c.init.standstill_zero_velocity = false;
+  FlightLog log = ShortImuLog();
+  log.imu.back().t_ns += 900'000'000;  // a 0.905 s gap before the last sample
+  RecordingEstimator est;
+  RunOptions ro;
+  ro.initial = StateEstimate{0, State(), TangentMatrix::Identity()};
+  const RunResult r = RunEstimator(est, log, c, ro);
+  EXPECT_EQ(est.steps.size(), 59u + 181u);
+  EXPECT_NEAR(est.steps.back().t1_s, 1.2, 1e-9);
+  ASSERT_EQ(r.events.size(), 1u);
+  EXPECT_EQ(r.events[0].kind, "imu_gap");
+  EXPECT_NE(r.events[0].detail.find("bridged by interpolating"), std::string::npos) << r.events[0].detail;
+}
+
+TEST(Runner, ADurationBeyondTheNanosecondRangeRunsToTheEnd) {
+  Config c;
+  c.init.standstill_zero_velocity = false;
+  FlightLog log = ShortImuLog();
+  for (const int64_t t_ns : {100'000'000LL, 200'000'000LL}) log.features.push_back({t_ns, {}});
+  RecordingEstimator est;
+  RunOptions ro;
+  ro.initial = StateEstimate{0, State(), TangentMatrix::Identity()};
+  ro.duration_s = 1e10;  // 1e19 ns does not fit an int64
+  const RunResult r = RunEstimator(est, log, c, ro);
+  EXPECT_EQ(r.frames.size(), 2u);
+  EXPECT_EQ(est.steps.size(), 60u);
 }
 
 }  // namespace

@@ -459,6 +459,25 @@ TEST(SimulatorCli, WritesAFlightAndHelpHasExamples) {
   EXPECT_NE(h.output.find("Examples"), std::string::npos);
 }
 
+TEST(SimulatorCli, DurationOutsideItsBoundsIsAUsageError) {
+  test::TempDir dir;
+  for (const char* d : {"1e9", "0.001"}) {
+    const auto r = test::RunVif("simulate --out " + (dir / "o").string() + " --duration " + d);
+    EXPECT_EQ(r.exit_status, 2) << d << ": " << r.output;
+    EXPECT_NE(r.output.find("--duration must lie in [init.static_window_s = 1, 7200] s"), std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(dir / "o"));
+  }
+}
+
+TEST(SimulatorCli, ReplayOfADeviceIsRefused) {
+  test::TempDir dir;
+  const auto r = test::RunVif("simulate --out " + (dir / "o").string() + " --replay /dev/null");
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("/dev/null: not a regular file"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
 // ---- real data (LABELS realdata) ----
 
 /// The rig for EuRoC: config/euroc.yaml when present, the defaults otherwise.

@@ -156,6 +156,30 @@ TEST(TrajectoryIo, MissingFileAndFolderAreInputErrors) {
   }
 }
 
+TEST(TrajectoryIo, DevicesAreRefusedNotReadWithoutEnd) {
+  // /dev/null first: a reader that does not refuse it fails here, before /dev/zero.
+  for (const char* device : {"/dev/null", "/dev/zero"}) {
+    try {
+      ReadTrajectory(device);
+      FAIL() << "no error for " << device;
+    } catch (const InputError& e) {
+      ASSERT_EQ(std::string(e.what()), std::string(device) + ": not a regular file");
+    }
+    try {
+      json::ReadFile(device);
+      FAIL() << "no error for " << device;
+    } catch (const InputError& e) {
+      ASSERT_EQ(std::string(e.what()), std::string(device) + ": not a regular file");
+    }
+  }
+}
+
+TEST(TrajectoryIo, NulBytesAreEscapedInMessages) {
+  const std::string msg = ParseError(std::string("1 2 3 4 0 0 0 1\n2 x\0y 3 4 0 0 0 1\n", 34));
+  EXPECT_EQ(msg.find('\0'), std::string::npos);
+  EXPECT_NE(msg.find("traj.txt:2: column 2 (tx) is not a number: 'x\\x00y'"), std::string::npos) << msg;
+}
+
 TEST(TrajectoryIo, TumWriteReadRoundTripIsExact) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-10, 10);

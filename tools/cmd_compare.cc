@@ -84,7 +84,7 @@ int Run(const Args& a) {
     options.run.duration_s = d;
   }
   const Config config = LoadConfig(config_path, log_dir);
-  const FlightLog log = ReadFlightLog(log_dir);
+  const FlightLog log = ReadFlightLog(log_dir, LogReadOptionsFor(config));
   options.run.init_from_ground_truth = a.Has("init-from-gt") || config.init.from_ground_truth;
   options.plots.enabled = !a.Has("no-plots");
   if (const char* gp = std::getenv("VIF_GNUPLOT")) options.plots.gnuplot = gp;

@@ -60,7 +60,13 @@ Command RunCommand() {
       if (!(d > 0)) throw UsageError("--duration must be positive");
       options.duration_s = d;
     }
-    const FlightLog log = ReadFlightLog(log_dir);
+    const FlightLog log = ReadFlightLog(log_dir, LogReadOptionsFor(config));
+    // Shown now: they may explain a failure later in the run (summary.json keeps them too).
+    for (const auto& w : log.warnings) std::cerr << "warning: " << w << "\n";
+    if (log.images.empty() && log.features.empty() && !a.Has("no-vision"))
+      throw InputError(log_dir.string(), 0,
+                       "the log has neither mav0/cam0/data.csv nor mav0/features0/data.csv: there is nothing "
+                       "to see (give --no-vision for an inertial-only run)");
     // --- front end (issue 5): track cam0 images when there is no features0, or with --track.
     if (a.Has("matcher")) {
       const std::string m = a.Get("matcher");
@@ -99,7 +105,8 @@ Command RunCommand() {
     }
     // --- end front end ---
     WriteRunFolder(result, log, config, out);
-    for (const auto& w : result.warnings) std::cerr << "warning: " << w << "\n";
+    for (size_t k = log.warnings.size(); k < result.warnings.size(); ++k)
+      std::cerr << "warning: " << result.warnings[k] << "\n";
     for (const auto& e : result.events)
       std::cerr << (e.kind == "standstill" ? "note: " : "degraded: ") << e.kind << ": " << e.detail << "\n";
     std::cout << "vif run: " << estimator << " on " << log_dir.string() << ": " << result.frames.size()

@@ -96,7 +96,11 @@ int Run(const Args& args) {
     throw InputError(from_log->string(), 0, "no such log folder (--from-log wants an ASL folder holding mav0/)");
   Config config = ChooseConfig(args, from_log);
   if (args.Has("seed")) config.sim.seed = static_cast<uint64_t>(seed);
-  if (args.Has("duration")) config.sim.duration_s = duration;
+  if (args.Has("duration")) {
+    config.sim.duration_s = duration;
+    for (const ConfigIssue& issue : ValidateConfig(config))
+      if (issue.key == "sim.duration_s") throw UsageError("--duration " + issue.why.substr(0, issue.why.find(" (got")));
+  }
   if (args.Has("replay")) {
     config.sim.trajectory = "replay";
     config.sim.replay_file = args.Get("replay");
@@ -105,6 +109,8 @@ int Run(const Args& args) {
   sim::SimulationRequest request;
   request.from_log = from_log;
   const sim::Simulation result = sim::Simulate(config, request);
+  // Shown before writing: the source log's warnings may explain a failure that follows.
+  for (const std::string& w : result.log.warnings) std::cerr << "vif simulate: warning: " << w << "\n";
   sim::WriteSimulation(result, out);
   // --- front end (issue 5): render the camera images of the room.
   if (args.Has("images")) {
@@ -136,7 +142,6 @@ int Run(const Args& args) {
       std::cout << ", spline fit RMS " << Fixed(s.replay_fit_rms_m, 4) << " m";
     std::cout << "\n";
   }
-  for (const std::string& w : result.log.warnings) std::cerr << "vif simulate: warning: " << w << "\n";
   return kExitOk;
 }
 

@@ -20,6 +20,21 @@ namespace fs = std::filesystem;
 constexpr double kRotationTolerance = 1e-6;
 constexpr double kQuaternionNormTolerance = 1e-6;
 
+/// Upper bounds of plausible values: noise densities and standard deviations (SI units
+/// per key), rates (Hz), the drag coefficient (1/s), |g| (m/s²), focal lengths (px),
+/// image sides (px), distances (m) and the simulated flight's length (s).
+constexpr double kMaxNoise = 1e3;
+constexpr double kMaxRateHz = 1e5;
+constexpr double kMaxDrag = 100.0;
+constexpr double kMaxGravity = 100.0;
+constexpr double kMaxFocalPx = 1e6;
+constexpr int kMaxImageSidePx = 100000;
+constexpr double kMaxDistanceM = 1e6;
+constexpr double kMaxAngleDeg = 180.0;
+constexpr double kMaxSimDurationS = 7200.0;
+/// A bridged gap may take at most this many nominal IMU periods.
+constexpr double kMaxBridgedSteps = 1e7;
+
 /// Normalises q unless it is already unit to within rounding, so that a written
 /// and re-read quaternion keeps every bit.
 Eigen::Quaterniond Normalised(const Eigen::Quaterniond& q) {
@@ -95,7 +110,7 @@ class Reader {
     }
     const auto x = io::ParseDouble(n.Scalar());
     if (!x) {
-      Issue(full, LineOf(n), "expected a number, got '" + n.Scalar() + "'");
+      Issue(full, LineOf(n), "expected a number, got " + io::QuoteExcerpt(n.Scalar()));
       return std::nullopt;
     }
     if (!std::isfinite(*x)) {
@@ -171,8 +186,8 @@ class Reader {
     *out = n.Scalar();
   }
 
-  /// A path value: `$LOG` expands to the log folder; relative paths are relative to
-  /// the config file's folder.
+  /// A path value: `$LOG` expands to the log folder (made absolute against the working
+  /// directory); other relative paths are relative to the config file's folder.
   std::optional<fs::path> Path(const YAML::Node& map, const std::string& path, const std::string& key) {
     std::string s;
     const YAML::Node n = Value(map, path, key);
@@ -189,7 +204,9 @@ class Reader {
                 "'" + s + "' uses $LOG but no log folder was given to the config loader");
           return std::nullopt;
         }
-        s.replace(pos, token.size(), log_dir_->string());
+        // A relative log folder is relative to the working directory, as given on the
+        // command line, not to the config file's folder.
+        s.replace(pos, token.size(), fs::absolute(*log_dir_).lexically_normal().string());
       }
     }
     fs::path p(s);
@@ -287,7 +304,7 @@ void ReadImu(Reader& r, const YAML::Node& root, ImuConfig* imu, Eigen::Isometry3
   const YAML::Node m = r.Value(root, "", "imu");
   if (!r.Map(m, "imu",
              {"sensor_yaml", "rate_hz", "gyro_noise_density", "gyro_random_walk", "accel_noise_density",
-              "accel_random_walk", "R_B_I", "q_B_I", "max_gap_s"})) {
+              "accel_random_walk", "R_B_I", "q_B_I", "max_gap_s", "max_bridged_gap_s"})) {
     return;
   }
   if (const auto file = r.Path(m, "imu", "sensor_yaml")) {
@@ -310,6 +327,7 @@ void ReadImu(Reader& r, const YAML::Node& root, ImuConfig* imu, Eigen::Isometry3
   r.Double(m, "imu", "accel_random_walk", &imu->accel_random_walk);
   r.Rotation(m, "imu", "B_I", &imu->q_B_I);
   r.Double(m, "imu", "max_gap_s", &imu->max_gap_s);
+  r.Double(m, "imu", "max_bridged_gap_s", &imu->max_bridged_gap_s);
 }
 
 void ReadIntrinsics(Reader& r, const YAML::Node& camera, CameraIntrinsics* c) {
@@ -535,6 +553,22 @@ void ReadSim(Reader& r, const YAML::Node& root, SimConfig* s) {
   r.Double(m, p, "max_landmark_range_m", &s->max_landmark_range_m);
 }
 
+void ReadLimits(Reader& r, const YAML::Node& root, InputLimits* l) {
+  const std::string p = "limits";
+  const YAML::Node m = r.Value(root, "", p);
+  if (!r.Map(m, p,
+             {"max_accel_m_s2", "max_gyro_rad_s", "max_position_m", "max_speed_m_s", "pixel_margin_px",
+              "max_time_jump_s"})) {
+    return;
+  }
+  r.Double(m, p, "max_accel_m_s2", &l->max_accel_m_s2);
+  r.Double(m, p, "max_gyro_rad_s", &l->max_gyro_rad_s);
+  r.Double(m, p, "max_position_m", &l->max_position_m);
+  r.Double(m, p, "max_speed_m_s", &l->max_speed_m_s);
+  r.Double(m, p, "pixel_margin_px", &l->pixel_margin_px);
+  r.Double(m, p, "max_time_jump_s", &l->max_time_jump_s);
+}
+
 Config Load(const std::string& yaml, const std::string& name, const fs::path& base_dir,
             const std::optional<fs::path>& log_dir) {
   YAML::Node root;
@@ -545,7 +579,7 @@ Config Load(const std::string& yaml, const std::string& name, const fs::path& ba
   }
   Reader r(name, base_dir, log_dir);
   Config c;
-  if (r.Map(root, "", {"imu", "camera", "model", "features", "init", "ekf", "smoother", "frontend", "sim"})) {
+  if (r.Map(root, "", {"imu", "camera", "model", "features", "init", "ekf", "smoother", "frontend", "sim", "limits"})) {
     Eigen::Isometry3d T_Beuroc_I = Eigen::Isometry3d::Identity();
     ReadImu(r, root, &c.imu, &T_Beuroc_I);
     ReadCamera(r, root, c.imu.q_B_I, T_Beuroc_I, &c.camera);
@@ -556,6 +590,7 @@ Config Load(const std::string& yaml, const std::string& name, const fs::path& ba
     ReadSmoother(r, root, &c.smoother);
     ReadFrontend(r, root, &c.frontend);
     ReadSim(r, root, &c.sim);
+    ReadLimits(r, root, &c.limits);
   }
   for (ConfigIssue issue : ValidateConfig(c, name)) {
     const auto line = r.lines().find(issue.key);
@@ -577,6 +612,11 @@ class Validator {
   }
   void Positive(double x, const std::string& key) {
     Check(std::isfinite(x) && x > 0, key, "must be a finite number > 0 (got " + io::FormatDouble(x) + ")");
+  }
+  /// A finite number in (0, hi]: `hi` bounds what a sensor, rig or model can plausibly have.
+  void Bounded(double x, double hi, const std::string& key) {
+    Check(std::isfinite(x) && x > 0 && x <= hi, key,
+          "must be a finite number in (0, " + io::FormatDouble(hi) + "] (got " + io::FormatDouble(x) + ")");
   }
   void NonNegative(double x, const std::string& key) {
     Check(std::isfinite(x) && x >= 0, key, "must be a finite number >= 0 (got " + io::FormatDouble(x) + ")");
@@ -625,6 +665,43 @@ std::string Quoted(const std::string& s) {
 
 std::string Bool(bool b) { return b ? "true" : "false"; }
 
+/// Why the lens model `k` cannot be inverted over its image, or "" when it can. Along
+/// the ray to each image corner, the distortion of normalised coordinates must keep a
+/// positive Jacobian determinant and grow along the ray, from the optical axis until
+/// both the undistorted and the distorted radius reach the corner's; otherwise pixels
+/// fold onto each other, or the corner has no bearing.
+std::string DistortionProblem(const CameraIntrinsics& k) {
+  if (k.distortion == Distortion::kNone) return "";
+  constexpr double kRelativeStep = 1e-3;
+  constexpr double kMaxRadius = 60.0;  // tan(89 deg): beyond it a pinhole bearing is meaningless
+  const double w = k.width - 1.0, h = k.height - 1.0;
+  for (const Eigen::Vector2d& uv : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(0, h),
+                                    Eigen::Vector2d(w, h)}) {
+    const Eigen::Vector2d corner((uv.x() - k.cx) / k.fx, (uv.y() - k.cy) / k.fy);
+    const double r_corner = corner.norm();
+    if (!(r_corner > 0)) continue;
+    const Eigen::Vector2d dir = corner / r_corner;
+    const std::string where = "on the way to the image corner (" + Num(uv.x()) + ", " + Num(uv.y()) + ") px";
+    double previous = 0;
+    for (double r = kRelativeStep * r_corner;; r += kRelativeStep * std::max(r, r_corner)) {
+      if (r > kMaxRadius) {
+        return "the " + ToString(k.distortion) + " distortion never reaches the image corner (" + Num(uv.x()) +
+               ", " + Num(uv.y()) + ") px: its pixels have no bearing";
+      }
+      Eigen::Matrix2d J;
+      const Eigen::Vector2d d = Distort<double>(k, r * dir, &J);
+      const double along = dir.dot(d);
+      if (!(J.determinant() > 0) || !(along > previous)) {
+        return "the " + ToString(k.distortion) + " distortion is not invertible over the image: it folds back at " +
+               "normalised radius " + Num(r) + " " + where;
+      }
+      previous = along;
+      if (r >= r_corner && along >= r_corner) break;
+    }
+  }
+  return "";
+}
+
 }  // namespace
 
 std::string ToString(ProcessModelKind kind) {
@@ -646,11 +723,11 @@ ProcessModelKind ParseProcessModelKind(const std::string& name) {
 std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file) {
   Validator v(file);
   const ImuConfig& imu = c.imu;
-  v.Positive(imu.rate_hz, "imu.rate_hz");
-  v.Positive(imu.gyro_noise_density, "imu.gyro_noise_density");
-  v.Positive(imu.gyro_random_walk, "imu.gyro_random_walk");
-  v.Positive(imu.accel_noise_density, "imu.accel_noise_density");
-  v.Positive(imu.accel_random_walk, "imu.accel_random_walk");
+  v.Bounded(imu.rate_hz, kMaxRateHz, "imu.rate_hz");
+  v.Bounded(imu.gyro_noise_density, kMaxNoise, "imu.gyro_noise_density");
+  v.Bounded(imu.gyro_random_walk, kMaxNoise, "imu.gyro_random_walk");
+  v.Bounded(imu.accel_noise_density, kMaxNoise, "imu.accel_noise_density");
+  v.Bounded(imu.accel_random_walk, kMaxNoise, "imu.accel_random_walk");
   v.Unit(imu.q_B_I, "imu.q_B_I");
   v.Positive(imu.max_gap_s, "imu.max_gap_s");
   if (imu.rate_hz > 0 && imu.max_gap_s > 0) {
@@ -658,13 +735,23 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
             "must be larger than the sample period 1/rate_hz = " + Num(1.0 / imu.rate_hz) + " s (got " +
                 Num(imu.max_gap_s) + ")");
   }
+  v.Positive(imu.max_bridged_gap_s, "imu.max_bridged_gap_s");
+  v.Check(!(imu.max_bridged_gap_s < imu.max_gap_s), "imu.max_bridged_gap_s",
+          "must be >= imu.max_gap_s = " + Num(imu.max_gap_s) + " (got " + Num(imu.max_bridged_gap_s) + ")");
+  if (imu.rate_hz > 0) {
+    v.Check(!(imu.max_bridged_gap_s * imu.rate_hz > kMaxBridgedSteps), "imu.max_bridged_gap_s",
+            "bridging it would take more than " + Num(kMaxBridgedSteps) + " IMU periods (got " +
+                Num(imu.max_bridged_gap_s) + " s at " + Num(imu.rate_hz) + " Hz)");
+  }
 
   const CameraConfig& cam = c.camera;
   const CameraIntrinsics& k = cam.intrinsics;
-  v.AtLeast(k.width, 1, "camera.intrinsics.width");
-  v.AtLeast(k.height, 1, "camera.intrinsics.height");
-  v.Positive(k.fx, "camera.intrinsics.fx");
-  v.Positive(k.fy, "camera.intrinsics.fy");
+  v.Check(k.width >= 1 && k.width <= kMaxImageSidePx, "camera.intrinsics.width",
+          "must lie in [1, " + std::to_string(kMaxImageSidePx) + "] (got " + std::to_string(k.width) + ")");
+  v.Check(k.height >= 1 && k.height <= kMaxImageSidePx, "camera.intrinsics.height",
+          "must lie in [1, " + std::to_string(kMaxImageSidePx) + "] (got " + std::to_string(k.height) + ")");
+  v.Bounded(k.fx, kMaxFocalPx, "camera.intrinsics.fx");
+  v.Bounded(k.fy, kMaxFocalPx, "camera.intrinsics.fy");
   v.Check(std::isfinite(k.cx) && k.cx >= 0 && k.cx <= k.width, "camera.intrinsics.cx",
           "principal point must lie in the image [0, width = " + std::to_string(k.width) + "] (got " + Num(k.cx) +
               ")");
@@ -674,20 +761,25 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   bool finite_k = true;
   for (double x : k.k) finite_k = finite_k && std::isfinite(x);
   v.Check(finite_k, "camera.intrinsics.coefficients", "must be finite");
-  v.Positive(cam.rate_hz, "camera.rate_hz");
+  if (finite_k && k.width >= 1 && k.height >= 1 && k.fx > 0 && k.fy > 0 && std::isfinite(k.fx) &&
+      std::isfinite(k.fy) && std::isfinite(k.cx) && std::isfinite(k.cy)) {
+    const std::string why = DistortionProblem(k);
+    v.Check(why.empty(), "camera.intrinsics.coefficients", why);
+  }
+  v.Bounded(cam.rate_hz, kMaxRateHz, "camera.rate_hz");
   v.Unit(cam.q_B_C, "camera.q_B_C");
   v.Finite(cam.p_B_C, "camera.p_B_C");
-  v.Positive(cam.pixel_sigma, "camera.pixel_sigma");
+  v.Bounded(cam.pixel_sigma, kMaxNoise, "camera.pixel_sigma");
 
   const ModelConfig& m = c.model;
-  v.Positive(m.k1, "model.k1");
-  v.Positive(m.gravity, "model.gravity");
-  v.Positive(m.drag_accel_density, "model.drag_accel_density");
-  v.Positive(m.angular_accel_density, "model.angular_accel_density");
-  v.Positive(m.position_integration_density, "model.position_integration_density");
-  v.Positive(m.attitude_integration_density, "model.attitude_integration_density");
-  v.Positive(m.accel_xy_sigma, "model.accel_xy_sigma");
-  v.Positive(m.constvel_accel_density, "model.constvel_accel_density");
+  v.Bounded(m.k1, kMaxDrag, "model.k1");
+  v.Bounded(m.gravity, kMaxGravity, "model.gravity");
+  v.Bounded(m.drag_accel_density, kMaxNoise, "model.drag_accel_density");
+  v.Bounded(m.angular_accel_density, kMaxNoise, "model.angular_accel_density");
+  v.Bounded(m.position_integration_density, kMaxNoise, "model.position_integration_density");
+  v.Bounded(m.attitude_integration_density, kMaxNoise, "model.attitude_integration_density");
+  v.Bounded(m.accel_xy_sigma, kMaxNoise, "model.accel_xy_sigma");
+  v.Bounded(m.constvel_accel_density, kMaxNoise, "model.constvel_accel_density");
 
   const FeatureConfig& f = c.features;
   v.AtLeast(f.min_tracked, 1, "features.min_tracked");
@@ -696,8 +788,8 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
           "must be >= features.min_tracked = " + std::to_string(f.min_tracked) + " (got " +
               std::to_string(f.max_in_state) + ")");
   v.AtLeast(f.max_failed_associations, 1, "features.max_failed_associations");
-  v.Positive(f.mean_depth_m, "features.mean_depth_m");
-  v.Positive(f.min_depth_m, "features.min_depth_m");
+  v.Bounded(f.mean_depth_m, kMaxDistanceM, "features.mean_depth_m");
+  v.Bounded(f.min_depth_m, kMaxDistanceM, "features.min_depth_m");
   v.Check(!(f.min_depth_m >= f.mean_depth_m), "features.min_depth_m",
           "must be smaller than features.mean_depth_m = " + Num(f.mean_depth_m) + " (got " + Num(f.min_depth_m) +
               ")");
@@ -710,14 +802,14 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.Positive(in.standstill_window_s, "init.standstill_window_s");
   v.Positive(in.standstill_max_accel_change, "init.standstill_max_accel_change");
   v.Positive(in.standstill_max_gyro_change, "init.standstill_max_gyro_change");
-  v.Positive(in.standstill_sigma_v, "init.standstill_sigma_v");
-  v.Positive(in.sigma_p, "init.sigma_p");
-  v.Positive(in.sigma_v, "init.sigma_v");
-  v.Positive(in.sigma_roll_pitch_deg, "init.sigma_roll_pitch_deg");
-  v.Positive(in.sigma_yaw_deg, "init.sigma_yaw_deg");
-  v.Positive(in.sigma_w, "init.sigma_w");
-  v.Positive(in.sigma_bg, "init.sigma_bg");
-  v.Positive(in.sigma_ba, "init.sigma_ba");
+  v.Bounded(in.standstill_sigma_v, kMaxNoise, "init.standstill_sigma_v");
+  v.Bounded(in.sigma_p, kMaxNoise, "init.sigma_p");
+  v.Bounded(in.sigma_v, kMaxNoise, "init.sigma_v");
+  v.Bounded(in.sigma_roll_pitch_deg, kMaxAngleDeg, "init.sigma_roll_pitch_deg");
+  v.Bounded(in.sigma_yaw_deg, kMaxAngleDeg, "init.sigma_yaw_deg");
+  v.Bounded(in.sigma_w, kMaxNoise, "init.sigma_w");
+  v.Bounded(in.sigma_bg, kMaxNoise, "init.sigma_bg");
+  v.Bounded(in.sigma_ba, kMaxNoise, "init.sigma_ba");
 
   const EkfConfig& e = c.ekf;
   v.Check(std::isfinite(e.chi2_probability) && e.chi2_probability > 0 && e.chi2_probability < 1,
@@ -762,14 +854,20 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.AtLeast(fe.orb_features, 1, "frontend.orb_features");
 
   const SimConfig& sim = c.sim;
-  v.Positive(sim.duration_s, "sim.duration_s");
+  // The estimators' static initialisation needs init.static_window_s of log; the upper
+  // bound keeps the simulated log in memory.
+  v.Check(std::isfinite(sim.duration_s) && !(sim.duration_s < in.static_window_s) &&
+              sim.duration_s <= kMaxSimDurationS,
+          "sim.duration_s",
+          "must lie in [init.static_window_s = " + Num(in.static_window_s) + ", " + Num(kMaxSimDurationS) +
+              "] s (got " + Num(sim.duration_s) + ")");
   v.OneOf(sim.trajectory, {"aggressive", "replay"}, "sim.trajectory");
   v.Check(sim.trajectory != "replay" || !sim.replay_file.empty(), "sim.replay_file",
           "sim.trajectory is 'replay' but no replay_file is given");
-  v.Positive(sim.integration_rate_hz, "sim.integration_rate_hz");
+  v.Bounded(sim.integration_rate_hz, kMaxRateHz, "sim.integration_rate_hz");
   v.Check(!(sim.integration_rate_hz < imu.rate_hz), "sim.integration_rate_hz",
           "must be >= imu.rate_hz = " + Num(imu.rate_hz) + " (got " + Num(sim.integration_rate_hz) + ")");
-  v.Positive(sim.k1, "sim.k1");
+  v.Bounded(sim.k1, kMaxDrag, "sim.k1");
   v.Check(sim.room_size_m.allFinite() && (sim.room_size_m.array() > 0).all(), "sim.room_size_m",
           "every side must be > 0");
   v.Positive(sim.landmark_density_per_m2, "sim.landmark_density_per_m2");
@@ -781,6 +879,17 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   v.Finite(sim.initial_gyro_bias, "sim.initial_gyro_bias");
   v.Finite(sim.initial_accel_bias, "sim.initial_accel_bias");
   v.Positive(sim.max_landmark_range_m, "sim.max_landmark_range_m");
+
+  const InputLimits& l = c.limits;
+  v.Positive(l.max_accel_m_s2, "limits.max_accel_m_s2");
+  v.Positive(l.max_gyro_rad_s, "limits.max_gyro_rad_s");
+  v.Positive(l.max_position_m, "limits.max_position_m");
+  v.Positive(l.max_speed_m_s, "limits.max_speed_m_s");
+  v.NonNegative(l.pixel_margin_px, "limits.pixel_margin_px");
+  v.Positive(l.max_time_jump_s, "limits.max_time_jump_s");
+  v.Check(!(l.max_time_jump_s > 0 && l.max_time_jump_s < imu.max_bridged_gap_s), "limits.max_time_jump_s",
+          "must be >= imu.max_bridged_gap_s = " + Num(imu.max_bridged_gap_s) + " (got " + Num(l.max_time_jump_s) +
+              ")");
   return v.issues;
 }
 
@@ -807,6 +916,7 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "accel_random_walk", Num(c.imu.accel_random_walk));
   Line(os, 2, "q_B_I", Quat(c.imu.q_B_I));
   Line(os, 2, "max_gap_s", Num(c.imu.max_gap_s));
+  Line(os, 2, "max_bridged_gap_s", Num(c.imu.max_bridged_gap_s));
   const CameraIntrinsics& k = c.camera.intrinsics;
   os << "camera:\n  intrinsics:\n";
   Line(os, 4, "width", std::to_string(k.width));
@@ -916,6 +1026,14 @@ std::string ConfigToYaml(const Config& c) {
   Line(os, 2, "initial_gyro_bias", List(sim.initial_gyro_bias));
   Line(os, 2, "initial_accel_bias", List(sim.initial_accel_bias));
   Line(os, 2, "max_landmark_range_m", Num(sim.max_landmark_range_m));
+  const InputLimits& l = c.limits;
+  os << "limits:\n";
+  Line(os, 2, "max_accel_m_s2", Num(l.max_accel_m_s2));
+  Line(os, 2, "max_gyro_rad_s", Num(l.max_gyro_rad_s));
+  Line(os, 2, "max_position_m", Num(l.max_position_m));
+  Line(os, 2, "max_speed_m_s", Num(l.max_speed_m_s));
+  Line(os, 2, "pixel_margin_px", Num(l.pixel_margin_px));
+  Line(os, 2, "max_time_jump_s", Num(l.max_time_jump_s));
   return os.str();
 }
 

@@ -153,6 +153,23 @@ std::optional<ParsedStamp> ParseStampNs(std::string_view field, std::string* why
   return out;
 }
 
+std::string QuoteExcerpt(std::string_view s, size_t max) {
+  std::string t = "'";
+  for (size_t i = 0; i < s.size() && i < max; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      t.push_back(static_cast<char>(c));
+    } else {
+      static const char kHex[] = "0123456789abcdef";
+      t += "\\x";
+      t.push_back(kHex[c >> 4]);
+      t.push_back(kHex[c & 0xf]);
+    }
+  }
+  if (s.size() > max) t += "...";
+  return t + "'";
+}
+
 std::string FormatDouble(double x) {
   char buf[64];
   const auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), x);

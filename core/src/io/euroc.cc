@@ -40,11 +40,7 @@ struct RowProblem {
   std::string why;
 };
 
-std::string Quote(std::string_view s, size_t max = 60) {
-  std::string t(s.substr(0, max));
-  if (s.size() > max) t += "...";
-  return "'" + t + "'";
-}
+std::string Quote(std::string_view s) { return io::QuoteExcerpt(s); }
 
 std::optional<RowProblem> ParseRow(const TableSpec& spec, std::string_view line, Record* r) {
   const std::vector<std::string_view> f = io::Split(line);
@@ -126,6 +122,8 @@ std::vector<Record> ReadTable(const fs::path& file, const TableSpec& spec, std::
     }
     const std::string first_why = Quote(io::Trim(lines[i])) + ": " + problem->why;
     if (!problem->junk) throw InputError(name, r.line, first_why);
+    // A trailer follows data: a file whose first data line already fails has no data.
+    if (rows.empty()) throw InputError(name, r.line, first_why + " (the first data row)");
     // Is this the start of a junk trailer, or a bad row among good ones?
     size_t junk_lines = 0;
     for (size_t j = i; j < lines.size(); ++j) {
@@ -150,9 +148,10 @@ std::vector<Record> ReadTable(const fs::path& file, const TableSpec& spec, std::
   return rows;
 }
 
-/// Checks stamp order. `strict`: stamps must increase; otherwise they may repeat.
-/// Warns once about floating-point stamps that lost precision.
-void CheckStamps(const std::string& name, const std::vector<Record>& rows, bool strict,
+/// Checks stamp order. `strict`: stamps must increase; otherwise they may repeat. A
+/// forward step longer than `max_jump_s` is an error. Warns once about floating-point
+/// stamps that lost precision.
+void CheckStamps(const std::string& name, const std::vector<Record>& rows, bool strict, double max_jump_s,
                  std::vector<std::string>* warnings) {
   const Record* first_lossy = nullptr;
   size_t lossy = 0;
@@ -166,6 +165,17 @@ void CheckStamps(const std::string& name, const std::vector<Record>& rows, bool 
     }
     if (i == 0) continue;
     const Record& prev = rows[i - 1];
+    // Unsigned: the difference of two int64 stamps may not fit an int64.
+    const double step_s =
+        r.stamp.t_ns > prev.stamp.t_ns
+            ? static_cast<double>(static_cast<uint64_t>(r.stamp.t_ns) - static_cast<uint64_t>(prev.stamp.t_ns)) / 1e9
+            : 0.0;
+    if (step_s > max_jump_s) {
+      throw InputError(name, r.line,
+                       "timestamp jumps " + io::FormatDouble(step_s) + " s forward from line " +
+                           std::to_string(prev.line) + " (limits.max_time_jump_s " + io::FormatDouble(max_jump_s) +
+                           "): not a plausible recording");
+    }
     const bool bad = strict ? r.stamp.t_ns <= prev.stamp.t_ns : r.stamp.t_ns < prev.stamp.t_ns;
     if (!bad) continue;
     std::string why = r.stamp.t_ns == prev.stamp.t_ns
@@ -190,6 +200,22 @@ void CheckStamps(const std::string& name, const std::vector<Record>& rows, bool 
             std::to_string(worst_resolution) + " ns"));
   }
 }
+
+/// Refuses a vector whose norm exceeds `limit` (a plausibility limit of `key`).
+void CheckMagnitude(const std::string& name, int line, const std::string& what, const Eigen::Vector3d& v,
+                    double limit, const std::string& key) {
+  if (!(v.norm() > limit)) return;
+  throw InputError(name, line,
+                   what + " [" + io::FormatDouble(v.x()) + ", " + io::FormatDouble(v.y()) + ", " +
+                       io::FormatDouble(v.z()) + "] has norm " + io::FormatDouble(v.norm()) + ", beyond " + key +
+                       " = " + io::FormatDouble(limit) + ": not a plausible value");
+}
+
+/// Feature frames with the line of each frame's first row.
+struct FeatureRows {
+  std::vector<FeatureFrame> frames;
+  std::vector<int> first_lines;
+};
 
 constexpr size_t kMaxGapWarnings = 10;
 
@@ -290,24 +316,30 @@ Eigen::Quaterniond NormalisedIfNeeded(const Eigen::Quaterniond& q) {
 
 }  // namespace
 
-std::vector<ImuSample> ReadImuCsv(const fs::path& file, double max_gap_s, std::vector<std::string>* warnings) {
+std::vector<ImuSample> ReadImuCsv(const fs::path& file, double max_gap_s, std::vector<std::string>* warnings,
+                                  const InputLimits& limits) {
   const std::vector<Record> rows = ReadTable(file, ImuSpec(), warnings);
   if (rows.empty()) throw InputError(file.string(), 0, "no IMU samples");
-  CheckStamps(file.string(), rows, true, warnings);
-  WarnImuGaps(file.string(), rows, max_gap_s, warnings);
+  CheckStamps(file.string(), rows, true, limits.max_time_jump_s, warnings);
   std::vector<ImuSample> out(rows.size());
   for (size_t i = 0; i < rows.size(); ++i) {
     const auto& n = rows[i].numbers;
     out[i].t_ns = rows[i].stamp.t_ns;
     out[i].w_I << n[0], n[1], n[2];
     out[i].a_I << n[3], n[4], n[5];
+    CheckMagnitude(file.string(), rows[i].line, "angular rate (w_x, w_y, w_z)", out[i].w_I, limits.max_gyro_rad_s,
+                   "limits.max_gyro_rad_s");
+    CheckMagnitude(file.string(), rows[i].line, "specific force (a_x, a_y, a_z)", out[i].a_I,
+                   limits.max_accel_m_s2, "limits.max_accel_m_s2");
   }
+  WarnImuGaps(file.string(), rows, max_gap_s, warnings);
   return out;
 }
 
-std::vector<ImageStamp> ReadImageCsv(const fs::path& file, std::vector<std::string>* warnings) {
+std::vector<ImageStamp> ReadImageCsv(const fs::path& file, std::vector<std::string>* warnings,
+                                     const InputLimits& limits) {
   const std::vector<Record> rows = ReadTable(file, ImageSpec(), warnings);
-  CheckStamps(file.string(), rows, true, warnings);
+  CheckStamps(file.string(), rows, true, limits.max_time_jump_s, warnings);
   std::vector<ImageStamp> out(rows.size());
   const fs::path data_dir = file.parent_path() / "data";
   size_t missing = 0;
@@ -332,15 +364,29 @@ std::vector<ImageStamp> ReadImageCsv(const fs::path& file, std::vector<std::stri
   return out;
 }
 
-std::vector<FeatureFrame> ReadFeatureCsv(const fs::path& file, std::vector<std::string>* warnings) {
+namespace {
+
+FeatureRows ReadFeatureRows(const fs::path& file, std::vector<std::string>* warnings, const InputLimits& limits,
+                            int width, int height) {
   const std::vector<Record> rows = ReadTable(file, FeatureSpec(), warnings);
-  CheckStamps(file.string(), rows, false, warnings);
-  std::vector<FeatureFrame> out;
+  CheckStamps(file.string(), rows, false, limits.max_time_jump_s, warnings);
+  FeatureRows result;
+  std::vector<FeatureFrame>& out = result.frames;
   std::map<int64_t, int> ids_in_frame;  // feature id -> line, within the current frame
+  const double m = limits.pixel_margin_px;
   for (const Record& r : rows) {
     if (out.empty() || out.back().t_ns != r.stamp.t_ns) {
       out.push_back({r.stamp.t_ns, {}});
+      result.first_lines.push_back(r.line);
       ids_in_frame.clear();
+    }
+    const double u = r.numbers[0], v = r.numbers[1];
+    if (width > 0 && height > 0 && !(u >= -m && u <= width + m && v >= -m && v <= height + m)) {
+      throw InputError(file.string(), r.line,
+                       "pixel (" + io::FormatDouble(u) + ", " + io::FormatDouble(v) + ") lies more than " +
+                           "limits.pixel_margin_px = " + io::FormatDouble(m) + " px outside the " +
+                           std::to_string(width) + " x " + std::to_string(height) +
+                           " image of the config's camera.intrinsics");
     }
     const int64_t id = r.ints[0];
     const auto seen = ids_in_frame.find(id);
@@ -350,20 +396,30 @@ std::vector<FeatureFrame> ReadFeatureCsv(const fs::path& file, std::vector<std::
                            std::to_string(r.stamp.t_ns) + " (also on line " + std::to_string(seen->second) + ")");
     }
     ids_in_frame[id] = r.line;
-    out.back().observations.push_back({id, Eigen::Vector2d(r.numbers[0], r.numbers[1])});
+    out.back().observations.push_back({id, Eigen::Vector2d(u, v)});
   }
-  return out;
+  return result;
 }
 
-std::vector<GroundTruthState> ReadGroundTruthCsv(const fs::path& file, std::vector<std::string>* warnings) {
+}  // namespace
+
+std::vector<FeatureFrame> ReadFeatureCsv(const fs::path& file, std::vector<std::string>* warnings,
+                                         const InputLimits& limits, int width, int height) {
+  return ReadFeatureRows(file, warnings, limits, width, height).frames;
+}
+
+std::vector<GroundTruthState> ReadGroundTruthCsv(const fs::path& file, std::vector<std::string>* warnings,
+                                                 const InputLimits& limits) {
   const std::vector<Record> rows = ReadTable(file, GroundTruthSpec(), warnings);
-  CheckStamps(file.string(), rows, true, warnings);
+  CheckStamps(file.string(), rows, true, limits.max_time_jump_s, warnings);
   std::vector<GroundTruthState> out(rows.size());
   for (size_t i = 0; i < rows.size(); ++i) {
     const auto& n = rows[i].numbers;
     GroundTruthState& s = out[i];
     s.t_ns = rows[i].stamp.t_ns;
     s.p_W_I << n[0], n[1], n[2];
+    CheckMagnitude(file.string(), rows[i].line, "position (p_x, p_y, p_z)", s.p_W_I, limits.max_position_m,
+                   "limits.max_position_m");
     const Eigen::Quaterniond q(n[3], n[4], n[5], n[6]);
     if (std::abs(q.norm() - 1.0) > 1e-3) {
       throw InputError(file.string(), rows[i].line,
@@ -371,6 +427,8 @@ std::vector<GroundTruthState> ReadGroundTruthCsv(const fs::path& file, std::vect
     }
     s.q_W_I = NormalisedIfNeeded(q);
     s.v_W << n[7], n[8], n[9];
+    CheckMagnitude(file.string(), rows[i].line, "velocity (v_x, v_y, v_z)", s.v_W, limits.max_speed_m_s,
+                   "limits.max_speed_m_s");
     s.b_g << n[10], n[11], n[12];
     s.b_a << n[13], n[14], n[15];
   }
@@ -403,20 +461,53 @@ FlightLog ReadFlightLog(const fs::path& root, const LogReadOptions& options) {
   FlightLog log;
   log.root = root;
   const fs::path imu = mav0 / "imu0" / "data.csv";
+  const InputLimits& limits = options.limits;
   if (fs::exists(imu, ec)) {
-    log.imu = ReadImuCsv(imu, options.max_imu_gap_s, &log.warnings);
+    log.imu = ReadImuCsv(imu, options.max_imu_gap_s, &log.warnings, limits);
   } else if (options.require_imu) {
     throw InputError(imu.string(), 0, "file not found (the IMU log is required)");
   }
   const fs::path cam = mav0 / "cam0" / "data.csv";
-  if (fs::exists(cam, ec)) log.images = ReadImageCsv(cam, &log.warnings);
+  if (fs::exists(cam, ec)) log.images = ReadImageCsv(cam, &log.warnings, limits);
   const fs::path features = mav0 / "features0" / "data.csv";
-  if (fs::exists(features, ec)) log.features = ReadFeatureCsv(features, &log.warnings);
+  if (fs::exists(features, ec)) {
+    const FeatureRows rows = ReadFeatureRows(features, &log.warnings, limits, options.image_width,
+                                             options.image_height);
+    log.features = rows.frames;
+    // With cam0 present the runner takes its frames from cam0: features at other stamps
+    // are never used.
+    if (!log.images.empty()) {
+      size_t unmatched = 0;
+      int first_line = 0;
+      size_t k = 0;
+      for (size_t f = 0; f < log.features.size(); ++f) {
+        const int64_t t = log.features[f].t_ns;
+        while (k < log.images.size() && log.images[k].t_ns < t) ++k;
+        if (k < log.images.size() && log.images[k].t_ns == t) continue;
+        if (unmatched++ == 0) first_line = rows.first_lines[f];
+      }
+      if (unmatched > 0) {
+        log.warnings.push_back(InputError::Format(
+            features.string(), first_line,
+            std::to_string(unmatched) + " of " + std::to_string(log.features.size()) +
+                " feature stamps have no image in " + cam.string() + " (first here); their features are not used"));
+      }
+    }
+  }
   const fs::path gt = mav0 / "state_groundtruth_estimate0" / "data.csv";
-  if (fs::exists(gt, ec)) log.ground_truth = ReadGroundTruthCsv(gt, &log.warnings);
+  if (fs::exists(gt, ec)) log.ground_truth = ReadGroundTruthCsv(gt, &log.warnings, limits);
   const fs::path landmarks = mav0 / "landmarks0" / "data.csv";
   if (fs::exists(landmarks, ec)) log.landmarks = ReadLandmarkCsv(landmarks, &log.warnings);
   return log;
+}
+
+LogReadOptions LogReadOptionsFor(const Config& config) {
+  LogReadOptions o;
+  o.max_imu_gap_s = config.imu.max_gap_s;
+  o.limits = config.limits;
+  o.image_width = config.camera.intrinsics.width;
+  o.image_height = config.camera.intrinsics.height;
+  return o;
 }
 
 void WriteFlightLog(const FlightLog& log, const fs::path& root) {

@@ -8,6 +8,7 @@
 #include <system_error>
 
 #include "vif/core/error.h"
+#include "vif/io/csv.h"
 
 namespace vif::json {
 namespace {
@@ -482,13 +483,7 @@ Value Parse(const std::string& text, const std::string& source_name) {
   return Parser(text, source_name).ParseDocument();
 }
 
-Value ReadFile(const std::filesystem::path& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path.string(), 0, "cannot open file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return Parse(ss.str(), path.string());
-}
+Value ReadFile(const std::filesystem::path& path) { return Parse(io::ReadTextFile(path), path.string()); }
 
 void WriteFile(const Value& v, const std::filesystem::path& path) {
   WriteFileAtomically(path, Dump(v, 2));

@@ -2,13 +2,13 @@
 
 #include <charconv>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
 #include <vector>
 
 #include "vif/core/error.h"
+#include "vif/io/csv.h"
 #include "vif/io/json.h"
 
 namespace vif {
@@ -115,11 +115,11 @@ class TrajectoryParser {
   double Number(std::string_view field, size_t column, const char* name) const {
     double v = 0;
     if (!ParseDouble(field, &v))
-      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not a number: '" +
-           std::string(field) + "'");
+      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not a number: " +
+           io::QuoteExcerpt(field));
     if (!std::isfinite(v))
-      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not finite: '" +
-           std::string(field) + "'");
+      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not finite: " +
+           io::QuoteExcerpt(field));
     return v;
   }
 
@@ -150,9 +150,8 @@ class TrajectoryParser {
     if (!ParseInt64(f[0], &t_ns)) {
       double unused;
       if (ParseDouble(f[0], &unused))
-        Fail("column 1 (timestamp) is not an integer number of nanoseconds: '" +
-             std::string(f[0]) + "'");
-      Fail("column 1 (timestamp) is not a number: '" + std::string(f[0]) + "'");
+        Fail("column 1 (timestamp) is not an integer number of nanoseconds: " + io::QuoteExcerpt(f[0]));
+      Fail("column 1 (timestamp) is not a number: " + io::QuoteExcerpt(f[0]));
     }
     double v[17];
     for (size_t k = 1; k < f.size(); ++k) v[k] = Number(f[k], k, kAslColumns[k]);
@@ -218,11 +217,7 @@ Trajectory ReadTrajectory(const std::filesystem::path& path, TrajectoryFormat* f
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path.string(), 0, "is a folder, expected a trajectory file");
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path.string(), 0, "cannot open trajectory file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ParseTrajectory(ss.str(), path.string(), format, warnings);
+  return ParseTrajectory(io::ReadTextFile(path), path.string(), format, warnings);
 }
 
 std::string FormatTrajectoryTum(const Trajectory& traj) {

@@ -158,8 +158,12 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   const StateEstimate init =
       options.initial ? *options.initial : InitialEstimate(log, config, options.init_from_ground_truth);
   const Eigen::Matrix3d R_B_I = config.imu.q_B_I.normalized().toRotationMatrix();
-  const int64_t t_end =
-      options.duration_s ? init.t_ns + static_cast<int64_t>(*options.duration_s * 1e9) : INT64_MAX;
+  // The end of the requested span; a duration past the int64 nanosecond range runs to the end.
+  int64_t t_end = INT64_MAX;
+  if (options.duration_s) {
+    const double end_ns = static_cast<double>(init.t_ns) + *options.duration_s * 1e9;
+    if (end_ns < 9.2e18) t_end = static_cast<int64_t>(end_ns);
+  }
 
   // Frames: image stamps (with their features when the log has them), else feature stamps.
   static const std::vector<FeatureObservation> kNoObservations;
@@ -221,7 +225,8 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
                            Seconds(t - init.t_ns) + " into the log; stopping rather than emitting NaN");
   };
   // Propagates from cur to target inside the IMU interval [t0, t1] of samples u0, u1, in
-  // steps no longer than the nominal period (an IMU gap is bridged step by step).
+  // steps no longer than the nominal period (an IMU gap up to imu.max_bridged_gap_s is
+  // bridged step by step; the loop below never hands a longer interval).
   const auto propagate_to = [&](const BodyImu<double>& u0, const BodyImu<double>& u1, int64_t t0, int64_t t1,
                                 int64_t target) {
     const int64_t span = target - cur;
@@ -243,6 +248,19 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
     const BodyImu<double> u = ToBody(log.imu[i], R_B_I);
     const BodyImu<double> u_next = ToBody(log.imu[i + 1], R_B_I);
     const double gap = (t_b - log.imu[i].t_ns) * kNsToS;
+    if (gap > config.imu.max_bridged_gap_s) {
+      // Too long to integrate through: the state after it would be a guess. The run ends
+      // at the gap with the estimates so far.
+      const size_t images_left = frames.size() - fi;
+      const std::string detail =
+          "no IMU for " + io::FormatDouble(gap) + " s from " + Seconds(log.imu[i].t_ns - init.t_ns) +
+          ", longer than imu.max_bridged_gap_s = " + io::FormatDouble(config.imu.max_bridged_gap_s) +
+          " s: not bridged; the run ends here (" + std::to_string(log.imu.size() - i - 1) + " IMU samples and " +
+          std::to_string(images_left) + " images after the gap are not used)";
+      result.events.push_back({"imu_gap", log.imu[i].t_ns, detail});
+      result.warnings.push_back(detail);
+      break;
+    }
     if (gap > config.imu.max_gap_s) {
       result.events.push_back({"imu_gap", log.imu[i].t_ns,
                                "no IMU for " + std::to_string(gap) + " s from " +

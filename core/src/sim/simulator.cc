@@ -198,7 +198,10 @@ Simulation Fly(const Config& config, const Timing& timing, const Reference& ref,
 Simulation SimulateFromLog(const Config& config, const Timing& timing, const fs::path& root) {
   if (!fs::is_directory(root))
     throw InputError(root.string(), 0, "no such log folder (--from-log wants an ASL folder holding mav0/)");
-  FlightLog real = ReadFlightLog(root);
+  LogReadOptions read_options;
+  read_options.max_imu_gap_s = config.imu.max_gap_s;
+  read_options.limits = config.limits;
+  FlightLog real = ReadFlightLog(root, read_options);
   if (real.ground_truth.size() < 2)
     throw InputError((root / "mav0/state_groundtruth_estimate0/data.csv").string(), 0,
                      "synthetic vision from a real log needs its ground truth (at least 2 states)");

@@ -8,8 +8,8 @@
 /// with I = B. Every key missing from a file takes the default written here.
 ///
 /// YAML layout: one map per struct (`imu`, `camera`, `model`, `features`, `init`,
-/// `ekf`, `smoother`, `frontend`, `sim`), keys named like the fields. Rotations are given either
-/// as `R_X_Y` (3x3, row-major, 9 numbers) or `q_X_Y` (`[w, x, y, z]`, Hamilton),
+/// `ekf`, `smoother`, `frontend`, `sim`, `limits`), keys named like the fields.
+/// Rotations are given either as `R_X_Y` (3x3, row-major, 9 numbers) or `q_X_Y` (`[w, x, y, z]`, Hamilton),
 /// never both. Vectors are YAML sequences. The intrinsics map is
 /// `{width, height, fx, fy, cx, cy, distortion: none|radtan|equidistant, coefficients: [4]}`.
 ///
@@ -30,6 +30,7 @@
 
 #include "vif/core/camera.h"
 #include "vif/core/error.h"
+#include "vif/io/input_limits.h"
 
 namespace vif {
 
@@ -51,6 +52,9 @@ struct ImuConfig {
   /// \f$ x_B = R(q_{BI})\, x_I \f$. YAML: `R_B_I` (row-major) or `q_B_I` (wxyz).
   Eigen::Quaterniond q_B_I = Eigen::Quaterniond::Identity();
   double max_gap_s = 0.02;  ///< a larger gap between consecutive samples is an IMU gap (s)
+  /// A gap up to this long is bridged by interpolating the samples either side; a longer
+  /// one ends the run there, reported as an IMU gap (s, >= max_gap_s).
+  double max_bridged_gap_s = 1.0;
 };
 
 /// The camera: intrinsics and extrinsics relative to the body frame B.
@@ -240,6 +244,7 @@ struct Config {
   SmootherConfig smoother;
   FrontendConfig frontend;
   SimConfig sim;
+  InputLimits limits;  ///< plausibility limits on the log (YAML: `limits`)
   std::filesystem::path source_file;  ///< the file it was loaded from (empty for defaults)
 };
 

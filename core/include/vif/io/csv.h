@@ -43,6 +43,11 @@ struct ParsedStamp {
 /// On failure returns std::nullopt and sets `why`.
 std::optional<ParsedStamp> ParseStampNs(std::string_view field, std::string* why);
 
+/// `s` in single quotes for an error message: at most `max` bytes (then "..."), with
+/// every byte that is not printable ASCII written as \xNN, so that a NUL or a control
+/// byte in the input cannot cut or garble the message.
+std::string QuoteExcerpt(std::string_view s, size_t max = 60);
+
 /// Shortest decimal text that reads back to exactly `x` (std::to_chars).
 std::string FormatDouble(double x);
 
@@ -50,7 +55,9 @@ std::string FormatDouble(double x);
 /// Creates the parent folder. \throws InputError when writing fails.
 void WriteFileAtomic(const std::filesystem::path& file, const std::string& text);
 
-/// Reads a whole text file. \throws InputError (file, 0, "cannot open ...").
+/// Reads a whole regular file: every reader of user input goes through it, so that a
+/// device, a FIFO or a folder (e.g. /dev/zero) is refused instead of read without end.
+/// \throws InputError (file, 0, "file not found" | "not a regular file" | "cannot open file").
 std::string ReadTextFile(const std::filesystem::path& file);
 
 }  // namespace vif::io

@@ -19,7 +19,10 @@
 /// much); if that lost precision makes it equal to or smaller than the previous stamp,
 /// it is an error. Lines that are not data rows after the data (a junk trailer) end the
 /// file: the rows before them are kept and a warning names the line where the junk starts;
-/// a bad line followed by further good rows is an error.
+/// a bad line followed by further good rows, or a file whose first data line is bad, is
+/// an error. Values beyond the plausibility limits (InputLimits: IMU magnitudes,
+/// ground-truth positions and speeds, feature pixels outside the image by more than a
+/// margin, forward timestamp jumps) are errors naming the line.
 
 #include <Eigen/Geometry>
 #include <filesystem>
@@ -27,6 +30,8 @@
 #include <vector>
 
 #include "vif/core/camera.h"
+#include "vif/core/config.h"
+#include "vif/io/input_limits.h"
 #include "vif/io/log_types.h"
 
 namespace vif {
@@ -35,11 +40,19 @@ namespace vif {
 struct LogReadOptions {
   bool require_imu = true;     ///< a missing mav0/imu0/data.csv is an error
   double max_imu_gap_s = 0.02;  ///< a larger gap between IMU samples is a warning (s)
+  InputLimits limits;           ///< plausibility limits on every stream
+  /// Feature pixels are checked against this image (with limits.pixel_margin_px); 0: unchecked.
+  int image_width = 0;
+  int image_height = 0;
 };
+
+/// The read options a run with `config` uses: its IMU gap, limits and image size.
+LogReadOptions LogReadOptionsFor(const Config& config);
 
 /// Reads the log under `root` (which holds mav0/). imu0 is required (unless
 /// `options.require_imu` is false); cam0, features0, ground truth and landmarks are
-/// read when present. Non-fatal findings go to FlightLog::warnings.
+/// read when present. Non-fatal findings go to FlightLog::warnings, among them feature
+/// stamps with no cam0 image (the runner uses cam0's stamps when there is a cam0).
 /// \throws InputError naming file and line.
 FlightLog ReadFlightLog(const std::filesystem::path& root, const LogReadOptions& options = {});
 
@@ -53,22 +66,25 @@ void WriteFlightLog(const FlightLog& log, const std::filesystem::path& root);
 /// Reads one imu0/data.csv. Gaps larger than `max_gap_s` and accepted oddities are
 /// appended to `warnings` (may be null). \throws InputError.
 std::vector<ImuSample> ReadImuCsv(const std::filesystem::path& file, double max_gap_s,
-                                  std::vector<std::string>* warnings);
+                                  std::vector<std::string>* warnings, const InputLimits& limits = {});
 
 /// Reads one cam0/data.csv. Listed files missing from an existing data/ folder are a
 /// warning; with no data/ folder the list is stamps only (no warning). \throws InputError.
 std::vector<ImageStamp> ReadImageCsv(const std::filesystem::path& file,
-                                     std::vector<std::string>* warnings);
+                                     std::vector<std::string>* warnings, const InputLimits& limits = {});
 
 /// Reads one features0/data.csv, grouping rows by stamp; stamps must not decrease and
-/// the rows of one stamp must be contiguous. \throws InputError.
+/// the rows of one stamp must be contiguous. With `width` and `height` > 0, a pixel more
+/// than limits.pixel_margin_px outside that image is an error. \throws InputError.
 std::vector<FeatureFrame> ReadFeatureCsv(const std::filesystem::path& file,
-                                         std::vector<std::string>* warnings);
+                                         std::vector<std::string>* warnings, const InputLimits& limits = {},
+                                         int width = 0, int height = 0);
 
 /// Reads an ASL state ground-truth csv (17 columns), e.g. state_groundtruth_estimate0/data.csv.
 /// The quaternion must be unit within 1e-3 and is normalised. \throws InputError.
 std::vector<GroundTruthState> ReadGroundTruthCsv(const std::filesystem::path& file,
-                                                 std::vector<std::string>* warnings);
+                                                 std::vector<std::string>* warnings,
+                                                 const InputLimits& limits = {});
 
 /// Reads a landmarks0/data.csv; ids must be unique. \throws InputError.
 std::vector<Landmark> ReadLandmarkCsv(const std::filesystem::path& file,

@@ -9,7 +9,8 @@
 /// Timeline: the IMU sample \f$ u_i \f$ (rotated into B by \f$ R_{BI} \f$) is held over
 /// \f$ [t_i, t_{i+1}) \f$; a camera stamp inside an interval splits it, so vision
 /// updates happen exactly at the image time. Gaps longer than `imu.max_gap_s` are
-/// reported and bridged in steps no longer than the nominal IMU period.
+/// reported and bridged in steps no longer than the nominal IMU period; a gap longer
+/// than `imu.max_bridged_gap_s` is not bridged: the run reports it and ends there.
 
 #include <algorithm>
 #include <cstdint>
