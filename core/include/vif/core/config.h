@@ -14,8 +14,8 @@
 /// `{width, height, fx, fy, cx, cy, distortion: none|radtan|equidistant, coefficients: [4]}`.
 ///
 /// EuRoC import: `imu.sensor_yaml` and `camera.sensor_yaml` name ASL sensor.yaml files;
-/// `$LOG` in them stands for the log folder given to LoadConfig, relative paths are
-/// relative to the config file's folder. Keys given beside `sensor_yaml` override it.
+/// `$LOG` in them stands for the log folder given to LoadConfig (relative: to the working directory),
+/// other relative paths are relative to the config file's folder. Keys given beside `sensor_yaml` override it.
 /// EuRoC's body frame is its IMU frame: cam0's `T_BS` is taken as \f$ T_{I C} \f$
 /// (composed with imu0's `T_BS` when that is not the identity), then
 /// \f$ R_{BC} = R_{BI} R_{IC} \f$, \f$ p_{BC} = R_{BI}\, p_{IC} \f$ (origin of B = origin of I).
