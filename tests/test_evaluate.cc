@@ -528,7 +528,11 @@ TEST_F(EvaluateCli, BadFilesExitWithInputError) {
 
   r = test::RunVif("evaluate --gt " + Path("absent.tum") + " --est " + Path("est.tum"));
   EXPECT_EQ(r.exit_status, 1) << r.output;
-  EXPECT_NE(r.output.find(Path("absent.tum") + ": cannot open"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(Path("absent.tum") + ": file not found"), std::string::npos) << r.output;
+
+  r = test::RunVif("evaluate --gt " + Path("gt.tum") + " --est /dev/null");
+  EXPECT_EQ(r.exit_status, 1) << r.output;
+  EXPECT_NE(r.output.find("/dev/null: not a regular file"), std::string::npos) << r.output;
 
   test::WriteFile(dir_ / "late.tum", "5000 0 0 0 0 0 0 1\n5001 0 0 0 0 0 0 1\n5002 1 0 0 0 0 0 1\n");
   r = test::RunVif("evaluate --gt " + Path("gt.tum") + " --est " + Path("late.tum"));
