@@ -94,13 +94,16 @@ int Run(const Args& args) {
   if (!(ro.motion_blur_s >= 0)) throw UsageError("--motion-blur wants a non-negative exposure in seconds");
   if (!(ro.exposure_change >= 0 && ro.exposure_change <= 0.9))
     throw UsageError("--exposure-change wants a relative amplitude in [0, 0.9]");
-  // --- end front end ---
 
   if (from_log && !fs::is_directory(*from_log))
     throw InputError(from_log->string(), 0, "no such log folder (--from-log wants an ASL folder holding mav0/)");
   Config config = ChooseConfig(args, from_log);
   if (args.Has("seed")) config.sim.seed = static_cast<uint64_t>(seed);
-  if (args.Has("duration")) config.sim.duration_s = duration;
+  if (args.Has("duration")) {
+    config.sim.duration_s = duration;
+    for (const ConfigIssue& issue : ValidateConfig(config))
+      if (issue.key == "sim.duration_s") throw UsageError("--duration " + issue.why.substr(0, issue.why.find(" (got")));
+  }
   if (args.Has("replay")) {
     config.sim.trajectory = "replay";
     config.sim.replay_file = args.Get("replay");
@@ -116,8 +119,9 @@ int Run(const Args& args) {
   sim::SimulationRequest request;
   request.from_log = from_log;
   const sim::Simulation result = sim::Simulate(config, request);
-  // --- front end (issue 5): the camera images of the room are rendered into the folder
-  // before it is put in place.
+  // Shown before writing: the source log's warnings may explain a failure that follows.
+  for (const std::string& w : result.log.warnings) std::cerr << "vif simulate: warning: " << w << "\n";
+  // The camera images of the room are rendered into the folder before it is put in place.
   std::optional<frontend::RenderSummary> rendered;
   std::function<void(const fs::path&)> render;
   if (args.Has("images")) {
@@ -128,7 +132,6 @@ int Run(const Args& args) {
   if (rendered)
     std::cout << "vif simulate: rendered " << rendered->images << " images into "
               << (out / "mav0" / "cam0" / "data").string() << " in " << Fixed(rendered->seconds, 1) << " s\n";
-  // --- end front end ---
 
   const sim::SimulationStats& s = result.stats;
   const std::string mode = from_log ? "synthetic vision on " + from_log->string()
@@ -151,7 +154,6 @@ int Run(const Args& args) {
       std::cout << ", spline fit RMS " << Fixed(s.replay_fit_rms_m, 4) << " m";
     std::cout << "\n";
   }
-  for (const std::string& w : result.log.warnings) std::cerr << "vif simulate: warning: " << w << "\n";
   return kExitOk;
 }
 
