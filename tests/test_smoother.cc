@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <climits>
 #include <cmath>
 #include <set>
@@ -439,6 +440,69 @@ TEST(Smoother, DeterministicForTheSameInput) {
     }
     for (size_t i = 0; i < a.online.size(); ++i) EXPECT_EQ(a.online[i].x.ToAmbient(), b.online[i].x.ToAmbient());
     EXPECT_EQ(a.estimator_counters, b.estimator_counters);
+  }
+}
+
+// Consistency of the window's linearisation: visual-inertial odometry cannot observe
+// global translation and yaw, so the window's information (its priors and factors,
+// linearised at the current estimate) must have no component along those 4 directions.
+// Checked after every image of a 60 s flight (the window slides inside UpdateFrame),
+// with the initial prior uninformative along them (variance 1e8 added: it is folded into
+// the marginalisation prior). Per direction n: the information nᵀHn relative to
+// Σᵢ nᵢ² Hᵢᵢ, the information the same components would carry were they independent
+// (0 for an exact null direction, 1 for one as informed as its blocks).
+// Measured on this tree (seed 1, 413 images): translation x/y/z at most 1.6e-16, 2.4e-16,
+// 2.1e-16 (implied σ of a global shift >= 690 m); yaw 1.0e-2 at 3.5 s, implied σ 9.4e-5
+// rad, and already 4.4e-3 before the first marginalisation, when every factor is still at
+// one linearisation point. Disabled until the window keeps yaw unobservable: the part
+// before the first marginalisation says a factor (or the yaw direction taken here for
+// one) is not yaw-invariant at one point, before the prior's fixed linearisation point
+// adds its share.
+TEST(SmootherConsistency, DISABLED_WindowInformationHasNoComponentAlongTranslationAndYaw) {
+  const sim::Simulation s = SimulateFlight(60.0, 1);
+  const Config& c = s.config;
+  StateEstimate init = InitialEstimate(s.log, c, /*from_ground_truth=*/true);
+  Eigen::Matrix<double, Tangent::kDim, 4> N0 = Eigen::Matrix<double, Tangent::kDim, 4>::Zero();
+  N0.block<3, 3>(Tangent::kP, 0).setIdentity();
+  N0.block<3, 1>(Tangent::kP, 3) = Eigen::Vector3d::UnitZ().cross(init.x.p_W_B);
+  N0.block<3, 1>(Tangent::kTheta, 3) = init.x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ();
+  init.P += 1e8 * N0 * N0.transpose();
+  Smoother sm(c);
+  RunOptions ro;
+  ro.initial = init;
+  std::array<double, 4> worst{};
+  std::array<double, 4> at_s{};
+  std::array<double, 4> least_sigma{1e300, 1e300, 1e300, 1e300};  // 1/√(nᵀHn): m, rad
+  std::array<double, 4> before_first_slide{};  // every factor still at one linearisation point
+  int checks = 0;
+  ro.progress = [&](double, double log_s) {
+    const WindowInformation w = sm.Information();
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::VectorXd n = w.N.col(k);
+      const double along = n.dot(w.H * n);
+      const double scale = n.cwiseAbs2().dot(w.H.diagonal());
+      if (along > 0) least_sigma[k] = std::min(least_sigma[k], 1 / std::sqrt(along));
+      if (sm.counters().nodes_marginalized == 0 && scale > 0)
+        before_first_slide[k] = std::max(before_first_slide[k], along / scale);
+      if (scale > 0 && along / scale > worst[k]) {
+        worst[k] = along / scale;
+        at_s[k] = log_s;
+      }
+    }
+    ++checks;
+  };
+  RunEstimator(sm, s.log, c, ro);
+  EXPECT_GT(checks, 400);  // 414 images
+  EXPECT_GT(sm.counters().nodes_marginalized, 300);
+  const char* names[] = {"translation x", "translation y", "translation z", "yaw"};
+  // The prior's 1e8 variance alone leaves far less than this.
+  constexpr double kTolerance = 1e-6;
+  for (int k = 0; k < 4; ++k) {
+    std::cout << "[ measured ] " << names[k] << ": largest relative information " << worst[k] << " at " << at_s[k]
+              << " s, over " << checks << " images; least implied σ " << least_sigma[k]
+              << "; before the first marginalisation " << before_first_slide[k] << "\n";
+    EXPECT_LT(before_first_slide[k], kTolerance) << names[k];
+    EXPECT_LT(worst[k], kTolerance) << names[k];
   }
 }
 

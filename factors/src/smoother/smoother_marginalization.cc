@@ -8,6 +8,7 @@
 #include <set>
 
 #include "smoother_internal.h"
+#include "vif/core/feature_models.h"
 #include "vif/smoother/marginal_covariance.h"
 
 namespace vif {
@@ -289,6 +290,47 @@ void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
     joint_.feature_keys = std::move(kept_keys);
     joint_.P = P->bottomRightCorner(P->rows() - k0, P->cols() - k0);
   }
+}
+
+WindowInformation Smoother::Information() {
+  std::vector<BlockRef> order;
+  for (const auto& n : nodes_) order.push_back({BlockKind::kNode, n->serial});
+  for (const auto& [key, f] : features_) order.push_back({BlockKind::kFeature, key});
+  std::vector<size_t> all(residuals_.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  Eigen::MatrixXd A;
+  Eigen::VectorXd r;
+  LinearizeRows(all, order, &A, &r);
+  WindowInformation info;
+  info.H = A.transpose() * A;
+  info.N = Eigen::MatrixXd::Zero(A.cols(), 4);
+  const Eigen::Vector3d e_z = Eigen::Vector3d::UnitZ();
+  Eigen::Index row = 0;
+  for (const auto& n : nodes_) {
+    const State x = State::FromAmbient(n->x.data());
+    info.N.block<3, 3>(row + Tangent::kP, 0).setIdentity();
+    // Yaw ψ about z of W: p -> R_z p, R_WB -> R_z R_WB (right perturbation R_WBᵀ e_z ψ);
+    // velocity, rates and biases are in B and stay.
+    info.N.block<3, 1>(row + Tangent::kP, 3) = e_z.cross(x.p_W_B);
+    info.N.block<3, 1>(row + Tangent::kTheta, 3) = x.q_W_B.conjugate() * e_z;
+    row += Tangent::kDim;
+  }
+  for (const auto& [key, f] : features_) {
+    info.N.block<3, 3>(row, 0).setIdentity();
+    info.N.block<3, 1>(row, 3) = e_z.cross(Eigen::Vector3d(f->y.head<3>()));
+    if (f->dim == 6) {
+      // The ray's angles (θ = atan2(m_x, m_z), φ = atan2(-m_y, |m_xz|)) follow m -> R_z m.
+      const Eigen::Vector3d m = InverseDepthRay<double>(f->y[3], f->y[4]);
+      const Eigen::Vector3d dm = e_z.cross(m);
+      const double s2 = m.x() * m.x() + m.z() * m.z();
+      const double s = std::sqrt(s2);
+      info.N(row + 3, 3) = (m.z() * dm.x() - m.x() * dm.z()) / s2;
+      const double ds = (m.x() * dm.x() + m.z() * dm.z()) / s;
+      info.N(row + 4, 3) = (-dm.y() * s + m.y() * ds) / (m.y() * m.y() + s2);
+    }
+    row += f->dim;
+  }
+  return info;
 }
 
 }  // namespace vif

@@ -116,6 +116,17 @@ struct SmootherCounters {
 
 class VisionConsistency;
 
+/// The window's linearised information at its current values (Smoother::Information).
+struct WindowInformation {
+  /// AᵀA of every residual in the window (the priors' too), whitened and IRLS-weighted, in
+  /// tangent coordinates: the nodes in time order, then the features by key.
+  Eigen::MatrixXd H;
+  /// The directions visual-inertial odometry cannot observe, at the same values and in the
+  /// same coordinates: columns translation along x, y, z of W, and yaw about its z axis
+  /// (gravity).
+  Eigen::MatrixXd N;
+};
+
 class Smoother : public Estimator {
  public:
   Smoother(const Config& config, const SmootherOptions& options = {});
@@ -138,6 +149,9 @@ class Smoother : public Estimator {
   /// Adds a known Euclidean landmark with a prior (equivalence tests, known maps).
   void AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X);
   const SmootherCounters& counters() const { return counters_; }
+  /// The window's information and its unobservable directions at the current values
+  /// (consistency diagnostics: a consistent window has NᵀHN ≈ 0).
+  WindowInformation Information();
   int window_nodes() const { return static_cast<int>(nodes_.size()); }
 
  private:
