@@ -454,11 +454,11 @@ TEST(Smoother, DeterministicForTheSameInput) {
 // Measured on this tree (seed 1, 413 images): translation x/y/z at most 1.6e-16, 2.4e-16,
 // 2.1e-16 (implied σ of a global shift >= 690 m); yaw 1.0e-2 at 3.5 s, implied σ 9.4e-5
 // rad, and already 4.4e-3 before the first marginalisation, when every factor is still at
-// one linearisation point. Disabled until the window keeps yaw unobservable: the part
-// before the first marginalisation says a factor (or the yaw direction taken here for
-// one) is not yaw-invariant at one point, before the prior's fixed linearisation point
-// adds its share.
-TEST(SmootherConsistency, DISABLED_WindowInformationHasNoComponentAlongTranslationAndYaw) {
+// one linearisation point: a factor (or the yaw direction taken here for one) is not
+// yaw-invariant at one point, before the prior's fixed linearisation point adds its share.
+// The translation directions are asserted; yaw is measured and printed until the window
+// keeps it unobservable.
+TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslation) {
   const sim::Simulation s = SimulateFlight(60.0, 1);
   const Config& c = s.config;
   StateEstimate init = InitialEstimate(s.log, c, /*from_ground_truth=*/true);
@@ -501,6 +501,7 @@ TEST(SmootherConsistency, DISABLED_WindowInformationHasNoComponentAlongTranslati
     std::cout << "[ measured ] " << names[k] << ": largest relative information " << worst[k] << " at " << at_s[k]
               << " s, over " << checks << " images; least implied σ " << least_sigma[k]
               << "; before the first marginalisation " << before_first_slide[k] << "\n";
+    if (k == 3) continue;  // yaw: see the comment above
     EXPECT_LT(before_first_slide[k], kTolerance) << names[k];
     EXPECT_LT(worst[k], kTolerance) << names[k];
   }
