@@ -78,12 +78,7 @@ int Run(const Args& a) {
   const long long repeats = a.GetInt("repeats", 5);
   if (repeats < 1 || repeats > 1000) throw UsageError("flag '--repeats' wants an integer from 1 to 1000");
   const std::string json_path = a.Has("json") ? a.OutputPath("json") : "";
-  if (!json_path.empty()) {
-    const std::filesystem::path parent = std::filesystem::path(json_path).parent_path();
-    if (!parent.empty() && !std::filesystem::is_directory(parent))
-      throw InputError(json_path, 0, "cannot write: the folder " + parent.string() + " does not exist");
-    io::CheckJsonOutput(json_path, "bench", {});
-  }
+  if (!json_path.empty()) io::CheckJsonOutput(json_path, "bench", {});
   Config config;
   config.sim.duration_s = duration;
   config.sim.seed = 1;

@@ -177,6 +177,8 @@ void CheckJsonOutput(const fs::path& out, const std::string& kind, const std::ve
   const fs::path target = ResolveOutputPath(out);
   CheckAgainstInputs(target, inputs);
   std::error_code ec;
+  if (!fs::is_directory(target.parent_path(), ec))
+    throw InputError(out.string(), 0, "cannot write: the folder " + target.parent_path().string() + " does not exist");
   const fs::file_status st = fs::symlink_status(target, ec);
   if (!fs::exists(st)) return;
   if (fs::is_symlink(st)) throw InputError(target.string(), 0, "is a symbolic link" + std::string(kRefusal));

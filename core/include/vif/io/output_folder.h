@@ -83,9 +83,9 @@ class OutputFolder {
   bool committed_ = false;
 };
 
-/// Whether a `kind` JSON output file may be written at `out`: it does not exist, or it is
-/// a regular file holding a JSON object whose `vif_output` is `kind`; and it is none of
-/// `inputs` (nor lies inside one).
+/// Whether a `kind` JSON output file may be written at `out`: its folder exists, and it
+/// does not exist or is a regular file holding a JSON object whose `vif_output` is `kind`;
+/// and it is none of `inputs` (nor lies inside one).
 /// \throws InputError naming `out` and why when it may not.
 void CheckJsonOutput(const std::filesystem::path& out, const std::string& kind,
                      const std::vector<std::filesystem::path>& inputs);
