@@ -321,5 +321,87 @@ TEST(EkfPureRotation, HoverWhileYawingStaysFinite) {
   }
 }
 
+// A feature whose observed parallax runs against the camera's motion is pulled to a
+// negative inverse depth (a point behind its anchor). It is deleted, not kept: such
+// points predict reversed parallax and turn the velocity estimate around.
+TEST(EkfFeatureDepth, InverseDepthFeaturePulledBelowZeroIsDeleted) {
+  const Config c = test::SimConfig(10.0, 1);
+  Ekf ekf(c);
+  State x0;
+  x0.p_W_B = {0, 0, 1.5};
+  const Eigen::Matrix3d R_B_C = c.camera.q_B_C.normalized().toRotationMatrix();
+  x0.v_B = R_B_C.col(0);  // 1 m/s across the optical axis
+  TangentMatrix P0 = TangentMatrix::Identity() * 1e-6;
+  ekf.Initialize(0, x0, P0);
+  const CameraIntrinsics& k = c.camera.intrinsics;
+  const Eigen::Vector2d uv0(k.cx + 20.0, k.cy + 10.0);
+  ekf.UpdateFrame(0, {{7, uv0}});
+  ASSERT_EQ(ekf.features().size(), 1u);
+  ASSERT_GT(ekf.features()[0].param[5], 0.0);
+
+  BodyImu<double> u;
+  u.a_B = {0, 0, c.model.gravity};
+  for (int i = 0; i < 10; ++i) ekf.Propagate(u, 0.005);
+  const std::vector<FeaturePrediction> pred = ekf.PredictFeatures();
+  ASSERT_EQ(pred.size(), 1u);
+  const Eigen::Vector2d parallax = pred[0].uv - uv0;
+  ASSERT_GT(parallax.norm(), 2.0);
+  // Seen with half that parallax the other way (2.5 parallaxes of innovation, inside the
+  // χ² gate): only a negative inverse depth explains it.
+  const FrameReport report = ekf.UpdateFrame(50'000'000, {{7, uv0 - 0.5 * parallax}});
+  EXPECT_TRUE(report.vision_update);
+  EXPECT_EQ(report.deleted, 1);
+  for (const auto& f : ekf.features())
+    if (f.kind == FeatureKind::kInverseDepth) EXPECT_GT(f.param[5], 0.0) << "feature " << f.id;
+  int64_t behind_anchor = -1;
+  for (const auto& [name, count] : ekf.Counters())
+    if (name == "features_behind_anchor") behind_anchor = count;
+  EXPECT_EQ(behind_anchor, 1);
+}
+
+// Images whose observations no hypothesis explains, features.max_failed_associations in a
+// row: the map is dropped as a whole and a new one is initialised from the last image,
+// including the features initialised during the run of refused images.
+TEST(EkfFeatureDepth, MapIsReinitialisedAfterConsecutiveAllOutlierImages) {
+  const Config c = test::SimConfig(10.0, 1);
+  Ekf ekf(c);
+  State x0;
+  x0.p_W_B = {0, 0, 1.5};
+  TangentMatrix P0 = TangentMatrix::Identity() * 1e-6;
+  P0.block<3, 3>(Tangent::kV, Tangent::kV) = Eigen::Matrix3d::Identity();  // 1 m/s
+  ekf.Initialize(0, x0, P0);
+  const CameraIntrinsics& k = c.camera.intrinsics;
+  std::vector<FeatureObservation> obs;
+  for (int i = 0; i < 10; ++i)
+    obs.push_back({i, Eigen::Vector2d(k.cx + 25.0 * (i % 5 - 2), k.cy + 30.0 * (i / 5 - 0.5))});
+  ekf.UpdateFrame(0, obs);
+  ASSERT_EQ(ekf.features().size(), 10u);
+  BodyImu<double> u;
+  u.a_B = {0, 0, c.model.gravity};
+  int64_t t_ns = 0;
+  int64_t next_id = 100;
+  const int n = c.features.max_failed_associations;
+  for (int image = 1; image <= n; ++image) {
+    for (int s = 0; s < 100; ++s) ekf.Propagate(u, 0.005);
+    t_ns += 500'000'000;
+    // Every feature in the state seen at a scattered offset, and two new features.
+    std::vector<FeatureObservation> scattered;
+    for (const auto& f : ekf.features()) {
+      const double j = static_cast<double>(f.id % 10 + image);
+      scattered.push_back({f.id, obs[f.id % 10].uv + Eigen::Vector2d((f.id % 2 ? 1 : -1) * (12.0 + 9.0 * j),
+                                                                     (f.id % 3 - 1) * (15.0 + 7.0 * j))});
+    }
+    for (int m = 0; m < 2; ++m) scattered.push_back({next_id++, Eigen::Vector2d(k.cx - 100.0 + 50 * m, k.cy + 80.0)});
+    const FrameReport report = ekf.UpdateFrame(t_ns, scattered);
+    ASSERT_TRUE(report.all_outliers) << "image " << image;
+  }
+  ASSERT_FALSE(ekf.features().empty());
+  for (const auto& f : ekf.features()) EXPECT_EQ(f.added_ns, t_ns) << "feature " << f.id;
+  int64_t resets = -1;
+  for (const auto& [name, count] : ekf.Counters())
+    if (name == "feature_resets") resets = count;
+  EXPECT_EQ(resets, 1);
+}
+
 }  // namespace
 }  // namespace vif

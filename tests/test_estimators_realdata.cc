@@ -90,6 +90,40 @@ TEST(RealDataEkf, FromLogV101RunsStartToEndWithinTheErrorBound) {
   EXPECT_LT(a.max, 0.40);
 }
 
+// The EKF's unaligned error on semi-real V1_01 over 20 seeds of synthetic vision (the
+// IMU and ground truth are the recording's; each seed draws another map and pixel noise).
+// Before inverse-depth features behind their anchor were deleted, seed 4 ended 426 m off:
+// during the 5.1 s standstill six of its ten features walked below zero inverse depth and
+// turned take-off's velocity around. Measured 0.052-0.093 m over seeds 1-20 (vif evaluate
+// --align none); one seed's run takes about 3 s.
+TEST(RealDataEkf, FromLogV101UnalignedErrorOnTwentySeeds) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+  const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
+  const Config rig = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    Config c = rig;
+    c.sim.seed = seed;
+    sim::SimulationRequest request;
+    request.from_log = log_dir;
+    const sim::Simulation s = sim::Simulate(c, request);
+    Ekf ekf(s.config);
+    RunOptions ro;
+    ro.init_from_ground_truth = true;
+    const RunResult r = RunEstimator(ekf, s.log, s.config, ro);
+    ASSERT_GT(r.frames.size(), 1000u) << "seed " << seed;
+    const Trajectory est = ToImuTrajectory(r.frames, s.config);
+    double ss = 0;
+    for (size_t i = 0; i < est.poses.size(); ++i) {
+      const auto g = sim::InterpolateGroundTruth(s.log.ground_truth, r.frames[i].t_ns);
+      ASSERT_TRUE(g.has_value());
+      ss += (est.poses[i].p - g->p_W_I).squaredNorm();
+    }
+    const double ate = std::sqrt(ss / static_cast<double>(est.poses.size()));
+    std::cout << "V1_01_easy from-log seed " << seed << ": EKF ATE (unaligned) " << ate << " m\n";
+    EXPECT_LE(ate, 0.10) << "seed " << seed;
+  }
+}
+
 TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
   Smoother smoother(V101FromLog().config);

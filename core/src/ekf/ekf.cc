@@ -29,6 +29,7 @@ void Ekf::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
   t_ns_ = t_ns;
   x_ = x0;
   features_.clear();
+  all_outlier_images_ = 0;
   P_ = P0;
   cross_.Reset();
 }
@@ -46,7 +47,8 @@ std::vector<std::pair<std::string, int64_t>> Ekf::Counters() const {
   return {{"imu_readings_gated", imu_readings_gated_},
           {"standstill_updates", standstill_updates_},
           {"covariance_repairs", covariance_repairs_},
-          {"features_behind_anchor", features_behind_anchor_}};
+          {"features_behind_anchor", features_behind_anchor_},
+          {"feature_resets", feature_resets_}};
 }
 
 void Ekf::UpdateImu(const BodyImu<double>& u) {

@@ -252,6 +252,18 @@ FrameReport Ekf::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>
   }
   for (size_t fi = 0; fi < features_.size(); ++fi)
     if (attempted[fi]) ++features_[fi].failed;
+  // A map that explains none of the observations for as many images as a feature may fail
+  // associations is stale as a whole (the vehicle estimate has left it): drop every feature
+  // so that ManageFeatures initialises a new map from this image.
+  all_outlier_images_ = report.all_outliers ? all_outlier_images_ + 1 : 0;
+  if (all_outlier_images_ >= config_.features.max_failed_associations) {
+    std::vector<int> all(features_.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    report.deleted += static_cast<int>(all.size());
+    RemoveFeatures(all);
+    all_outlier_images_ = 0;
+    ++feature_resets_;
+  }
   ManageFeatures(t_ns, obs, tracked, &report);
   report.in_state = static_cast<int>(features_.size());
   return report;
@@ -297,7 +309,7 @@ void Ekf::ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& ob
     if (behind_anchor) ++features_behind_anchor_;
     if (f.failed >= fc.max_failed_associations || behind_anchor) drop.push_back(static_cast<int>(i));
   }
-  report->deleted = static_cast<int>(drop.size());
+  report->deleted += static_cast<int>(drop.size());
   RemoveFeatures(drop);
 
   // Convert inverse-depth features whose linearity index is small enough.

@@ -76,8 +76,9 @@ class Ekf : public Estimator {
   std::vector<FeaturePrediction> PredictFeatures() override;
   void UpdateStandstill(double sigma_v_m_s) override;
   /// imu_readings_gated (gyro + accel-drag readings the χ² gate refused), standstill_updates,
-  /// covariance_repairs and features_behind_anchor (inverse-depth features deleted because
-  /// their inverse depth fell to zero or below).
+  /// covariance_repairs, features_behind_anchor (inverse-depth features deleted because
+  /// their inverse depth fell to zero or below) and feature_resets (the whole map dropped
+  /// after features.max_failed_associations consecutive all-outlier images).
   std::vector<std::pair<std::string, int64_t>> Counters() const override;
 
   /// The whole covariance (vehicle + features), with pending cross terms applied.
@@ -134,6 +135,8 @@ class Ekf : public Estimator {
   int64_t imu_readings_gated_ = 0;
   int64_t standstill_updates_ = 0;
   int64_t features_behind_anchor_ = 0;  ///< inverse-depth features deleted for ρ <= 0
+  int all_outlier_images_ = 0;           ///< consecutive images whose observations were all outliers
+  int64_t feature_resets_ = 0;           ///< times the whole map was dropped and re-initialised
 };
 
 }  // namespace vif
