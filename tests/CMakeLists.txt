@@ -68,7 +68,7 @@ vif_warnings(bench_ekf)
 add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benchmark_repetitions=1)
 set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
 vif_test(test_cli_run LIBS vif_core)
-# --- tools (issue 6): drag calibration, comparison library, progress bar, CLI ---
+# --- tools: drag calibration, comparison library, progress bar, CLI ---
 vif_test_split_realdata(test_tools_calibrate_drag LIBS vif_core)
 vif_test(test_tools_compare LIBS vif_factors)
 vif_test(test_smoother LIBS vif_factors)
@@ -79,7 +79,7 @@ target_include_directories(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/too
 vif_test(test_tools_cli LIBS vif_core)
 vif_test(test_output_folder LIBS vif_core)
 
-# --- image front end (issue 5): tracker, renderer, real-frame tracking (RealData* split off) ---
+# --- image front end: tracker, renderer, real-frame tracking (RealData* split off) ---
 vif_test_split_realdata(test_frontend LIBS vif_frontend)
 vif_test(test_frontend_flight LIBS vif_frontend vif_factors)
 vif_test(test_frontend_cli LIBS vif_core)

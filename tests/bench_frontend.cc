@@ -1,5 +1,5 @@
 // Google Benchmark of the image front end: one image with 30 predicted features.
-// Targets (issue 5): median under 2 ms at 320x240 and under 5 ms at 752x480.
+// Targets: median under 2 ms at 320x240 and under 5 ms at 752x480.
 //
 // Setup, outside every timed region: a simulated flight (config/ardrone_sim.yaml, and the
 // same rig with EuRoC cam0 intrinsics at 752x480, 20 Hz) whose images at 2.0 s and the

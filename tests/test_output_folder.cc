@@ -297,6 +297,18 @@ TEST_F(OutputRule, CalibrateDragAndBenchJsonRefuseFilesTheyDidNotWrite) {
   ExpectRefused("bench --quiet --json " + (t_ / "drag.json").string(), t_ / "drag.json", t_ / "drag.json");
 }
 
+TEST_F(OutputRule, CalibrateDragWriteConfigReplacesOnlyConfigsVifWrote) {
+  const fs::path rig = t_ / "rig.yaml";  // a hand-written config, also the run's input
+  test::WriteFile(rig, test::ReadFile(SimConfig()));
+  const std::string calib =
+      "calibrate-drag --log " + Log().string() + " --config " + rig.string() + " --write-config ";
+  ExpectRefused(calib + rig.string(), rig, rig);
+  ExpectRefused(calib + (t_ / "notes.txt").string(), t_ / "notes.txt", t_ / "notes.txt");
+  ASSERT_EQ(RunVif(calib + (t_ / "fitted.yaml").string()).exit_status, 0);
+  EXPECT_EQ(test::ReadFile(t_ / "fitted.yaml").rfind(kConfigHeaderLine, 0), 0u);
+  EXPECT_EQ(RunVif(calib + (t_ / "fitted.yaml").string()).exit_status, 0);
+}
+
 // ---- the rule itself ----
 
 TEST(OutputFolder, AnAbandonedFolderLeavesTheTargetAndNoStaging) {

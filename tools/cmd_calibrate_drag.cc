@@ -31,7 +31,8 @@ constexpr const char* kUsage =
     "possible); without --config from the IMU axes. Prints R^2 per axis and the residual\n"
     "sigma of the raw samples: the per-sample noise to put in model.accel_xy_sigma.\n"
     "--write-config writes --config (or the built-in defaults) with k1, R_B_I and\n"
-    "accel_xy_sigma replaced (the camera stays where it is on the IMU). $LOG in --config\n"
+    "accel_xy_sigma replaced (the camera stays where it is on the IMU); it replaces only a\n"
+    "config vif wrote itself, never --config or a file inside the log. $LOG in --config\n"
     "stands for --log.\n"
     "\n"
     "JSON keys: k1, bias_xy [2], r2_xy [2], residual_std_xy [2], thrust_axis_imu [3],\n"
@@ -70,6 +71,8 @@ int Run(const Args& a) {
   if (!fs::is_directory(log_dir)) throw InputError(log_dir.string(), 0, "no such log folder (--log wants an ASL folder holding mav0/)");
   const std::string json_path = a.Has("json") ? a.OutputPath("json") : "";
   if (!json_path.empty()) io::CheckJsonOutput(json_path, "calibrate-drag", {log_dir, a.Get("config")});
+  const std::string config_out = a.Has("write-config") ? a.OutputPath("write-config") : "";
+  if (!config_out.empty()) io::CheckConfigOutput(config_out, kConfigHeaderLine, {log_dir, a.Get("config")});
   Config base;
   if (a.Has("config")) base = LoadConfig(a.Get("config"), log_dir);
   options.q_B_I_reference = base.imu.q_B_I;
@@ -97,9 +100,10 @@ int Run(const Args& a) {
     io::WriteJsonOutput(j, json_path, "calibrate-drag", {log_dir, a.Get("config")});
     std::cout << "wrote " << json_path << "\n";
   }
-  if (a.Has("write-config")) {
-    WriteConfig(calib::ApplyDragFit(base, fit), a.Get("write-config"));
-    std::cout << "wrote " << a.Get("write-config") << "\n";
+  if (!config_out.empty()) {
+    io::CheckConfigOutput(config_out, kConfigHeaderLine, {log_dir, a.Get("config")});
+    WriteConfig(calib::ApplyDragFit(base, fit), config_out);
+    std::cout << "wrote " << config_out << "\n";
   }
   return kExitOk;
 }

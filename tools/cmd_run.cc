@@ -5,8 +5,8 @@
 #include "progress.h"
 #include "vif/core/config.h"
 #include "vif/ekf/ekf.h"
-#include "vif/frontend/tracker.h"          // front end (issue 5)
-#include "vif/frontend/tracking_report.h"  // front end (issue 5)
+#include "vif/frontend/tracker.h"
+#include "vif/frontend/tracking_report.h"
 #include "vif/io/euroc.h"
 #include "vif/io/output_folder.h"
 #include "vif/pipeline/runner.h"
@@ -72,7 +72,7 @@ Command RunCommand() {
       throw InputError(log_dir.string(), 0,
                        "the log has neither mav0/cam0/data.csv nor mav0/features0/data.csv: there is nothing "
                        "to see (give --no-vision for an inertial-only run)");
-    // --- front end (issue 5): track cam0 images when there is no features0, or with --track.
+    // Track the cam0 images when there is no features0, or with --track.
     if (a.Has("matcher")) {
       const std::string m = a.Get("matcher");
       if (m != "patch" && m != "orb") throw UsageError("--matcher must be patch or orb, got '" + m + "'");
@@ -85,7 +85,6 @@ Command RunCommand() {
       tracker = frontend::MakeFrontend(config, log.root / "mav0" / "cam0" / "data");
       options.observations = tracker.get();
     }
-    // --- end front end ---
     std::unique_ptr<Estimator> est;
     if (estimator == "ekf") {
       EkfOptions ekf_options;
@@ -102,13 +101,12 @@ Command RunCommand() {
     options.progress = bar.Callback();
     RunResult result = RunEstimator(*est, log, config, options);
     bar.Finish();
-    // --- front end (issue 5): lost-track spans go into summary.json's events.
+    // Lost-track spans go into summary.json's events.
     std::vector<RunEvent> losses;
     if (tracker) {
       losses = frontend::TrackingLossEvents(result, tracker->frame_stats(), 1.0 / config.camera.rate_hz);
       result.events.insert(result.events.end(), losses.begin(), losses.end());
     }
-    // --- end front end ---
     WriteRunFolder(result, log, config, out);
     for (size_t k = log.warnings.size(); k < result.warnings.size(); ++k)
       std::cerr << "warning: " << result.warnings[k] << "\n";
@@ -117,7 +115,7 @@ Command RunCommand() {
     std::cout << "vif run: " << estimator << " on " << log_dir.string() << ": " << result.frames.size()
               << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
               << " s; wrote " << out.string() << "\n";
-    if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";  // issue 5
+    if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";
     return kExitOk;
   };
   return c;

@@ -9,7 +9,7 @@
 #include "commands.h"
 #include "vif/core/config.h"
 #include "vif/core/error.h"
-#include "vif/frontend/renderer.h"  // front end (issue 5): --images
+#include "vif/frontend/renderer.h"  // --images
 #include "vif/io/output_folder.h"
 #include "vif/sim/simulator.h"
 
@@ -85,7 +85,7 @@ int Run(const Args& args) {
   const double duration = args.GetDouble("duration", 0.0);
   if (args.Has("duration") && !(duration > 0)) throw UsageError("--duration wants a positive number of seconds");
 
-  // --- front end (issue 5): image rendering options.
+  // Image rendering options.
   frontend::RenderOptions ro;
   ro.motion_blur_s = args.GetDouble("motion-blur", 0.0);
   ro.exposure_change = args.GetDouble("exposure-change", 0.0);
@@ -170,7 +170,7 @@ Command SimulateCommand() {
            {"duration", true, "flight length in seconds, overrides sim.duration_s"},
            {"replay", true, "fly this recorded trajectory (TUM or ASL)"},
            {"from-log", true, "real ASL log: keep IMU + ground truth, add synthetic vision"},
-           {"images", false, "also render the camera images (front end, issue 5)"},
+           {"images", false, "also render the camera images"},
            {"motion-blur", true, "with --images: exposure time blurred over (s)"},
            {"exposure-change", true, "with --images: relative gain variation, 0..0.9"}},
           Run};

@@ -907,7 +907,7 @@ Config LoadConfigFromString(const std::string& yaml, const std::string& name_for
 
 std::string ConfigToYaml(const Config& c) {
   std::ostringstream os;
-  os << "# vif effective configuration (every key; reload with LoadConfig)\n";
+  os << kConfigHeaderLine << "\n";
   os << "imu:\n";
   Line(os, 2, "rate_hz", Num(c.imu.rate_hz));
   Line(os, 2, "gyro_noise_density", Num(c.imu.gyro_noise_density));

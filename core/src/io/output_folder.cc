@@ -4,6 +4,7 @@
 #include <stdio.h>  // renameat2, RENAME_EXCHANGE
 
 #include <fstream>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <system_error>
@@ -171,7 +172,12 @@ void OutputFolder::Commit() {
   fs::remove_all(staging_, ec);
 }
 
-void CheckJsonOutput(const fs::path& out, const std::string& kind, const std::vector<fs::path>& inputs) {
+namespace {
+
+/// The resolved target of an output file, when it already exists as a regular file;
+/// nothing when it does not exist. Refuses a folder name, an input, a missing folder, a
+/// symbolic link and anything that is not a regular file.
+std::optional<fs::path> ExistingOutputFile(const fs::path& out, const std::vector<fs::path>& inputs) {
   if (!out.empty() && (out.filename().empty() || out.filename() == "." || out.filename() == ".."))
     throw InputError(out.string(), 0, "names a folder, not a file");
   const fs::path target = ResolveOutputPath(out);
@@ -180,19 +186,35 @@ void CheckJsonOutput(const fs::path& out, const std::string& kind, const std::ve
   if (!fs::is_directory(target.parent_path(), ec))
     throw InputError(out.string(), 0, "cannot write: the folder " + target.parent_path().string() + " does not exist");
   const fs::file_status st = fs::symlink_status(target, ec);
-  if (!fs::exists(st)) return;
+  if (!fs::exists(st)) return std::nullopt;
   if (fs::is_symlink(st)) throw InputError(target.string(), 0, "is a symbolic link" + std::string(kRefusal));
   if (!fs::is_regular_file(st))
     throw InputError(target.string(), 0, "exists and is not a regular file" + std::string(kRefusal));
+  return target;
+}
+
+/// The first kMaxOwnJsonBytes bytes of `file`.
+std::string ReadHead(const fs::path& file) {
+  std::ifstream f(file, std::ios::binary);
+  std::string text(kMaxOwnJsonBytes, '\0');
+  f.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<size_t>(f.gcount()));
+  return text;
+}
+
+}  // namespace
+
+void CheckJsonOutput(const fs::path& out, const std::string& kind, const std::vector<fs::path>& inputs) {
+  const std::optional<fs::path> existing = ExistingOutputFile(out, inputs);
+  if (!existing) return;
+  const fs::path& target = *existing;
+  std::error_code ec;
   const std::string not_own = "is a file vif did not write as a " + kind + " output (not a JSON object with \"" +
                               kJsonOutputKey + "\": \"" + kind + "\")" + kRefusal;
   if (fs::file_size(target, ec) > kMaxOwnJsonBytes) throw InputError(target.string(), 0, not_own);
-  std::ifstream f(target, std::ios::binary);
-  std::ostringstream text;
-  text << f.rdbuf();
   json::Value old;
   try {
-    old = json::Parse(text.str(), target.string());
+    old = json::Parse(ReadHead(target), target.string());
   } catch (const InputError&) {
     throw InputError(target.string(), 0, not_own);
   }
@@ -200,6 +222,15 @@ void CheckJsonOutput(const fs::path& out, const std::string& kind, const std::ve
   if (!k || !k->IsString()) throw InputError(target.string(), 0, not_own);
   if (k->AsString() != kind)
     throw InputError(target.string(), 0, "is a vif " + k->AsString() + " output, not a " + kind + " one" + kRefusal);
+}
+
+void CheckConfigOutput(const fs::path& out, const std::string& header_line, const std::vector<fs::path>& inputs) {
+  const std::optional<fs::path> existing = ExistingOutputFile(out, inputs);
+  if (!existing) return;
+  if (ReadHead(*existing).rfind(header_line + "\n", 0) != 0)
+    throw InputError(existing->string(), 0,
+                     "is a file vif did not write as a config (its first line is not '" + header_line + "')" +
+                         std::string(kRefusal));
 }
 
 void WriteJsonOutput(json::Value value, const fs::path& out, const std::string& kind,

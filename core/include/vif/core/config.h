@@ -263,6 +263,11 @@ Config LoadConfigFromString(const std::string& yaml, const std::string& name_for
 /// `file` names the source in the issues.
 std::vector<ConfigIssue> ValidateConfig(const Config& config, const std::string& file = "<config>");
 
+/// First line of every config vif writes (ConfigToYaml): how a config output is
+/// recognised as vif's own before it is replaced.
+inline constexpr const char* kConfigHeaderLine =
+    "# vif effective configuration (every key; reload with LoadConfig)";
+
 /// The effective config as YAML text (every key, full precision, no sensor_yaml
 /// indirection); LoadConfigFromString of it gives back the same numbers bit-exactly.
 std::string ConfigToYaml(const Config& config);

@@ -90,6 +90,13 @@ class OutputFolder {
 void CheckJsonOutput(const std::filesystem::path& out, const std::string& kind,
                      const std::vector<std::filesystem::path>& inputs);
 
+/// Whether a config file may be written at `out`: its folder exists, and it does not
+/// exist or is a regular file whose first line is `header_line` (the line every config
+/// vif writes starts with); and it is none of `inputs` (nor lies inside one).
+/// \throws InputError naming `out` and why when it may not.
+void CheckConfigOutput(const std::filesystem::path& out, const std::string& header_line,
+                       const std::vector<std::filesystem::path>& inputs);
+
 /// Writes `value` (an object) with `vif_output: kind` set (last, after its own keys), as
 /// JSON at `out` under the rule of CheckJsonOutput, atomically: a hidden sibling file,
 /// then a rename.
