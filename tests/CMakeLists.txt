@@ -1,4 +1,6 @@
-# Every test links gtest_main; real-data tests carry the label "realdata".
+# Every test links gtest_main; real-data tests carry the label "realdata". The label "slow"
+# marks the suites that fly whole estimator runs (minutes under the sanitizers): .ci/run
+# leaves them out of its sanitized fast tier, and the release build runs them all.
 function(vif_test name)
   cmake_parse_arguments(T "" "" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${name}.cc)
@@ -70,9 +72,9 @@ set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
 vif_test(test_cli_run LIBS vif_core)
 # --- tools: drag calibration, comparison library, progress bar, CLI ---
 vif_test_split_realdata(test_tools_calibrate_drag LIBS vif_core)
-vif_test(test_tools_compare LIBS vif_factors)
-vif_test(test_smoother LIBS vif_factors)
-vif_test(test_degraded LIBS vif_factors)
+vif_test(test_tools_compare LIBS vif_factors LABELS slow)
+vif_test(test_smoother LIBS vif_factors LABELS slow)
+vif_test(test_degraded LIBS vif_factors LABELS slow)
 vif_test(test_tools_progress LIBS vif_core)
 target_sources(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools/progress.cc ${PROJECT_SOURCE_DIR}/tools/cli.cc)
 target_include_directories(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools)
@@ -81,7 +83,7 @@ vif_test(test_output_folder LIBS vif_core)
 
 # --- image front end: tracker, renderer, real-frame tracking (RealData* split off) ---
 vif_test_split_realdata(test_frontend LIBS vif_frontend)
-vif_test(test_frontend_flight LIBS vif_frontend vif_factors)
+vif_test(test_frontend_flight LIBS vif_frontend vif_factors LABELS slow)
 vif_test(test_frontend_cli LIBS vif_core)
 add_executable(bench_frontend bench_frontend.cc)
 target_link_libraries(bench_frontend PRIVATE vif_frontend benchmark::benchmark)
