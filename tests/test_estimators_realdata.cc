@@ -85,7 +85,8 @@ TEST(RealDataEkf, FromLogV101RunsStartToEndWithinTheErrorBound) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
   Ekf ekf(V101FromLog().config);
   const Ate a = RunStartToEnd(ekf, nullptr);
-  // Measured 0.049 m ATE and 0.12 m max.
+  // Measured 0.054 m ATE and 0.13 m max (0.049 / 0.12 before inverse-depth features
+  // behind their anchor were deleted).
   EXPECT_LT(a.rmse, 0.10);
   EXPECT_LT(a.max, 0.40);
 }
