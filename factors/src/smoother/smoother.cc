@@ -26,7 +26,6 @@
 #include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
 #include "smoother_internal.h"
-#include "vision_consistency.h"
 
 namespace vif {
 
@@ -42,7 +41,6 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
                   ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
                   : std::numeric_limits<double>::infinity();
   problem_ = MakeProblem();
-  consistency_ = std::make_unique<VisionConsistency>(vision_gate_, config.ekf.ransac_threshold_px);
 }
 
 std::unique_ptr<ceres::Problem> Smoother::MakeProblem() {
@@ -280,7 +278,6 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       std::unique_ptr<ceres::CostFunction> cost;
     };
     std::vector<Accepted> accepted;
-    std::vector<double> nis;  // of the matched features with a prediction
     for (size_t i = 0; i < obs.size(); ++i) {
       const auto it = live_keys_.find(obs[i].id);
       if (it == live_keys_.end()) continue;
@@ -290,8 +287,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         const auto p = predicted_.by_id.find(obs[i].id);
         if (p != predicted_.by_id.end()) {
           const Eigen::Vector2d nu = obs[i].uv - p->second.uv;
-          nis.push_back(nu.dot(p->second.S.ldlt().solve(nu)));
-          if (nis.back() > vision_gate_) {
+          if (nu.dot(p->second.S.ldlt().solve(nu)) > vision_gate_) {
             ++report.rejected_gate;
             continue;
           }
@@ -311,24 +307,6 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       }
       accepted.push_back({i, &f, std::move(cost)});
     }
-    // While the window distrusts its S, only the features one single feature's update
-    // brings to their observed pixels are used (the image's consensus), as the EKF's
-    // RANSAC decides.
-    const bool distrusting = !options_.filter_equivalent && consistency_->distrusting();
-    bool consensus = false;
-    if (distrusting && gate && !accepted.empty()) {
-      std::vector<std::pair<int64_t, Eigen::Vector2d>> observed;
-      for (const Accepted& a : accepted) observed.push_back({obs[a.obs_index].id, obs[a.obs_index].uv});
-      std::vector<bool> in_consensus(accepted.size(), false);
-      for (const size_t k : consistency_->Consensus(t_ns, observed, extrinsics_, cam)) in_consensus[k] = true;
-      std::vector<Accepted> kept;
-      for (size_t k = 0; k < accepted.size(); ++k) {
-        if (in_consensus[k]) kept.push_back(std::move(accepted[k]));
-        else ++report.rejected_ransac;
-      }
-      consensus = !kept.empty();
-      accepted = std::move(kept);
-    }
     // As the EKF's RANSAC finding no support: when the gate refuses three in four of the
     // matched features or more, the image disagrees with the state (a burst of outliers),
     // and nothing of it is used, not even the few that passed by chance, which would
@@ -336,20 +314,12 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     // features either, so they are there to match again when the burst ends.
     constexpr int kMinJudged = 4;       // fewer matched features say too little
     constexpr int kPassedOneIn = 4;     // the image is refused when under 1 in 4 pass
-    const int judged = static_cast<int>(accepted.size()) + report.rejected_gate + report.rejected_ransac;
+    const int judged = static_cast<int>(accepted.size()) + report.rejected_gate;
     if (!options_.filter_equivalent && judged >= kMinJudged &&
         kPassedOneIn * static_cast<int>(accepted.size()) < judged) {
       report.all_outliers = true;
-      report.rejected_gate = judged - report.rejected_ransac;
+      report.rejected_gate = judged;
       accepted.clear();
-    }
-    if (distrusting && judged >= kMinJudged && (!consensus || report.all_outliers)) {
-      report.all_outliers = true;
-      ++counters_.images_without_consensus;
-    }
-    if (!options_.filter_equivalent) {
-      consistency_->EndImage(std::move(nis), consensus && !report.all_outliers);
-      counters_.vision_distrust_episodes = consistency_->episodes();
     }
     for (Accepted& a : accepted) {
       Feature& f = *a.feature;
@@ -358,7 +328,6 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       f.observed_by.insert(node.serial);
       f.last_seen_ns = t_ns;
       f.failed = 0;
-      f.unconfirmed = false;
       tracked[a.obs_index] = true;
       ++report.inliers;
     }
@@ -395,7 +364,6 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       f->key = next_feature_key_++;
       f->id = obs[pick].id;
       f->y = init->y;
-      f->unconfirmed = distrusting;
       problem_->AddParameterBlock(f->y.data(), 6);
       const int64_t key = f->key;
       f->observed_by.insert(node.serial);
@@ -571,13 +539,11 @@ void Smoother::Finish() {
   // A track that comes back after its feature left the window is a new feature there; the
   // batch joins them again, since the track id says it is the same point: every feature
   // of a track with a Euclidean one becomes the first Euclidean one (its observations
-  // Euclidean reprojections of that point, below). Tracks never settled stay apart, and so
-  // do features seeded while the window distrusted its S and never matched in an image it
-  // used: their one pixel may be anything, and joined it would be an outlier of the point.
+  // Euclidean reprojections of that point, below). Tracks never settled stay apart.
   std::map<int64_t, std::vector<int64_t>> keys_of_track;
   if (config_.smoother.batch_join_tracks)
     for (const auto& [key, f] : features_)
-      if (!f->landmark && !f->unconfirmed) keys_of_track[f->id].push_back(key);
+      if (!f->landmark) keys_of_track[f->id].push_back(key);
   std::map<int64_t, int64_t> joined;  // feature key -> the key it becomes
   for (const auto& [id, keys] : keys_of_track) {
     const auto point =
@@ -675,9 +641,7 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"imu_readings_gated", counters_.imu_readings_gated},
           {"standstill_updates", counters_.standstill_updates},
           {"lost_features_rematched", counters_.lost_features_rematched},
-          {"features_joined", counters_.features_joined},
-          {"vision_distrust_episodes", counters_.vision_distrust_episodes},
-          {"images_without_consensus", counters_.images_without_consensus}};
+          {"features_joined", counters_.features_joined}};
 }
 
 std::vector<std::string> Smoother::ConfigWarnings() const {

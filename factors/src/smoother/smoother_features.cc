@@ -7,7 +7,6 @@
 #include <set>
 
 #include "smoother_internal.h"
-#include "vision_consistency.h"
 #include "vif/core/imu_models.h"
 #include "vif/core/vehicle_cross_terms.h"
 #include "vif/core/vehicle_update.h"
@@ -70,9 +69,6 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   }
   const CameraIntrinsics& cam = config_.camera.intrinsics;
   const double r = config_.camera.pixel_sigma * config_.camera.pixel_sigma;
-  // While the window distrusts its S, the image's consensus check needs the linearisation.
-  const bool keep = !options_.filter_equivalent && consistency_->distrusting();
-  std::map<int64_t, FeatureLinearization> linearized;
   int offset = Tangent::kDim;
   for (const Feature* f : feats) {
     const int d = f->dim;
@@ -106,11 +102,9 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
       fp.S.diagonal().array() += r;
       predicted_.by_id[fp.id] = fp;
       out.push_back(fp);
-      if (keep) linearized[fp.id] = {uv, fp.S, H, offset, d, y};
     }
     offset += d;
   }
-  if (keep) consistency_->KeepPrediction(t_ns_, x, std::move(P_joint), std::move(linearized));
   return out;
 }
 

@@ -34,9 +34,6 @@ struct Smoother::Feature {
   int failed = 0;
   int64_t last_seen_ns = 0;  ///< stamp of its last matched observation
   bool landmark = false;          ///< a known landmark (AddEuclideanLandmark): never leaves the window
-  /// Seeded while the window distrusted its S (VisionConsistency) and not matched since in
-  /// an image it used: the batch does not join it to its track's earlier point.
-  bool unconfirmed = false;
 };
 
 struct Smoother::Residual {

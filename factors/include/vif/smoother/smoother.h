@@ -24,13 +24,6 @@
 /// off too); a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
-/// Consistency. When the matched features' innovations disagree with their S for several
-/// images in a row (a diverging estimate, or images of garbage), the window distrusts S
-/// and uses an image's vision only where the EKF's 1-point consensus on the predicted
-/// pixels finds support, until images agree again (factors/src/smoother/vision_consistency.h;
-/// counted as vision_distrust_episodes, the refused images reported as all outliers).
-/// Not in the filter-equivalent mode.
-///
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
 /// image node leaves, every node older than the new oldest image node is marginalised
 /// by Schur complement, with every feature that has no observation left in the window,
@@ -108,13 +101,7 @@ struct SmootherCounters {
   int64_t standstill_updates = 0;                  ///< zero-velocity factors added
   int64_t lost_features_rematched = 0;  ///< kept lost features matched again (keep_lost_features)
   int64_t features_joined = 0;  ///< batch: features of a returning track joined to its earlier point
-  /// Times the window's innovations disagreed with its S for several images in a row, so
-  /// that it used an image's vision only on a consensus (VisionConsistency).
-  int64_t vision_distrust_episodes = 0;
-  int64_t images_without_consensus = 0;  ///< images refused, while distrusting S, for want of a consensus
 };
-
-class VisionConsistency;
 
 /// The window's linearised information at its current values (Smoother::Information).
 struct WindowInformation {
@@ -291,7 +278,6 @@ class Smoother : public Estimator {
   mutable bool covariance_stale_ = false;  ///< computed on demand in Current()
   std::vector<StateEstimate> history_;  ///< smoothed image nodes (see Outputs above)
   mutable SmootherCounters counters_;  ///< mutable: covariance failures are counted in Current()
-  std::unique_ptr<VisionConsistency> consistency_;  ///< whether S still explains the images
 };
 
 }  // namespace vif
