@@ -5,11 +5,6 @@
 // folder, and take --out '' as a usage error.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
-#include <cstdlib>
 #include <map>
 
 #include "support/test_support.h"
@@ -24,6 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using test::RunVif;
+using test::RunVifIn;
 
 std::string SimConfig() { return (test::SourceDir() / "config" / "ardrone_sim.yaml").string(); }
 
@@ -54,22 +50,6 @@ void ExpectNoStaging(const fs::path& dir) {
     EXPECT_EQ(name.find(".old"), std::string::npos) << e.path();
     EXPECT_EQ(name.find(".partial"), std::string::npos) << e.path();
   }
-}
-
-/// Runs `vif <args>` with `cwd` as the working folder.
-test::CommandResult RunVifIn(const fs::path& cwd, const std::string& args) {
-  test::CommandResult r;
-  const char* bin = std::getenv("VIF_BINARY");
-  if (!bin) return r;
-  const std::string cmd = "cd '" + cwd.string() + "' && '" + bin + "' " + args + " </dev/null 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
 }
 
 class OutputRule : public ::testing::Test {

@@ -53,14 +53,17 @@ TempDir::~TempDir() {
   fs::remove_all(path_, ec);
 }
 
-CommandResult RunVif(const std::string& args) {
+CommandResult RunVif(const std::string& args) { return RunVifIn({}, args); }
+
+CommandResult RunVifIn(const fs::path& cwd, const std::string& args) {
   const char* bin = std::getenv("VIF_BINARY");
   CommandResult r;
   if (!bin) {
     r.output = "VIF_BINARY is not set";
     return r;
   }
-  const std::string cmd = std::string("'") + bin + "' " + args + " </dev/null 2>&1";
+  const std::string cd = cwd.empty() ? "" : "cd '" + cwd.string() + "' && ";
+  const std::string cmd = cd + "'" + bin + "' " + args + " </dev/null 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
   std::array<char, 4096> buf{};

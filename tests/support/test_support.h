@@ -49,6 +49,8 @@ struct CommandResult {
 };
 /// Runs `vif <args>` (path from $VIF_BINARY) with stdin closed.
 CommandResult RunVif(const std::string& args);
+/// RunVif with `cwd` as the working folder (none: the test's own).
+CommandResult RunVifIn(const std::filesystem::path& cwd, const std::string& args);
 
 std::string ReadFile(const std::filesystem::path& p);
 void WriteFile(const std::filesystem::path& p, const std::string& text);
