@@ -17,9 +17,15 @@ option(VIF_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
 # in any of them stops the process: -fno-sanitize-recover makes UBSan fatal too. -O1
 # (after the build type's -O3, so it wins) is the level the sanitizers are meant for and
 # compiles the Eigen-heavy sources in a fraction of the time; -g1 gives file:line stacks.
+# Eigen assumes an unaligned malloc under ASan and puts its own header before each heap
+# block, while the Debian libraries (Ceres) are built without it and hand over blocks from
+# glibc's 16-byte-aligned malloc: an Eigen matrix Ceres allocates and our code frees
+# (ceres::GradientChecker::ProbeResults) would be freed through a header it does not
+# have. EIGEN_MALLOC_ALREADY_ALIGNED=1 is what the release build uses on this platform.
 if(VIF_SANITIZE OR VIF_FUZZ)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
                       -fno-omit-frame-pointer -O1 -g1)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(VIF_FUZZ)
