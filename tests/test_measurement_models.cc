@@ -249,5 +249,30 @@ TEST(FeatureModels, EuclideanToInverseDepthInvertsTheConversion) {
   EXPECT_LT((d_y_d_x0X * d_x0X_d_y - Eigen::Matrix<double, 6, 6>::Identity()).norm(), 1e-12);
 }
 
+// An estimator's angles leave the principal branch: φ beyond π/2 (cos φ < 0) and θ past
+// ±π give the same ray. On the state's own branch the conversion returns the state's angles
+// and its Jacobians invert the map's; the principal branch's do not (the φ row's sign).
+TEST(FeatureModels, EuclideanToInverseDepthKeepsTheStatesBranch) {
+  Eigen::Matrix<double, 6, 1> y;
+  y << 0.1, -0.2, 1.0, 7.0, 2.0, 0.4;
+  Eigen::Matrix<double, 3, 6> d_X_d_y;
+  const Eigen::Vector3d X = InverseDepthToEuclidean(y, &d_X_d_y);
+  Eigen::Matrix<double, 6, 6> d_x0X_d_y = Eigen::Matrix<double, 6, 6>::Zero();
+  d_x0X_d_y.topLeftCorner<3, 3>().setIdentity();
+  d_x0X_d_y.bottomRows<3>() = d_X_d_y;
+  const auto inverse_error = [&](const Eigen::Matrix<double, 6, 1>* branch_of) {
+    Eigen::Matrix<double, 6, 3> d_y_d_X, d_y_d_x0;
+    const Eigen::Matrix<double, 6, 1> y_back = EuclideanToInverseDepth(X, y.head<3>(), &d_y_d_X, &d_y_d_x0, branch_of);
+    if (branch_of) {
+      EXPECT_LT((y_back - y).norm(), 1e-12);
+    }
+    Eigen::Matrix<double, 6, 6> d_y_d_x0X;
+    d_y_d_x0X << d_y_d_x0, d_y_d_X;
+    return (d_y_d_x0X * d_x0X_d_y - Eigen::Matrix<double, 6, 6>::Identity()).norm();
+  };
+  EXPECT_LT(inverse_error(&y), 1e-12);
+  EXPECT_GT(inverse_error(nullptr), 1.0);
+}
+
 }  // namespace
 }  // namespace vif

@@ -452,13 +452,17 @@ TEST(Smoother, DeterministicForTheSameInput) {
 // Σᵢ nᵢ² Hᵢᵢ, the information the same components would carry were they independent
 // (0 for an exact null direction, 1 for one as informed as its blocks).
 // Measured on this tree (seed 1, 413 images): translation x/y/z at most 1.6e-16, 2.4e-16,
-// 2.1e-16 (implied σ of a global shift >= 690 m); yaw 1.0e-2 at 3.5 s, implied σ 9.4e-5
-// rad, and already 4.4e-3 before the first marginalisation, when every factor is still at
-// one linearisation point: a factor (or the yaw direction taken here for one) is not
-// yaw-invariant at one point, before the prior's fixed linearisation point adds its share.
-// The translation directions are asserted; yaw is measured and printed until the window
-// keeps it unobservable.
-TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslation) {
+// 2.1e-16 (implied σ of a global shift >= 690 m); yaw 1.0e-2 at 3.5 s (implied σ 9.4e-5
+// rad), 4.4e-3 before the first marginalisation. Split by factor type, every factor is
+// yaw-invariant (at most 3e-11 before the first slide, interval factors); what carries yaw
+// is (a) before the first slide, the yaw direction taken for an inverse-depth feature whose
+// elevation φ has left [-π/2, π/2] (the solver does not wrap the angles): dφ there is the
+// derivative of atan2's branch, of the wrong sign; (b) after it, the marginalisation prior
+// alone (7.4e-3 at its own linearisation point), through the change of variables
+// y -> (x0, X_W) of a feature turned Euclidean, whose φ row has the same wrong sign for such
+// a feature (11 of the 83 converted). With both signs taken from the feature's own
+// angles: 3.1e-11 before the first slide, 1.8e-6 over the flight (implied σ 7.9e-3 rad).
+TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationOrYaw) {
   const sim::Simulation s = SimulateFlight(60.0, 1);
   const Config& c = s.config;
   StateEstimate init = InitialEstimate(s.log, c, /*from_ground_truth=*/true);
@@ -495,15 +499,15 @@ TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslation)
   EXPECT_GT(checks, 400);  // 414 images
   EXPECT_GT(sm.counters().nodes_marginalized, 300);
   const char* names[] = {"translation x", "translation y", "translation z", "yaw"};
-  // The prior's 1e8 variance alone leaves far less than this.
-  constexpr double kTolerance = 1e-6;
+  // The prior's 1e8 variance alone leaves far less than these; yaw's allows the 1.8e-6
+  // measured with both signs taken from the feature's own angles.
+  constexpr double kTolerance[] = {1e-6, 1e-6, 1e-6, 1e-5};
   for (int k = 0; k < 4; ++k) {
     std::cout << "[ measured ] " << names[k] << ": largest relative information " << worst[k] << " at " << at_s[k]
               << " s, over " << checks << " images; least implied σ " << least_sigma[k]
               << "; before the first marginalisation " << before_first_slide[k] << "\n";
-    if (k == 3) continue;  // yaw: see the comment above
-    EXPECT_LT(before_first_slide[k], kTolerance) << names[k];
-    EXPECT_LT(worst[k], kTolerance) << names[k];
+    EXPECT_LT(before_first_slide[k], kTolerance[k]) << names[k];
+    EXPECT_LT(worst[k], kTolerance[k]) << names[k];
   }
 }
 

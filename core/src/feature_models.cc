@@ -1,6 +1,7 @@
 #include "vif/core/feature_models.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace vif {
 
@@ -77,7 +78,8 @@ Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
 
 Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, const Eigen::Vector3d& x0_W,
                                                      Eigen::Matrix<double, 6, 3>* d_y_d_X,
-                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0) {
+                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0,
+                                                     const Eigen::Matrix<double, 6, 1>* branch_of) {
   const Eigen::Vector3d d = X_W - x0_W;
   const double h2 = d.x() * d.x() + d.z() * d.z();
   const double h = std::sqrt(h2);
@@ -90,6 +92,14 @@ Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, 
   d_angles_rho_d_d.row(0) << d.z() / h2, 0.0, -d.x() / h2;
   d_angles_rho_d_d.row(1) << d.y() * d.x() / (h * n2), -h / n2, d.y() * d.z() / (h * n2);
   d_angles_rho_d_d.row(2) = -d.transpose() / (n2 * n);
+  if (branch_of) {
+    if (std::cos((*branch_of)[4]) < 0.0) {
+      y[3] += M_PI;
+      y[4] = M_PI - y[4];
+      d_angles_rho_d_d.row(1) *= -1.0;
+    }
+    for (int k : {3, 4}) y[k] = (*branch_of)[k] + std::remainder(y[k] - (*branch_of)[k], 2.0 * M_PI);
+  }
   if (d_y_d_X) {
     d_y_d_X->topRows<3>().setZero();
     d_y_d_X->bottomRows<3>() = d_angles_rho_d_d;

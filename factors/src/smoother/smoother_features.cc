@@ -150,7 +150,7 @@ void Smoother::ConvertToEuclidean(int64_t key) {
   const Eigen::Matrix<double, 6, 1> y = f.y;
   const Eigen::Vector3d X_W = InverseDepthToEuclidean(y);
   Eigen::Matrix<double, 6, 3> d_y_d_X, d_y_d_x0;
-  EuclideanToInverseDepth(X_W, y.head<3>(), &d_y_d_X, &d_y_d_x0);
+  EuclideanToInverseDepth(X_W, y.head<3>(), &d_y_d_X, &d_y_d_x0, &y);
   const BlockRef feature{BlockKind::kFeature, key};
 
   // Its reprojection residuals are the same functions of X_W. The rest (the priors

@@ -319,14 +319,13 @@ WindowInformation Smoother::Information() {
     info.N.block<3, 3>(row, 0).setIdentity();
     info.N.block<3, 1>(row, 3) = e_z.cross(Eigen::Vector3d(f->y.head<3>()));
     if (f->dim == 6) {
-      // The ray's angles (θ = atan2(m_x, m_z), φ = atan2(-m_y, |m_xz|)) follow m -> R_z m.
-      const Eigen::Vector3d m = InverseDepthRay<double>(f->y[3], f->y[4]);
+      // The ray's angles follow m -> R_z m: δm = e_z × m = M δ(θ, φ) with M = ∂m/∂(θ, φ),
+      // whose columns are orthogonal, |∂m/∂φ| = 1; on either branch of the angles.
+      Eigen::Matrix<double, 3, 2> M;
+      const Eigen::Vector3d m = InverseDepthRay<double>(f->y[3], f->y[4], &M);
       const Eigen::Vector3d dm = e_z.cross(m);
-      const double s2 = m.x() * m.x() + m.z() * m.z();
-      const double s = std::sqrt(s2);
-      info.N(row + 3, 3) = (m.z() * dm.x() - m.x() * dm.z()) / s2;
-      const double ds = (m.x() * dm.x() + m.z() * dm.z()) / s;
-      info.N(row + 4, 3) = (-dm.y() * s + m.y() * ds) / (m.y() * m.y() + s2);
+      info.N(row + 3, 3) = M.col(0).dot(dm) / M.col(0).squaredNorm();
+      info.N(row + 4, 3) = M.col(1).dot(dm);
     }
     row += f->dim;
   }

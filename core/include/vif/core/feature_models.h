@@ -147,9 +147,17 @@ Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
 /// \f$ \partial y/\partial X_W \f$ and \f$ \partial y/\partial x_0 \f$ (6x3 each): together the
 /// change of variables \f$ y \leftrightarrow (x_0, X_W) \f$ that re-expresses what is known of
 /// y in the Euclidean point and a free anchor. Requires \f$ d_x^2 + d_z^2 > 0 \f$.
+///
+/// The ray \f$ m(\theta, \phi) \f$ is the same for \f$ (\theta + \pi, \pi - \phi) \f$, and an
+/// estimator does not keep φ in \f$ [-\pi/2, \pi/2] \f$. With `branch_of` given, the angles
+/// and their rows are those of the branch holding `branch_of`'s angles: when
+/// \f$ \cos\phi_{ref} < 0 \f$, \f$ \theta + \pi \f$ and \f$ \pi - \phi \f$ with the φ row
+/// negated, each angle within π of the reference. A change of variables for a state
+/// on that branch needs them.
 Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, const Eigen::Vector3d& x0_W,
                                                      Eigen::Matrix<double, 6, 3>* d_y_d_X = nullptr,
-                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0 = nullptr);
+                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0 = nullptr,
+                                                     const Eigen::Matrix<double, 6, 1>* branch_of = nullptr);
 
 /// A covariance after one of its inverse-depth features becomes Euclidean: the feature's
 /// 6 rows and columns at `offset` become the 3 of \f$ X_W \f$, \f$ P_{X\cdot} = J P_{y\cdot} \f$
