@@ -91,6 +91,7 @@ inline Errors ComputeErrors(const RunResult& r, const FlightLog& log, const Conf
 /// Mean NEES over seeded Monte-Carlo runs of a flight, over the frames after `skip_s`.
 struct MonteCarloNees {
   double position = 0, attitude = 0;
+  double pose = 0;     ///< 6 dof: position and attitude with their cross covariance
   double vehicle = 0;  ///< 15 dof: the state without ω (not in the ground truth)
   Eigen::Matrix<double, 6, 1> block = Eigen::Matrix<double, 6, 1>::Zero();  ///< p v θ ω bg ba (ω: 0)
   int runs = 0;
@@ -104,7 +105,8 @@ struct MonteCarloNees {
     s << who << " mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << block.transpose() << "\n"
       << who << " mean NEES: position " << position << " attitude " << attitude << " (3-dof band " << Band(3).first
       << " .. " << Band(3).second << "), vehicle " << vehicle << " (15-dof band " << Band(15).first << " .. "
-      << Band(15).second << ")\n";
+      << Band(15).second << "), pose " << pose << " (6-dof band " << Band(6).first << " .. " << Band(6).second
+      << ")\n";
     return s.str();
   }
 };
@@ -157,6 +159,12 @@ inline MonteCarloNees MeanNeesOverSeeds(int runs, double duration_s, double skip
       m.position += e.segment<3>(0).dot(f.P.block<3, 3>(0, 0).ldlt().solve(e.segment<3>(0).eval()));
       m.attitude += e.segment<3>(6).dot(f.P.block<3, 3>(6, 6).ldlt().solve(e.segment<3>(6).eval()));
       m.vehicle += e15.dot(P15.ldlt().solve(e15));
+      Eigen::Matrix<double, 6, 1> e6;
+      e6 << e.segment<3>(Tangent::kP), e.segment<3>(Tangent::kTheta);
+      Eigen::Matrix<double, 6, 6> P6;
+      P6 << f.P.block<3, 3>(Tangent::kP, Tangent::kP), f.P.block<3, 3>(Tangent::kP, Tangent::kTheta),
+          f.P.block<3, 3>(Tangent::kTheta, Tangent::kP), f.P.block<3, 3>(Tangent::kTheta, Tangent::kTheta);
+      m.pose += e6.dot(P6.ldlt().solve(e6));
       for (int b = 0; b < 6; ++b) {
         if (b == 3) continue;
         const Eigen::Vector3d eb = e.segment<3>(3 * b);
@@ -168,6 +176,7 @@ inline MonteCarloNees MeanNeesOverSeeds(int runs, double duration_s, double skip
   m.position /= n;
   m.attitude /= n;
   m.vehicle /= n;
+  m.pose /= n;
   m.block /= n;
   return m;
 }

@@ -375,6 +375,8 @@ TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
     EXPECT_LT(m.vehicle, m.Band(15).second) << which;
     EXPECT_GT(m.attitude, m.Band(3).first) << which;
     EXPECT_LT(m.attitude, m.Band(3).second) << which;
+    EXPECT_GT(m.pose, m.Band(6).first) << which;
+    EXPECT_LT(m.pose, m.Band(6).second) << which;
   }
 }
 
