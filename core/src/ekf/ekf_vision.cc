@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "vif/core/feature_selection.h"
+#include "vif/core/one_point_ransac.h"
 #include "vif/ekf/ekf.h"
 
 namespace vif {
@@ -21,21 +22,6 @@ struct Ekf::Prediction {
   /// P Hᵀ (N x 2) at the covariance the prediction was gated with; empty when not computed.
   Eigen::Matrix<double, Eigen::Dynamic, 2> pht;
 };
-
-namespace {
-
-/// The pixel of a feature (parameters `param` of kind `kind`) seen from `x`, without
-/// Jacobians (RANSAC support counting). False when behind the camera.
-bool PredictPixel(const State& x, const CameraExtrinsics& ext, const CameraIntrinsics& cam,
-                  FeatureKind kind, const Eigen::Matrix<double, 6, 1>& param, Eigen::Vector2d* uv) {
-  const Eigen::Vector3d h =
-      kind == FeatureKind::kInverseDepth
-          ? InverseDepthPointInCamera<double>(x, ext, param)
-          : EuclideanPointInCamera<double>(x, ext, Eigen::Vector3d(param.head<3>()));
-  return Project<double>(cam, h, uv) && uv->allFinite();
-}
-
-}  // namespace
 
 bool Ekf::Predict(const MapFeature& f, Prediction* out) const {
   Eigen::Matrix<double, 3, 18> dh_dx;
@@ -172,38 +158,30 @@ FrameReport Ekf::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>
     cand_obs.push_back(it->second);
   }
 
-  // 2. 1-point RANSAC (Civera et al. 2010): hypotheses from single features.
+  // 2. 1-point RANSAC (Civera et al. 2010): hypotheses from single features, tried in a
+  // random order.
   std::vector<size_t> inliers;  // into cand
   if (config_.ekf.ransac && cand.size() >= 2) {
-    const double thr2 = config_.ekf.ransac_threshold_px * config_.ekf.ransac_threshold_px;
+    std::vector<RansacCandidate> ransac(cand.size());
+    for (size_t i = 0; i < cand.size(); ++i) {
+      const MapFeature& f = features_[cand[i].index];
+      RansacCandidate& c = ransac[i];
+      c.dim = f.dim();
+      c.param = f.param;
+      c.offset = f.offset;
+      c.uv_observed_px = obs[cand_obs[i]].uv;
+      c.uv_predicted_px = cand[i].uv;
+      c.S = HTimes(cand[i], cand[i].pht);
+      c.S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
+      c.PHt = cand[i].pht;
+    }
     std::vector<size_t> order(cand.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::shuffle(order.begin(), order.end(), rng_);
-    const size_t hyps = std::min<size_t>(order.size(), config_.ekf.ransac_iterations);
-    for (size_t h = 0; h < hyps; ++h) {
-      const Prediction& p = cand[order[h]];
-      Eigen::Matrix2d S = HTimes(p, p.pht);
-      S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
-      const Eigen::VectorXd dx = p.pht * S.ldlt().solve(obs[cand_obs[order[h]]].uv - p.uv);
-      // The hypothesis state x ⊞ dx, evaluated feature by feature (nothing is copied).
-      const State x_h = x_.Plus(dx.head<18>());
-      std::vector<size_t> support;
-      for (size_t j = 0; j < cand.size(); ++j) {
-        const MapFeature& f = features_[cand[j].index];
-        Eigen::Matrix<double, 6, 1> param_h = f.param;
-        param_h.head(f.dim()) += dx.segment(f.offset, f.dim());
-        Eigen::Vector2d uv;
-        if (PredictPixel(x_h, extrinsics_, cam, f.kind, param_h, &uv) &&
-            (uv - obs[cand_obs[j]].uv).squaredNorm() < thr2)
-          support.push_back(j);
-      }
-      if (support.size() > inliers.size()) inliers = support;
-    }
-    if (inliers.size() < 2) {
-      // No single-feature hypothesis explains any other observation.
-      inliers.clear();
-      report.all_outliers = true;
-    }
+    order.resize(std::min<size_t>(order.size(), config_.ekf.ransac_iterations));
+    // A consensus needs the hypothesis and one more feature it explains.
+    inliers = OnePointRansac(x_, ransac, order, extrinsics_, cam, config_.ekf.ransac_threshold_px, 2);
+    report.all_outliers = inliers.empty();
   } else {
     for (size_t i = 0; i < cand.size(); ++i) inliers.push_back(i);
   }
