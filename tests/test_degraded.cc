@@ -1,9 +1,12 @@
 // Degraded input for every estimator (the EKF issue's cases, asked of the smoother and
 // the batch too): features gone for 4 s, an IMU gap, dropped images, every feature an
-// outlier for 1.5 s. Each is reported as an event, never produces NaN, and recovers.
+// outlier for 1.5 s, random pixels for 3 s, to the end or for the whole flight. Each is
+// reported as an event, never produces NaN, and recovers or is contained.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <limits>
 #include <random>
 
 #include "ekf_test_util.h"
@@ -18,8 +21,9 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     static const sim::Simulation s = test::SimulateFlight(20.0, 6);
     return s;
   }
-  static RunResult Run(const FlightLog& log) {
-    const auto estimator = MakeEstimator(GetParam(), Flight().config, EstimatorOptions{});
+  static RunResult Run(const FlightLog& log) { return RunAs(GetParam(), log); }
+  static RunResult RunAs(const std::string& name, const FlightLog& log) {
+    const auto estimator = MakeEstimator(name, Flight().config, EstimatorOptions{});
     RunOptions ro;
     ro.init_from_ground_truth = true;
     return RunEstimator(*estimator, log, Flight().config, ro);
@@ -47,6 +51,41 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     return !r.frames.empty();
   }
   static int64_t T0() { return Flight().log.imu.front().t_ns; }
+  // The flight with every observation in (from_ns, to_ns) a uniform random pixel.
+  static FlightLog WithRandomPixels(int64_t from_ns, int64_t to_ns, uint64_t seed) {
+    FlightLog log = Flight().log;
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0, 320), v(0, 240);
+    for (auto& f : log.features)
+      if (f.t_ns > from_ns && f.t_ns < to_ns)
+        for (auto& o : f.observations) o.uv = {u(rng), v(rng)};
+    return log;
+  }
+  // Runs `log` and expects finite estimates, the random pixels reported (all outliers; the
+  // window and the batch also count a distrust episode and images refused for want of a
+  // consensus), and returns the run.
+  static RunResult ExpectRandomPixelsReported(const FlightLog& log) {
+    RunResult r = Run(log);
+    EXPECT_TRUE(AllFinite(r));
+    const json::Value summary = Summary(r, log);
+    EXPECT_GE(summary["degraded"]["all_outliers"].AsInt(), 1);
+    if (GetParam() != "ekf") {
+      EXPECT_GE(summary["estimator_counters"]["vision_distrust_episodes"].AsInt(), 1);
+      EXPECT_GE(summary["estimator_counters"]["images_without_consensus"].AsInt(), 1);
+    }
+    return r;
+  }
+  // Random pixels from `from_ns` to the end: the final error within 2 x the EKF's (the
+  // EKF, whose RANSAC finds no support, flies on the IMU and rotor drag alone).
+  static void ExpectRandomPixelsContained(int64_t from_ns, uint64_t seed) {
+    const FlightLog log = WithRandomPixels(from_ns, std::numeric_limits<int64_t>::max(), seed);
+    const RunResult r = ExpectRandomPixelsReported(log);
+    const double ekf_error = GetParam() == "ekf" ? FinalError(r, log) : FinalError(RunAs("ekf", log), log);
+    const double error = FinalError(r, log);
+    std::printf("[ measured ] random pixels from %.1f s: %s %.3f m, ekf %.3f m\n", std::max(0.0, (from_ns - T0()) * 1e-9),
+                GetParam().c_str(), error, ekf_error);
+    EXPECT_LE(error, 2 * ekf_error);
+  }
   // Runs `log` and expects finite estimates, the degradation reported once as `event`, and
   // recovery.
   static RunResult ExpectReportedOnceAndRecovered(const FlightLog& log, const std::string& event) {
@@ -97,6 +136,36 @@ TEST_P(Degraded, AllFeaturesOutliers) {
   EXPECT_GE(Count(r, "all_outliers"), 1);
   // Measured 0.64 m (smoother) and 0.91 m (batch) before the smoother refused images the
   // gate mostly refuses: the few random pixels that passed seeded features on outliers.
+  EXPECT_LT(FinalError(r, log), 0.15);
+}
+
+// Every observation a random pixel from 4 s on, to the end of the flight: no image agrees
+// with the state. Measured on e858bdf, before the window distrusted its S, final error:
+// window 295 m, batch 307 m, EKF 0.41 m (the gate let a few random pixels through whenever
+// few features were matched, and the estimate ran off).
+TEST_P(Degraded, RandomPixelFeaturesToTheEndAreContained) { ExpectRandomPixelsContained(T0() + 4'000'000'000, 11); }
+
+// Every observation of the whole flight a random pixel: the first features are seeded on
+// garbage too. Measured on e858bdf: window 150 m, batch 195 m, EKF 0.77 m.
+TEST_P(Degraded, RandomPixelFeaturesForTheWholeFlightAreContained) { ExpectRandomPixelsContained(T0() - 1, 12); }
+
+// Random pixels for 3 s mid-flight, then the true ones again: the window and the batch
+// distrust their S during the burst, and must use vision again after it (every image
+// from 11 s on has inliers) and recover. On e858bdf the window counted no distrust
+// episode (no such counter; final error 0.004 m); with a window that found no consensus
+// once it distrusted S (as a reverted attempt did), every image from 11 s on was refused.
+TEST_P(Degraded, VisionReturnsAfterRandomPixels) {
+  const FlightLog log = WithRandomPixels(T0() + 7'000'000'000, T0() + 10'000'000'000, 13);
+  const RunResult r = ExpectRandomPixelsReported(log);
+  int after = 0, without_inliers = 0;
+  for (size_t k = 0; k < r.frames.size(); ++k) {
+    if (r.frames[k].t_ns < T0() + 11'000'000'000) continue;
+    ++after;
+    if (r.reports[k].inliers == 0 || r.reports[k].all_outliers) ++without_inliers;
+  }
+  EXPECT_GT(after, 50);
+  EXPECT_EQ(without_inliers, 0) << "of " << after << " images from 11 s on";
+  std::printf("[ measured ] random pixels from 7 to 10 s: %s %.3f m\n", GetParam().c_str(), FinalError(r, log));
   EXPECT_LT(FinalError(r, log), 0.15);
 }
 

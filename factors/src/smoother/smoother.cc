@@ -26,6 +26,7 @@
 #include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
 #include "smoother_internal.h"
+#include "vision_consistency.h"
 
 namespace vif {
 
@@ -41,6 +42,8 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
                   ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
                   : std::numeric_limits<double>::infinity();
   problem_ = MakeProblem();
+  consistency_ = std::make_unique<VisionConsistency>(
+      vision_gate_, static_cast<double>(config.camera.intrinsics.width) * config.camera.intrinsics.height);
 }
 
 std::unique_ptr<ceres::Problem> Smoother::MakeProblem() {
@@ -254,6 +257,11 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   // asked for them already when it tracked this image; known associations ask here.
   const bool gate = options_.vision && !std::isinf(vision_gate_) && !obs.empty();
   if (gate && predicted_.t_ns != t_ns) PredictFeatures();
+  // The matched features' νᵀS⁻¹ν say whether S still explains the images; while it does
+  // not, the gate picks an image's inliers only where chance would not explain them, and
+  // otherwise its consensus does.
+  const bool judge = gate && !options_.filter_equivalent;
+  const bool distrusting = judge && consistency_->distrusting();
   const bool updated_node = pending_.empty();  // the reading at this stamp has updated it
   if (!updated_node) {
     AddNodeFromPending(t_ns, true);
@@ -276,6 +284,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       size_t obs_index;
       Feature* feature;
       std::unique_ptr<ceres::CostFunction> cost;
+      bool refused_by_gate;  // while S is distrusted, the consensus may take it still
     };
     std::vector<Accepted> accepted;
     for (size_t i = 0; i < obs.size(); ++i) {
@@ -283,11 +292,14 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       if (it == live_keys_.end()) continue;
       Feature& f = *features_.at(it->second);
       ++report.matched;
+      bool refused_by_gate = false;
       if (gate) {
         const auto p = predicted_.by_id.find(obs[i].id);
         if (p != predicted_.by_id.end()) {
           const Eigen::Vector2d nu = obs[i].uv - p->second.uv;
-          if (nu.dot(p->second.S.ldlt().solve(nu)) > vision_gate_) {
+          const double nis = nu.dot(p->second.S.ldlt().solve(nu));
+          refused_by_gate = judge ? !consistency_->Judge(nis, p->second.S) : nis > vision_gate_;
+          if (refused_by_gate && !distrusting) {
             ++report.rejected_gate;
             continue;
           }
@@ -305,21 +317,48 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         ++counters_.observations_not_projectable;
         continue;
       }
-      accepted.push_back({i, &f, std::move(cost)});
+      accepted.push_back({i, &f, std::move(cost), refused_by_gate});
     }
-    // As the EKF's RANSAC finding no support: when the gate refuses three in four of the
-    // matched features or more, the image disagrees with the state (a burst of outliers),
-    // and nothing of it is used, not even the few that passed by chance, which would
-    // otherwise seed new features on outliers; its refusals are not held against the
-    // features either, so they are there to match again when the burst ends.
     constexpr int kMinJudged = 4;       // fewer matched features say too little
     constexpr int kPassedOneIn = 4;     // the image is refused when under 1 in 4 pass
     const int judged = static_cast<int>(accepted.size()) + report.rejected_gate;
-    if (!options_.filter_equivalent && judged >= kMinJudged &&
-        kPassedOneIn * static_cast<int>(accepted.size()) < judged) {
+    if (distrusting) {
+      // S distrusted: the gate decides an image only when it agrees with the state beyond
+      // chance; any other is used on its consensus, as the EKF's RANSAC decides, and
+      // without one not at all.
+      const bool agrees = consistency_->Agrees();
+      std::vector<bool> use(accepted.size(), false);
+      if (agrees) {
+        for (size_t k = 0; k < accepted.size(); ++k) use[k] = !accepted[k].refused_by_gate;
+      } else {
+        std::vector<std::pair<int64_t, Eigen::Vector2d>> observed;
+        for (const Accepted& a : accepted) observed.emplace_back(obs[a.obs_index].id, obs[a.obs_index].uv);
+        for (const size_t k : Consensus(observed)) use[k] = true;
+      }
+      std::vector<Accepted> kept;
+      for (size_t k = 0; k < accepted.size(); ++k) {
+        if (use[k]) kept.push_back(std::move(accepted[k]));
+        else ++(agrees ? report.rejected_gate : report.rejected_ransac);
+      }
+      accepted = std::move(kept);
+      if (accepted.empty() && judged >= kMinJudged) {
+        report.all_outliers = true;
+        ++counters_.images_without_consensus;
+      }
+    } else if (!options_.filter_equivalent && judged >= kMinJudged &&
+               kPassedOneIn * static_cast<int>(accepted.size()) < judged) {
+      // As the EKF's RANSAC finding no support: when the gate refuses three in four of the
+      // matched features or more, the image disagrees with the state (a burst of outliers),
+      // and nothing of it is used, not even the few that passed by chance, which would
+      // otherwise seed new features on outliers; its refusals are not held against the
+      // features either, so they are there to match again when the burst ends.
       report.all_outliers = true;
       report.rejected_gate = judged;
       accepted.clear();
+    }
+    if (judge) {
+      consistency_->EndImage();
+      counters_.vision_distrust_episodes = consistency_->episodes();
     }
     for (Accepted& a : accepted) {
       Feature& f = *a.feature;
@@ -328,6 +367,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       f.observed_by.insert(node.serial);
       f.last_seen_ns = t_ns;
       f.failed = 0;
+      f.unconfirmed = false;
       tracked[a.obs_index] = true;
       ++report.inliers;
     }
@@ -364,6 +404,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       f->key = next_feature_key_++;
       f->id = obs[pick].id;
       f->y = init->y;
+      f->unconfirmed = distrusting;
       problem_->AddParameterBlock(f->y.data(), 6);
       const int64_t key = f->key;
       f->observed_by.insert(node.serial);
@@ -394,14 +435,20 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     }
   }
   if (options_.vision && !options_.filter_equivalent && config_.smoother.keep_lost_features &&
-      predicted_.t_ns == t_ns && !report.all_outliers) {
+      predicted_.t_ns == t_ns && (!report.all_outliers || distrusting)) {
     // As the EKF: a feature predicted in view but not matched (or refused by the gate) in
     // max_failed_associations images is deleted (marginalised after this image's solve).
+    // While S is distrusted, an image refused for want of a consensus counts against the
+    // inverse-depth features, whose depth no image settled: those seeded on garbage go,
+    // rather than holding every later image to them (their tracks may go on for seconds),
+    // and the window seeds new ones from its state. The Euclidean points stay, to be
+    // matched again when the images agree with the state.
     std::set<int64_t> matched;
     for (size_t i = 0; i < obs.size(); ++i)
       if (tracked[i]) matched.insert(obs[i].id);
     for (auto& [key, f] : features_) {
       if (f->landmark || matched.count(f->id) || !predicted_.by_id.count(f->id)) continue;
+      if (report.all_outliers && f->dim != 6) continue;
       if (++f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(key);
     }
   }
@@ -539,11 +586,13 @@ void Smoother::Finish() {
   // A track that comes back after its feature left the window is a new feature there; the
   // batch joins them again, since the track id says it is the same point: every feature
   // of a track with a Euclidean one becomes the first Euclidean one (its observations
-  // Euclidean reprojections of that point, below). Tracks never settled stay apart.
+  // Euclidean reprojections of that point, below). Tracks never settled stay apart, and so
+  // do features seeded while the window distrusted its S and never used since: their one
+  // pixel may be anything, and joined it would be an outlier of the point.
   std::map<int64_t, std::vector<int64_t>> keys_of_track;
   if (config_.smoother.batch_join_tracks)
     for (const auto& [key, f] : features_)
-      if (!f->landmark) keys_of_track[f->id].push_back(key);
+      if (!f->landmark && !f->unconfirmed) keys_of_track[f->id].push_back(key);
   std::map<int64_t, int64_t> joined;  // feature key -> the key it becomes
   for (const auto& [id, keys] : keys_of_track) {
     const auto point =
@@ -641,7 +690,9 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"imu_readings_gated", counters_.imu_readings_gated},
           {"standstill_updates", counters_.standstill_updates},
           {"lost_features_rematched", counters_.lost_features_rematched},
-          {"features_joined", counters_.features_joined}};
+          {"features_joined", counters_.features_joined},
+          {"vision_distrust_episodes", counters_.vision_distrust_episodes},
+          {"images_without_consensus", counters_.images_without_consensus}};
 }
 
 std::vector<std::string> Smoother::ConfigWarnings() const {

@@ -1,5 +1,6 @@
 // The Smoother's features between solves: the prediction the front end and the χ² gate
-// use, and the conversion of settled inverse-depth features to Euclidean points.
+// use, an image's consensus on it, and the conversion of settled inverse-depth features
+// to Euclidean points.
 
 #include <Eigen/Cholesky>
 #include <algorithm>
@@ -7,7 +8,9 @@
 #include <set>
 
 #include "smoother_internal.h"
+#include "vision_consistency.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/one_point_ransac.h"
 #include "vif/core/vehicle_cross_terms.h"
 #include "vif/core/vehicle_update.h"
 #include "vif/factors/inverse_depth_anchor_factor.h"
@@ -21,6 +24,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   std::vector<FeaturePrediction> out;
   predicted_.t_ns = t_ns_;
   predicted_.by_id.clear();
+  predicted_.linearization.clear();
   const Node& newest = *nodes_.back();
   State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
@@ -101,11 +105,44 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
       fp.S = 0.5 * (fp.S + fp.S.transpose()).eval();
       fp.S.diagonal().array() += r;
       predicted_.by_id[fp.id] = fp;
+      predicted_.linearization[fp.id] = {H, offset, d, y};
       out.push_back(fp);
     }
     offset += d;
   }
+  predicted_.x = x;
+  predicted_.P = std::move(P_joint);
   return out;
+}
+
+std::vector<size_t> Smoother::Consensus(const std::vector<std::pair<int64_t, Eigen::Vector2d>>& observed) const {
+  std::vector<RansacCandidate> candidates;
+  std::vector<size_t> observed_index;  // of each candidate
+  for (size_t i = 0; i < observed.size(); ++i) {
+    const auto p = predicted_.by_id.find(observed[i].first);
+    if (p == predicted_.by_id.end()) continue;
+    const PredictedLinearization& l = predicted_.linearization.at(observed[i].first);
+    RansacCandidate c;
+    c.dim = l.dim;
+    c.param = l.y;
+    c.offset = l.offset;
+    c.uv_observed_px = observed[i].second;
+    c.uv_predicted_px = p->second.uv;
+    c.S = p->second.S;
+    // P Hᵀ of the sparse H: the vehicle's columns and the feature's own.
+    c.PHt = predicted_.P.leftCols<Tangent::kDim>() * l.H.leftCols<Tangent::kDim>().transpose() +
+            predicted_.P.middleCols(l.offset, l.dim) * l.H.rightCols(l.dim).transpose();
+    candidates.push_back(std::move(c));
+    observed_index.push_back(i);
+  }
+  std::vector<size_t> hypotheses(candidates.size());
+  for (size_t k = 0; k < hypotheses.size(); ++k) hypotheses[k] = k;
+  std::vector<size_t> consensus =
+      OnePointRansac(predicted_.x, candidates, hypotheses, extrinsics_, config_.camera.intrinsics,
+                     VisionConsistency::kConsensusThresholdScale * config_.ekf.ransac_threshold_px,
+                     VisionConsistency::kMinSupport);
+  for (size_t& k : consensus) k = observed_index[k];
+  return consensus;
 }
 
 void Smoother::ConvertSettledFeatures(FrameReport* report) {

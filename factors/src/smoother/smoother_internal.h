@@ -34,6 +34,9 @@ struct Smoother::Feature {
   int failed = 0;
   int64_t last_seen_ns = 0;  ///< stamp of its last matched observation
   bool landmark = false;          ///< a known landmark (AddEuclideanLandmark): never leaves the window
+  /// Seeded while the window distrusted its S (VisionConsistency) and not used in an image
+  /// since: its one pixel may be anything, so the batch does not join it to its track.
+  bool unconfirmed = false;
 };
 
 struct Smoother::Residual {

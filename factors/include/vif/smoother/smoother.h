@@ -24,6 +24,15 @@
 /// off too); a
 /// StatePriorFactor on the first node; a MarginalizationPriorFactor for what left.
 ///
+/// Consistency. When the gate refuses most of the matched features for several images in
+/// a row (a diverging estimate, or images of garbage), the window distrusts S: it then
+/// lets the gate decide only images that agree with the state beyond chance, uses any
+/// other only on its 1-point RANSAC consensus on the predicted pixels (the EKF's,
+/// OnePointRansac), and holds the images it refuses against its inverse-depth features,
+/// until images agree with the state again (factors/src/smoother/vision_consistency.h;
+/// counted as vision_distrust_episodes and images_without_consensus, the refused images
+/// reported as all outliers). Not in the filter-equivalent mode.
+///
 /// Window. The latest `window_frames` image nodes and the nodes between them. When an
 /// image node leaves, every node older than the new oldest image node is marginalised
 /// by Schur complement, with every feature that has no observation left in the window,
@@ -67,6 +76,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "vif/core/config.h"
@@ -101,7 +111,13 @@ struct SmootherCounters {
   int64_t standstill_updates = 0;                  ///< zero-velocity factors added
   int64_t lost_features_rematched = 0;  ///< kept lost features matched again (keep_lost_features)
   int64_t features_joined = 0;  ///< batch: features of a returning track joined to its earlier point
+  /// Times the gate refused most of the matched features for several images in a row, so
+  /// that the window distrusted its S (VisionConsistency).
+  int64_t vision_distrust_episodes = 0;
+  int64_t images_without_consensus = 0;  ///< images refused, while distrusting S, for want of a consensus
 };
+
+class VisionConsistency;
 
 /// The window's linearised information at its current values (Smoother::Information).
 struct WindowInformation {
@@ -228,6 +244,11 @@ class Smoother : public Estimator {
   /// The χ² gate on one reading (drag model) at the end of pending_, against
   /// prediction_: true to use it.
   bool AcceptReading(const BodyImu<double>& u);
+  /// The 1-point RANSAC consensus (OnePointRansac at VisionConsistency's threshold and
+  /// support) of the observations `observed` (track id, pixel) on predicted_, every one
+  /// tried as the hypothesis in order: indices into `observed`, ascending. Observations
+  /// without a prediction are in none.
+  std::vector<size_t> Consensus(const std::vector<std::pair<int64_t, Eigen::Vector2d>>& observed) const;
 
   Config config_;
   SmootherOptions options_;
@@ -254,11 +275,21 @@ class Smoother : public Estimator {
   int64_t next_serial_ = 0;
   double imu_gate_ = 0;  ///< χ² (5 dof) bound of smoother.imu_gate_probability
   double vision_gate_ = 0;  ///< χ² (2 dof) bound of smoother.vision_gate_probability
+  /// One predicted feature's linearisation in the joint state of Predicted::P.
+  struct PredictedLinearization {
+    Eigen::Matrix<double, 2, Eigen::Dynamic> H;  ///< ∂uv/∂[δx, δy]: the vehicle's 18 columns, then the feature's
+    Eigen::Index offset = 0;                     ///< the feature's first row in P
+    int dim = 6;
+    Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();  ///< its parameters at the prediction
+  };
   /// PredictFeatures' last answer, by track id, and the stamp it was for: the vision gate
-  /// of the image at that stamp.
+  /// of the image at that stamp, and what its consensus needs (Consensus).
   struct Predicted {
     int64_t t_ns = -1;
     std::map<int64_t, FeaturePrediction> by_id;
+    State x;            ///< the newest node predicted to the stamp
+    Eigen::MatrixXd P;  ///< joint covariance of x and the features (by key)
+    std::map<int64_t, PredictedLinearization> linearization;  ///< by track id, as by_id
   } predicted_;
   struct Prediction {
     State x;
@@ -278,6 +309,7 @@ class Smoother : public Estimator {
   mutable bool covariance_stale_ = false;  ///< computed on demand in Current()
   std::vector<StateEstimate> history_;  ///< smoothed image nodes (see Outputs above)
   mutable SmootherCounters counters_;  ///< mutable: covariance failures are counted in Current()
+  std::unique_ptr<VisionConsistency> consistency_;  ///< whether S still explains the images
 };
 
 }  // namespace vif
