@@ -152,8 +152,9 @@ TEST_P(Degraded, RandomPixelFeaturesForTheWholeFlightAreContained) { ExpectRando
 // Random pixels for 3 s mid-flight, then the true ones again: the window and the batch
 // distrust their S during the burst, and must use vision again after it (every image
 // from 11 s on has inliers) and recover. On e858bdf the window counted no distrust
-// episode (no such counter; final error 0.004 m); with a window that found no consensus
-// once it distrusted S (as a reverted attempt did), every image from 11 s on was refused.
+// episode (no such counter; final error 0.004 m). A window that, once it distrusted S,
+// found no consensus and let no gate decide (as a reverted attempt did) used none of the
+// 62 images from 11 s on (final error 0.09 m, which the bound alone would not catch).
 TEST_P(Degraded, VisionReturnsAfterRandomPixels) {
   const FlightLog log = WithRandomPixels(T0() + 7'000'000'000, T0() + 10'000'000'000, 13);
   const RunResult r = ExpectRandomPixelsReported(log);
