@@ -78,11 +78,13 @@ Outcome RunFlight(const Flight& f, const std::string& matcher,
   const std::unique_ptr<Estimator> estimator = make(c);
   RunOptions ro;
   std::unique_ptr<frontend::ImageFrontend> fe;
+  std::unique_ptr<frontend::SurfaceTruth> truth;
   std::unique_ptr<frontend::ScoredSource> scored;
   if (!matcher.empty()) {
     c.frontend.matcher = matcher;
     fe = frontend::MakeFrontend(c, f.log.root / "mav0/cam0/data");
-    scored = std::make_unique<frontend::ScoredSource>(*fe, *f.renderer, f.log, c);
+    truth = std::make_unique<frontend::SurfaceTruth>(*f.renderer, f.log, c);
+    scored = std::make_unique<frontend::ScoredSource>(*fe, *truth, c);
     ro.observations = scored.get();
   }
   out.result = RunEstimator(*estimator, f.log, c, ro);

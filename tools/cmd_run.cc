@@ -7,6 +7,7 @@
 #include "vif/ekf/ekf.h"
 #include "vif/frontend/tracker.h"
 #include "vif/frontend/tracking_report.h"
+#include "vif/frontend/tracking_score.h"
 #include "vif/io/euroc.h"
 #include "vif/io/output_folder.h"
 #include "vif/pipeline/runner.h"
@@ -21,12 +22,17 @@ Command RunCommand() {
   c.usage =
       "Usage: vif run --estimator ekf|smoother|batch --config FILE --log DIR --out DIR\n"
       "               [--model drag|strapdown|constvel] [--init-from-gt] [--no-vision]\n"
-      "               [--imu-rate] [--duration S] [--track] [--matcher patch|orb]\n\n"
+      "               [--imu-rate] [--duration S] [--track] [--matcher patch|orb]\n"
+      "               [--score-tracks]\n\n"
       "Writes DIR/trajectory.tum (IMU-frame pose in the world at every image), states.csv\n"
       "(full state and covariance diagonal), timing.csv, summary.json and config.yaml.\n"
       "Features come from the log's features0; a log with cam0 images and no features0 (or\n"
       "--track) is tracked by the image front end (frontend.matcher, or --matcher), and spans\n"
-      "where it lost track are reported (summary.json events 'lost_track').\n"
+      "where it lost track are reported (summary.json events 'lost_track'). On a rendered log\n"
+      "(vif simulate --images), --score-tracks scores the front end against the renderer's\n"
+      "landmark pixels (mav0/cam0/landmark_pixels.csv): a match is correct within 2 px of the\n"
+      "landmark its feature was first seen on; tracking_score.csv (per image) and\n"
+      "tracking_score_per_s.csv (per second) in DIR.\n"
       "An existing DIR is replaced only if it is empty or an earlier run folder (it holds\n"
       ".vif-output naming run), never the log or the config (see README, Output folders).\n\n"
       "Examples:\n"
@@ -45,6 +51,7 @@ Command RunCommand() {
              {"duration", true, "use only the first S seconds of the log"},
              {"track", false, "track the cam0 images even when the log has features0"},
              {"matcher", true, "image front end: patch (active search, default) | orb (no motion prior)"},
+             {"score-tracks", false, "score the front end against mav0/cam0/landmark_pixels.csv (rendered logs)"},
              {"quiet", false, "no progress bar"}};
   c.run = [](const Args& a) -> int {
     const std::string estimator = a.Require("estimator");
@@ -85,6 +92,14 @@ Command RunCommand() {
       tracker = frontend::MakeFrontend(config, log.root / "mav0" / "cam0" / "data");
       options.observations = tracker.get();
     }
+    std::unique_ptr<frontend::LandmarkPixelTruth> truth;
+    std::unique_ptr<frontend::ScoredSource> scored;
+    if (a.Has("score-tracks")) {
+      if (!tracker) throw UsageError("--score-tracks: no image front end runs (give --track on a log with features0)");
+      truth = std::make_unique<frontend::LandmarkPixelTruth>(log.root / "mav0" / "cam0" / "landmark_pixels.csv");
+      scored = std::make_unique<frontend::ScoredSource>(*tracker, *truth, config);
+      options.observations = scored.get();
+    }
     std::unique_ptr<Estimator> est;
     if (estimator == "ekf") {
       EkfOptions ekf_options;
@@ -107,7 +122,14 @@ Command RunCommand() {
       losses = frontend::TrackingLossEvents(result, tracker->frame_stats(), 1.0 / config.camera.rate_hz);
       result.events.insert(result.events.end(), losses.begin(), losses.end());
     }
-    WriteRunFolder(result, log, config, out);
+    std::vector<std::pair<std::string, std::string>> extra_files;
+    if (scored) {
+      const std::vector<frontend::FrameScore>& frames = scored->score().frames;
+      const int64_t t0 = frames.empty() ? 0 : frames.front().t_ns;
+      extra_files = {{"tracking_score.csv", frontend::ScoresCsv(frames, t0)},
+                     {"tracking_score_per_s.csv", frontend::ScoresCsv(frontend::ScoresPerSpan(frames, 1.0), t0)}};
+    }
+    WriteRunFolder(result, log, config, out, extra_files);
     for (size_t k = log.warnings.size(); k < result.warnings.size(); ++k)
       std::cerr << "warning: " << result.warnings[k] << "\n";
     for (const auto& e : result.events)
@@ -116,6 +138,7 @@ Command RunCommand() {
               << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
               << " s; wrote " << out.string() << "\n";
     if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";
+    if (scored) std::cout << frontend::ScoreSummary(scored->score().frames, "landmark pixels") << "\n";
     return kExitOk;
   };
   return c;

@@ -1,14 +1,103 @@
-// Scoring a front end against the geometry of a rendered flight.
+// Scoring a front end against the truth of a rendered flight.
 #include "vif/frontend/tracking_score.h"
 
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <unordered_set>
 
 #include "vif/core/camera.h"
+#include "vif/core/error.h"
+#include "vif/io/csv.h"
 
 namespace vif::frontend {
+
+SurfaceTruth::SurfaceTruth(const RoomRenderer& renderer, const FlightLog& log, const Config& config)
+    : renderer_(renderer), log_(log), config_(config) {}
+
+bool SurfaceTruth::Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) {
+  const auto pose = TrueCameraPose(log_, config_, t_ns);
+  if (!pose) return false;
+  const auto X = renderer_.SurfacePoint(*pose, uv);
+  if (!X) return false;
+  X_W_[id] = *X;
+  return true;
+}
+
+std::optional<Eigen::Vector2d> SurfaceTruth::Pixel(int64_t id, int64_t t_ns) const {
+  const auto x = X_W_.find(id);
+  const auto pose = TrueCameraPose(log_, config_, t_ns);
+  if (x == X_W_.end() || !pose) return std::nullopt;
+  const CameraIntrinsics& cam = config_.camera.intrinsics;
+  const Eigen::Matrix3d R_C_W = pose->q_W_C.normalized().toRotationMatrix().transpose();
+  Eigen::Vector2d uv;
+  if (!Project<double>(cam, R_C_W * (x->second - pose->p_W_C), &uv) || !cam.InImage(uv.x(), uv.y()))
+    return std::nullopt;
+  return uv;
+}
+
+LandmarkPixelTruth::LandmarkPixelTruth(const std::filesystem::path& file, double bind_px) : bind_px_(bind_px) {
+  const std::string text = io::ReadTextFile(file);
+  std::istringstream in(text);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    const std::string_view l = io::Trim(line);
+    if (l.empty() || l.front() == '#') continue;
+    const auto bad = [&] {
+      return InputError(file.string(), n,
+                        "expected 'timestamp [ns],landmark_id,u [px],v [px]', got " + io::QuoteExcerpt(l));
+    };
+    const auto f = io::Split(l);
+    if (f.size() != 4) throw bad();
+    std::string why;
+    const auto t = io::ParseStampNs(f[0], &why);
+    const auto id = io::ParseInt64(f[1]);
+    const double u = io::ParseDouble(f[2]).value_or(NAN), v = io::ParseDouble(f[3]).value_or(NAN);
+    if (!t || !id || !std::isfinite(u) || !std::isfinite(v)) throw bad();
+    pixels_[t->t_ns][*id] = Eigen::Vector2d(u, v);
+  }
+}
+
+bool LandmarkPixelTruth::Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) {
+  const auto at = pixels_.find(t_ns);
+  if (at == pixels_.end()) return false;
+  double best = bind_px_;
+  int64_t landmark = -1;
+  for (const auto& [l, p] : at->second) {
+    const double d = (p - uv).norm();
+    if (d <= best) {
+      best = d;
+      landmark = l;
+    }
+  }
+  if (landmark < 0) return false;
+  landmark_of_[id] = landmark;
+  return true;
+}
+
+std::optional<Eigen::Vector2d> LandmarkPixelTruth::Pixel(int64_t id, int64_t t_ns) const {
+  const auto l = landmark_of_.find(id);
+  const auto at = pixels_.find(t_ns);
+  if (l == landmark_of_.end() || at == pixels_.end()) return std::nullopt;
+  const auto p = at->second.find(l->second);
+  if (p == at->second.end()) return std::nullopt;
+  return p->second;
+}
+
+void FrameScore::Add(const FrameScore& o) {
+  predicted += o.predicted;
+  returned += o.returned;
+  matches += o.matches;
+  correct += o.correct;
+  findable += o.findable;
+  findable_in_region += o.findable_in_region;
+  new_features += o.new_features;
+  new_bound += o.new_bound;
+}
 
 double TrackingScore::median_error_px() const {
   if (errors_px.empty()) return 0.0;
@@ -25,56 +114,100 @@ double TrackingScore::rms_error_px() const {
   return std::sqrt(s / static_cast<double>(errors_px.size()));
 }
 
-ScoredSource::ScoredSource(ObservationSource& inner, const RoomRenderer& renderer, const FlightLog& log,
-                           const Config& config, double tolerance_px)
-    : inner_(inner), renderer_(renderer), log_(log), config_(config), tolerance_px_(tolerance_px) {}
+std::vector<FrameScore> ScoresPerSpan(const std::vector<FrameScore>& frames, double span_s) {
+  std::vector<FrameScore> out;
+  if (frames.empty() || !(span_s > 0)) return out;
+  const int64_t t0 = frames.front().t_ns;
+  const auto span_ns = static_cast<int64_t>(std::llround(span_s * 1e9));
+  for (const FrameScore& f : frames) {
+    const int64_t start = t0 + (f.t_ns - t0) / span_ns * span_ns;
+    if (out.empty() || out.back().t_ns != start) {
+      out.emplace_back();
+      out.back().t_ns = start;
+    }
+    out.back().Add(f);
+  }
+  return out;
+}
+
+std::string ScoresCsv(const std::vector<FrameScore>& frames, int64_t t0_ns) {
+  std::ostringstream s;
+  s << "#t [s],predicted,found,matches,correct,findable,findable_in_region,new,new_bound,precision,recall\n";
+  char buf[64];
+  for (const FrameScore& f : frames) {
+    std::snprintf(buf, sizeof buf, "%.3f", (f.t_ns - t0_ns) * 1e-9);
+    s << buf << "," << f.predicted << "," << f.returned << "," << f.matches << "," << f.correct << "," << f.findable
+      << "," << f.findable_in_region << "," << f.new_features << "," << f.new_bound << ","
+      << io::FormatDouble(f.precision()) << "," << io::FormatDouble(f.recall()) << "\n";
+  }
+  return s.str();
+}
+
+std::string ScoreSummary(const std::vector<FrameScore>& frames, const std::string& truth_name) {
+  FrameScore t;
+  for (const FrameScore& f : frames) t.Add(f);
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "tracking against %s: precision %.3f (%zu of %zu bound matches), recall %.3f (of %zu findable, %zu "
+                "inside the searched region), found %.3f of %zu predictions, %zu new features (%zu bound)",
+                truth_name.c_str(), t.precision(), t.correct, t.matches, t.recall(), t.findable,
+                t.findable_in_region, t.found(), t.predicted, t.new_features, t.new_bound);
+  return buf;
+}
+
+ScoredSource::ScoredSource(ObservationSource& inner, TrackTruth& truth, const Config& config, double tolerance_px)
+    : inner_(inner), truth_(truth), config_(config), tolerance_px_(tolerance_px) {}
 
 std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageStamp& image,
                                                       const std::vector<FeaturePrediction>& predictions,
                                                       int new_wanted) {
   std::vector<FeatureObservation> out = inner_.Observe(t_ns, image, predictions, new_wanted);
-  const auto pose = TrueCameraPose(log_, config_, t_ns);
-  if (!pose) return out;
   const CameraIntrinsics& cam = config_.camera.intrinsics;
-  const Eigen::Matrix3d R_C_W = pose->q_W_C.normalized().toRotationMatrix().transpose();
   const double border = config_.frontend.patch_size / 2;
   const double k2 = config_.frontend.search_sigma * config_.frontend.search_sigma;
   std::unordered_map<int64_t, const FeatureObservation*> returned;
   for (const auto& o : out) returned[o.id] = &o;
   std::unordered_set<int64_t> predicted;
+  FrameScore f;
+  f.t_ns = t_ns;
+  f.predicted = predictions.size();
   for (const auto& p : predictions) {
     predicted.insert(p.id);
-    const auto x = X_W_.find(p.id);
-    if (x == X_W_.end()) continue;
-    Eigen::Vector2d truth;
-    const bool visible = Project<double>(cam, R_C_W * (x->second - pose->p_W_C), &truth) &&
-                         cam.InImage(truth.x(), truth.y(), border);
+    const auto r = returned.find(p.id);
+    if (r != returned.end()) ++f.returned;
+    if (!truth_.Bound(p.id)) continue;
+    const auto truth = truth_.Pixel(p.id, t_ns);
+    const bool visible = truth && cam.InImage(truth->x(), truth->y(), border);
     if (visible) {
-      ++score_.findable;
-      const Eigen::Vector2d d = truth - p.uv;
+      ++f.findable;
+      const Eigen::Vector2d d = *truth - p.uv;
       const Eigen::Matrix2d S = 0.5 * (p.S + p.S.transpose());
       const bool in_box = std::abs(d.x()) <= config_.frontend.max_search_radius_px &&
                           std::abs(d.y()) <= config_.frontend.max_search_radius_px;
-      if (in_box && S.determinant() > 0 && d.dot(S.inverse() * d) <= k2) ++score_.findable_in_region;
+      if (in_box && S.determinant() > 0 && d.dot(S.inverse() * d) <= k2) ++f.findable_in_region;
     }
-    const auto r = returned.find(p.id);
     if (r == returned.end()) continue;
-    ++score_.matches;
+    ++f.matches;
     if (!visible) continue;
-    const double e = (r->second->uv - truth).norm();
+    const double e = (r->second->uv - *truth).norm();
     score_.match_errors_px.push_back(e);
     if (e <= tolerance_px_) {
-      ++score_.correct;
+      ++f.correct;
       score_.errors_px.push_back(e);
     }
   }
   for (const auto& o : out) {
     if (predicted.count(o.id)) continue;
-    ++score_.new_features;
-    const auto X = renderer_.SurfacePoint(*pose, o.uv);
-    if (X) X_W_[o.id] = *X;
-    else ++score_.new_off_surface;
+    ++f.new_features;
+    if (truth_.Bind(o.id, t_ns, o.uv)) ++f.new_bound;
   }
+  score_.matches += f.matches;
+  score_.correct += f.correct;
+  score_.findable += f.findable;
+  score_.findable_in_region += f.findable_in_region;
+  score_.new_features += f.new_features;
+  score_.new_off_surface += f.new_features - f.new_bound;
+  score_.frames.push_back(f);
   return out;
 }
 

@@ -491,7 +491,8 @@ json::Value Summary(const RunResult& r, const FlightLog& log) {
 }
 
 void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
-                    const std::filesystem::path& out_dir) {
+                    const std::filesystem::path& out_dir,
+                    const std::vector<std::pair<std::string, std::string>>& extra_files) {
   io::OutputFolder out(out_dir, "run", {log.root, config.source_file});
   const std::filesystem::path& dir = out.staging();
   const std::vector<StateEstimate>& est =
@@ -524,6 +525,7 @@ void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config&
   WriteFileAtomically(dir / "timing.csv", tm.str());
   json::WriteFile(Summary(result, log), dir / "summary.json");
   WriteConfig(config, dir / "config.yaml");
+  for (const auto& [name, text] : extra_files) WriteFileAtomically(dir / name, text);
   out.Commit();
 }
 

@@ -133,9 +133,11 @@ json::Value Summary(const RunResult& result, const FlightLog& log);
 /// `out_dir`, all or nothing, as an output folder of kind "run" (io::OutputFolder: replaces
 /// only an empty folder or a previous run folder, never the log or the config file).
 /// trajectory.tum and states.csv hold `frames` (for a smoother, its smoothed states);
-/// a smoother's online estimates go to trajectory_online.tum beside them.
+/// a smoother's online estimates go to trajectory_online.tum beside them; `extra_files`
+/// (file name, content) are written into the folder with them.
 /// \throws InputError when the rule refuses `out_dir` or writing fails.
 void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config& config,
-                    const std::filesystem::path& out_dir);
+                    const std::filesystem::path& out_dir,
+                    const std::vector<std::pair<std::string, std::string>>& extra_files = {});
 
 }  // namespace vif

@@ -1,11 +1,18 @@
 #pragma once
 /// \file
-/// Scoring a front end on a rendered flight, where the truth of every track is known:
-/// a feature is the room surface point \f$ X_W \f$ seen at its first observation from
-/// the true camera pose (RoomRenderer::SurfacePoint); in every later image its true
-/// pixel is the projection of \f$ X_W \f$ from that image's true pose (camera.h).
+/// Scoring a front end on a rendered flight, where the truth of every track is known.
+/// A TrackTruth binds a new feature, at its first observation, to something whose pixel
+/// is known in every later image:
+/// - SurfaceTruth: the room surface point \f$ X_W \f$ seen at the feature's first pixel
+///   from the true camera pose (RoomRenderer::SurfacePoint); its true pixel in a later
+///   image is the projection of \f$ X_W \f$ from that image's true pose (camera.h). Every
+///   feature on the room's surface is bound.
+/// - LandmarkPixelTruth: the landmark whose rendered pixel (`mav0/cam0/landmark_pixels.csv`,
+///   RenderFlightImages) is nearest the feature's first pixel, when within a tolerance; its
+///   true pixel is the table's. Only features detected on a landmark's mark are bound, but
+///   the truth needs nothing but the log folder.
 ///
-/// Per image, for the estimator's predictions of features with a known \f$ X_W \f$:
+/// Per image, for the estimator's predictions of bound features:
 /// - a *match* is a returned observation of a predicted id; it is *correct* when it lies
 ///   within `tolerance_px` of the true pixel;
 /// - a prediction is *findable* when its true pixel lies inside the image, at least half
@@ -14,6 +21,10 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -23,6 +34,70 @@
 
 namespace vif::frontend {
 
+/// Where a feature truly is in every image (see the file comment).
+class TrackTruth {
+ public:
+  virtual ~TrackTruth() = default;
+  /// Binds the new feature `id` first seen at `uv` (px) in the image at `t_ns`; false
+  /// when it is not bound to any truth (it is then left out of the score).
+  virtual bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) = 0;
+  /// Whether `id` is bound.
+  virtual bool Bound(int64_t id) const = 0;
+  /// The true pixel of the bound feature `id` in the image at `t_ns`; std::nullopt when
+  /// it is not in front of the camera inside the image (or the stamp has no truth).
+  virtual std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const = 0;
+};
+
+/// Truth from the room's geometry (see the file comment).
+class SurfaceTruth : public TrackTruth {
+ public:
+  SurfaceTruth(const RoomRenderer& renderer, const FlightLog& log, const Config& config);
+  bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) override;
+  bool Bound(int64_t id) const override { return X_W_.count(id) > 0; }
+  std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const override;
+
+ private:
+  const RoomRenderer& renderer_;
+  const FlightLog& log_;
+  Config config_;
+  std::unordered_map<int64_t, Eigen::Vector3d> X_W_;  ///< truth point of every bound feature
+};
+
+/// Truth from the renderer's landmark pixels (see the file comment).
+class LandmarkPixelTruth : public TrackTruth {
+ public:
+  /// Reads `file` (`#timestamp [ns],landmark_id,u [px],v [px]`); a feature is bound to the
+  /// nearest landmark within `bind_px` of its first pixel.
+  /// \throws InputError naming the file and line when it cannot be read or parsed.
+  explicit LandmarkPixelTruth(const std::filesystem::path& file, double bind_px = 2.0);
+  bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) override;
+  bool Bound(int64_t id) const override { return landmark_of_.count(id) > 0; }
+  std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const override;
+
+ private:
+  double bind_px_;
+  std::map<int64_t, std::unordered_map<int64_t, Eigen::Vector2d>> pixels_;  ///< stamp -> landmark -> uv
+  std::unordered_map<int64_t, int64_t> landmark_of_;                          ///< feature -> landmark
+};
+
+/// The score of one image (see the file comment); `predicted` and `returned` count every
+/// prediction and every returned match of a prediction, bound or not.
+struct FrameScore {
+  int64_t t_ns = 0;
+  size_t predicted = 0;
+  size_t returned = 0;
+  size_t matches = 0;
+  size_t correct = 0;
+  size_t findable = 0;
+  size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
+  size_t new_features = 0;
+  size_t new_bound = 0;           ///< new features the truth could bind
+  double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
+  double recall() const { return findable ? static_cast<double>(correct) / findable : 0.0; }
+  double found() const { return predicted ? static_cast<double>(returned) / predicted : 0.0; }
+  void Add(const FrameScore& o);
+};
+
 /// Totals of a scored run (see the file comment).
 struct TrackingScore {
   size_t matches = 0;
@@ -30,9 +105,10 @@ struct TrackingScore {
   size_t findable = 0;
   size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
   size_t new_features = 0;
-  size_t new_off_surface = 0;     ///< new features whose pixel could not be ray-cast
+  size_t new_off_surface = 0;     ///< new features the truth could not bind
   std::vector<double> errors_px;  ///< |uv − truth| of every correct match (px)
   std::vector<double> match_errors_px;  ///< |uv − truth| of every match whose truth is in the image (px)
+  std::vector<FrameScore> frames;       ///< one per image
   double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
   double recall() const { return findable ? static_cast<double>(correct) / findable : 0.0; }
   /// Median and RMS of errors_px (0 when empty).
@@ -40,12 +116,21 @@ struct TrackingScore {
   double rms_error_px() const;
 };
 
-/// An ObservationSource that forwards to `inner` and scores what it returns against the
-/// truth of the rendered flight `log` (its ground truth gives the true camera poses).
+/// The per-image scores summed over consecutive spans of `span_s` seconds from the first
+/// image (t_ns of each sum: the span's start).
+std::vector<FrameScore> ScoresPerSpan(const std::vector<FrameScore>& frames, double span_s);
+
+/// CSV of per-image or per-span scores: `#t [s],predicted,found,matches,correct,findable,
+/// findable_in_region,new,new_bound,precision,recall` (t from `t0_ns`).
+std::string ScoresCsv(const std::vector<FrameScore>& frames, int64_t t0_ns);
+
+/// "tracking against <truth>: precision P (c/m), recall R (c/f), found F, new N (b bound)".
+std::string ScoreSummary(const std::vector<FrameScore>& frames, const std::string& truth_name);
+
+/// An ObservationSource that forwards to `inner` and scores what it returns against `truth`.
 class ScoredSource : public ObservationSource {
  public:
-  ScoredSource(ObservationSource& inner, const RoomRenderer& renderer, const FlightLog& log, const Config& config,
-               double tolerance_px = 2.0);
+  ScoredSource(ObservationSource& inner, TrackTruth& truth, const Config& config, double tolerance_px = 2.0);
   std::vector<FeatureObservation> Observe(int64_t t_ns, const ImageStamp& image,
                                           const std::vector<FeaturePrediction>& predictions,
                                           int new_wanted) override;
@@ -53,11 +138,9 @@ class ScoredSource : public ObservationSource {
 
  private:
   ObservationSource& inner_;
-  const RoomRenderer& renderer_;
-  const FlightLog& log_;
+  TrackTruth& truth_;
   Config config_;
   double tolerance_px_;
-  std::unordered_map<int64_t, Eigen::Vector3d> X_W_;  ///< truth point of every feature
   TrackingScore score_;
 };
 
