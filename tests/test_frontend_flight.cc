@@ -30,7 +30,6 @@ struct Flight {
   std::unique_ptr<test::TempDir> dir;
   sim::Simulation sim;
   FlightLog log;
-  std::unique_ptr<frontend::RoomRenderer> renderer;
 };
 
 Flight MakeFlight(uint64_t seed, double duration_s, const frontend::RenderOptions& render = {}) {
@@ -43,8 +42,6 @@ Flight MakeFlight(uint64_t seed, double duration_s, const frontend::RenderOption
   sim::WriteSimulation(f.sim, f.dir->path() / "log");
   frontend::RenderFlightImages(f.sim, f.dir->path() / "log", render);
   f.log = ReadFlightLog(f.dir->path() / "log");
-  f.renderer = std::make_unique<frontend::RoomRenderer>(f.sim.config.camera.intrinsics, f.sim.stats.room,
-                                                        f.sim.log.landmarks, render);
   return f;
 }
 
@@ -83,7 +80,7 @@ Outcome RunFlight(const Flight& f, const std::string& matcher,
   if (!matcher.empty()) {
     c.frontend.matcher = matcher;
     fe = frontend::MakeFrontend(c, f.log.root / "mav0/cam0/data");
-    truth = std::make_unique<frontend::SurfaceTruth>(*f.renderer, f.log, c);
+    truth = std::make_unique<frontend::SurfaceTruth>(f.sim.stats.room, f.log, c);
     scored = std::make_unique<frontend::ScoredSource>(*fe, *truth, c);
     ro.observations = scored.get();
   }

@@ -29,10 +29,10 @@ Command RunCommand() {
       "Features come from the log's features0; a log with cam0 images and no features0 (or\n"
       "--track) is tracked by the image front end (frontend.matcher, or --matcher), and spans\n"
       "where it lost track are reported (summary.json events 'lost_track'). On a rendered log\n"
-      "(vif simulate --images), --score-tracks scores the front end against the renderer's\n"
-      "landmark pixels (mav0/cam0/landmark_pixels.csv): a match is correct within 2 px of the\n"
-      "landmark its feature was first seen on; tracking_score.csv (per image) and\n"
-      "tracking_score_per_s.csv (per second) in DIR.\n"
+      "(vif simulate --images), --score-tracks scores the front end against the rendered room\n"
+      "(mav0/cam0/render.yaml) and the ground truth: a match is correct within 2 px of the true\n"
+      "pixel of the surface point its feature was first seen on; DIR gets tracking_score.csv\n"
+      "(per image) and tracking_score_per_s.csv (per second).\n"
       "An existing DIR is replaced only if it is empty or an earlier run folder (it holds\n"
       ".vif-output naming run), never the log or the config (see README, Output folders).\n\n"
       "Examples:\n"
@@ -51,7 +51,7 @@ Command RunCommand() {
              {"duration", true, "use only the first S seconds of the log"},
              {"track", false, "track the cam0 images even when the log has features0"},
              {"matcher", true, "image front end: patch (active search, default) | orb (no motion prior)"},
-             {"score-tracks", false, "score the front end against mav0/cam0/landmark_pixels.csv (rendered logs)"},
+             {"score-tracks", false, "score the front end against the rendered room's geometry (rendered logs)"},
              {"quiet", false, "no progress bar"}};
   c.run = [](const Args& a) -> int {
     const std::string estimator = a.Require("estimator");
@@ -92,11 +92,12 @@ Command RunCommand() {
       tracker = frontend::MakeFrontend(config, log.root / "mav0" / "cam0" / "data");
       options.observations = tracker.get();
     }
-    std::unique_ptr<frontend::LandmarkPixelTruth> truth;
+    std::unique_ptr<frontend::SurfaceTruth> truth;
     std::unique_ptr<frontend::ScoredSource> scored;
     if (a.Has("score-tracks")) {
       if (!tracker) throw UsageError("--score-tracks: no image front end runs (give --track on a log with features0)");
-      truth = std::make_unique<frontend::LandmarkPixelTruth>(log.root / "mav0" / "cam0" / "landmark_pixels.csv");
+      truth = std::make_unique<frontend::SurfaceTruth>(
+          frontend::ReadRenderedRoom(log.root / "mav0" / "cam0" / "render.yaml"), log, config);
       scored = std::make_unique<frontend::ScoredSource>(*tracker, *truth, config);
       options.observations = scored.get();
     }
@@ -138,7 +139,7 @@ Command RunCommand() {
               << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
               << " s; wrote " << out.string() << "\n";
     if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";
-    if (scored) std::cout << frontend::ScoreSummary(scored->score().frames, "landmark pixels") << "\n";
+    if (scored) std::cout << frontend::ScoreSummary(scored->score().frames, "the rendered room") << "\n";
     return kExitOk;
   };
   return c;

@@ -12,6 +12,7 @@
 #include <random>
 #include <sstream>
 #include <thread>
+#include <yaml-cpp/yaml.h>
 
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
@@ -314,15 +315,46 @@ cv::Mat RoomRenderer::Render(const std::vector<sim::CameraPose>& poses, double g
   return out;
 }
 
-std::optional<Eigen::Vector3d> RoomRenderer::SurfacePoint(const sim::CameraPose& pose, const Eigen::Vector2d& uv) const {
+std::optional<Eigen::Vector3d> RoomSurfacePoint(const CameraIntrinsics& camera, const sim::Box& room,
+                                                const sim::CameraPose& pose, const Eigen::Vector2d& uv) {
   Eigen::Vector2d n;
-  if (!Undistort(camera_, uv, &n)) return std::nullopt;
+  if (!Undistort(camera, uv, &n)) return std::nullopt;
   const Eigen::Vector3d d_W = pose.q_W_C.normalized() * Eigen::Vector3d(n.x(), n.y(), 1.0).normalized();
   double t;
   int axis;
   bool positive;
-  if (room_.Margin(pose.p_W_C) < 0 || !IntersectBox(room_, pose.p_W_C, d_W, &t, &axis, &positive)) return std::nullopt;
+  if (room.Margin(pose.p_W_C) < 0 || !IntersectBox(room, pose.p_W_C, d_W, &t, &axis, &positive)) return std::nullopt;
   return pose.p_W_C + t * d_W;
+}
+
+sim::Box ReadRenderedRoom(const fs::path& render_yaml) {
+  const std::string text = io::ReadTextFile(render_yaml);
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(render_yaml.string(), e.mark.line + 1, std::string("not YAML: ") + e.msg);
+  }
+  const auto corner = [&](const char* key) {
+    const YAML::Node v = root[key];
+    if (!v || !v.IsSequence() || v.size() != 3)
+      throw InputError(render_yaml.string(), 0, std::string("expected ") + key + ": [x, y, z] (m)");
+    Eigen::Vector3d x;
+    for (int k = 0; k < 3; ++k) {
+      try {
+        x[k] = v[k].as<double>();
+      } catch (const YAML::Exception&) {
+        throw InputError(render_yaml.string(), v[k].Mark().line + 1, std::string(key) + ": not a number");
+      }
+    }
+    return x;
+  };
+  sim::Box room;
+  room.min_W = corner("room_min_W");
+  room.max_W = corner("room_max_W");
+  if (!room.size().allFinite() || (room.size().array() <= 0).any())
+    throw InputError(render_yaml.string(), 0, "the room box is empty");
+  return room;
 }
 
 RenderSummary RenderFlightImages(const sim::Simulation& sim, const fs::path& log_dir, const RenderOptions& options) {

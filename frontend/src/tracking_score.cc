@@ -9,18 +9,17 @@
 #include <unordered_set>
 
 #include "vif/core/camera.h"
-#include "vif/core/error.h"
 #include "vif/io/csv.h"
 
 namespace vif::frontend {
 
-SurfaceTruth::SurfaceTruth(const RoomRenderer& renderer, const FlightLog& log, const Config& config)
-    : renderer_(renderer), log_(log), config_(config) {}
+SurfaceTruth::SurfaceTruth(const sim::Box& room, const FlightLog& log, const Config& config)
+    : room_(room), log_(log), config_(config) {}
 
 bool SurfaceTruth::Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) {
   const auto pose = TrueCameraPose(log_, config_, t_ns);
   if (!pose) return false;
-  const auto X = renderer_.SurfacePoint(*pose, uv);
+  const auto X = RoomSurfacePoint(config_.camera.intrinsics, room_, *pose, uv);
   if (!X) return false;
   X_W_[id] = *X;
   return true;
@@ -36,56 +35,6 @@ std::optional<Eigen::Vector2d> SurfaceTruth::Pixel(int64_t id, int64_t t_ns) con
   if (!Project<double>(cam, R_C_W * (x->second - pose->p_W_C), &uv) || !cam.InImage(uv.x(), uv.y()))
     return std::nullopt;
   return uv;
-}
-
-LandmarkPixelTruth::LandmarkPixelTruth(const std::filesystem::path& file, double bind_px) : bind_px_(bind_px) {
-  const std::string text = io::ReadTextFile(file);
-  std::istringstream in(text);
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    const std::string_view l = io::Trim(line);
-    if (l.empty() || l.front() == '#') continue;
-    const auto bad = [&] {
-      return InputError(file.string(), n,
-                        "expected 'timestamp [ns],landmark_id,u [px],v [px]', got " + io::QuoteExcerpt(l));
-    };
-    const auto f = io::Split(l);
-    if (f.size() != 4) throw bad();
-    std::string why;
-    const auto t = io::ParseStampNs(f[0], &why);
-    const auto id = io::ParseInt64(f[1]);
-    const double u = io::ParseDouble(f[2]).value_or(NAN), v = io::ParseDouble(f[3]).value_or(NAN);
-    if (!t || !id || !std::isfinite(u) || !std::isfinite(v)) throw bad();
-    pixels_[t->t_ns][*id] = Eigen::Vector2d(u, v);
-  }
-}
-
-bool LandmarkPixelTruth::Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) {
-  const auto at = pixels_.find(t_ns);
-  if (at == pixels_.end()) return false;
-  double best = bind_px_;
-  int64_t landmark = -1;
-  for (const auto& [l, p] : at->second) {
-    const double d = (p - uv).norm();
-    if (d <= best) {
-      best = d;
-      landmark = l;
-    }
-  }
-  if (landmark < 0) return false;
-  landmark_of_[id] = landmark;
-  return true;
-}
-
-std::optional<Eigen::Vector2d> LandmarkPixelTruth::Pixel(int64_t id, int64_t t_ns) const {
-  const auto l = landmark_of_.find(id);
-  const auto at = pixels_.find(t_ns);
-  if (l == landmark_of_.end() || at == pixels_.end()) return std::nullopt;
-  const auto p = at->second.find(l->second);
-  if (p == at->second.end()) return std::nullopt;
-  return p->second;
 }
 
 void FrameScore::Add(const FrameScore& o) {
@@ -155,7 +104,7 @@ std::string ScoreSummary(const std::vector<FrameScore>& frames, const std::strin
   return buf;
 }
 
-ScoredSource::ScoredSource(ObservationSource& inner, TrackTruth& truth, const Config& config, double tolerance_px)
+ScoredSource::ScoredSource(ObservationSource& inner, SurfaceTruth& truth, const Config& config, double tolerance_px)
     : inner_(inner), truth_(truth), config_(config), tolerance_px_(tolerance_px) {}
 
 std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageStamp& image,
@@ -188,7 +137,7 @@ std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageS
     }
     if (r == returned.end()) continue;
     ++f.matches;
-    if (!visible) continue;
+    if (!truth) continue;
     const double e = (r->second->uv - *truth).norm();
     score_.match_errors_px.push_back(e);
     if (e <= tolerance_px_) {

@@ -63,6 +63,17 @@ double ExposureGain(const RenderOptions& options, double t_s);
 /// std::nullopt outside the ground truth.
 std::optional<sim::CameraPose> TrueCameraPose(const FlightLog& log, const Config& config, int64_t t_ns);
 
+/// The room surface point (W, m) seen at distorted pixel `uv` from `pose`: the pixel's ray
+/// (vif::Undistort) from the optical centre to the first wall of `room` it meets;
+/// std::nullopt when the pixel cannot be undistorted or the centre is outside the room.
+std::optional<Eigen::Vector3d> RoomSurfacePoint(const CameraIntrinsics& camera, const sim::Box& room,
+                                                const sim::CameraPose& pose, const Eigen::Vector2d& uv);
+
+/// The room box of a rendered log (`room_min_W`, `room_max_W` of the `render.yaml` that
+/// RenderFlightImages writes beside the images).
+/// \throws InputError naming the file when it cannot be read or lacks the box.
+sim::Box ReadRenderedRoom(const std::filesystem::path& render_yaml);
+
 /// Renders images of a textured room (see the file comment).
 class RoomRenderer {
  public:
@@ -78,9 +89,10 @@ class RoomRenderer {
   /// noise drawn from `noise_seed`.
   cv::Mat Render(const std::vector<sim::CameraPose>& poses, double gain, uint64_t noise_seed) const;
 
-  /// The room surface point (W, m) seen at distorted pixel `uv` from `pose`; std::nullopt
-  /// when the pixel cannot be undistorted or the centre is outside the room.
-  std::optional<Eigen::Vector3d> SurfacePoint(const sim::CameraPose& pose, const Eigen::Vector2d& uv) const;
+  /// RoomSurfacePoint in this room.
+  std::optional<Eigen::Vector3d> SurfacePoint(const sim::CameraPose& pose, const Eigen::Vector2d& uv) const {
+    return RoomSurfacePoint(camera_, room_, pose, uv);
+  }
 
   const CameraIntrinsics& camera() const { return camera_; }
   double texel_m() const { return texel_m_; }

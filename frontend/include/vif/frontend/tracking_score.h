@@ -1,28 +1,24 @@
 #pragma once
 /// \file
-/// Scoring a front end on a rendered flight, where the truth of every track is known.
-/// A TrackTruth binds a new feature, at its first observation, to something whose pixel
-/// is known in every later image:
-/// - SurfaceTruth: the room surface point \f$ X_W \f$ seen at the feature's first pixel
-///   from the true camera pose (RoomRenderer::SurfacePoint); its true pixel in a later
-///   image is the projection of \f$ X_W \f$ from that image's true pose (camera.h). Every
-///   feature on the room's surface is bound.
-/// - LandmarkPixelTruth: the landmark whose rendered pixel (`mav0/cam0/landmark_pixels.csv`,
-///   RenderFlightImages) is nearest the feature's first pixel, when within a tolerance; its
-///   true pixel is the table's. Only features detected on a landmark's mark are bound, but
-///   the truth needs nothing but the log folder.
+/// Scoring a front end on a rendered flight, where the truth of every track is known:
+/// a feature is the room surface point \f$ X_W \f$ seen at its first observation from
+/// the true camera pose (RoomSurfacePoint); in every later image its true pixel is the
+/// projection of \f$ X_W \f$ from that image's true pose (camera.h), as the renderer's
+/// `landmark_pixels.csv` is for the landmarks. (The landmarks themselves are no truth for a
+/// track: FAST puts a corner 1 to 2 px from the apex of a landmark's mark, so the features
+/// detected on marks sit that far from the landmark's pixel throughout, and features
+/// detected elsewhere have no landmark.)
 ///
 /// Per image, for the estimator's predictions of bound features:
 /// - a *match* is a returned observation of a predicted id; it is *correct* when it lies
-///   within `tolerance_px` of the true pixel;
+///   within `tolerance_px` of the true pixel (which may be closer to the edge than half a
+///   patch: a front end may track a feature there);
 /// - a prediction is *findable* when its true pixel lies inside the image, at least half
 ///   a patch from the edge.
 /// Precision = correct / matches; recall = correct / findable.
 
 #include <Eigen/Core>
 #include <cstdint>
-#include <filesystem>
-#include <map>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -34,50 +30,26 @@
 
 namespace vif::frontend {
 
-/// Where a feature truly is in every image (see the file comment).
-class TrackTruth {
+/// Where every feature of a rendered flight truly is: the room surface point seen at its
+/// first pixel (see the file comment).
+class SurfaceTruth {
  public:
-  virtual ~TrackTruth() = default;
-  /// Binds the new feature `id` first seen at `uv` (px) in the image at `t_ns`; false
-  /// when it is not bound to any truth (it is then left out of the score).
-  virtual bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) = 0;
-  /// Whether `id` is bound.
-  virtual bool Bound(int64_t id) const = 0;
-  /// The true pixel of the bound feature `id` in the image at `t_ns`; std::nullopt when
-  /// it is not in front of the camera inside the image (or the stamp has no truth).
-  virtual std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const = 0;
-};
-
-/// Truth from the room's geometry (see the file comment).
-class SurfaceTruth : public TrackTruth {
- public:
-  SurfaceTruth(const RoomRenderer& renderer, const FlightLog& log, const Config& config);
-  bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) override;
-  bool Bound(int64_t id) const override { return X_W_.count(id) > 0; }
-  std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const override;
+  /// `room`: the rendered room (ReadRenderedRoom, or the simulation's); `log`'s ground truth
+  /// gives the true camera poses.
+  SurfaceTruth(const sim::Box& room, const FlightLog& log, const Config& config);
+  /// Binds the new feature `id` first seen at `uv` (px) in the image at `t_ns`; false when
+  /// the pixel's ray meets no wall (it is then left out of the score).
+  bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv);
+  bool Bound(int64_t id) const { return X_W_.count(id) > 0; }
+  /// The true pixel of the bound feature `id` in the image at `t_ns`; std::nullopt when it
+  /// is not in front of the camera inside the image (or the stamp has no ground truth).
+  std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const;
 
  private:
-  const RoomRenderer& renderer_;
+  sim::Box room_;
   const FlightLog& log_;
   Config config_;
   std::unordered_map<int64_t, Eigen::Vector3d> X_W_;  ///< truth point of every bound feature
-};
-
-/// Truth from the renderer's landmark pixels (see the file comment).
-class LandmarkPixelTruth : public TrackTruth {
- public:
-  /// Reads `file` (`#timestamp [ns],landmark_id,u [px],v [px]`); a feature is bound to the
-  /// nearest landmark within `bind_px` of its first pixel.
-  /// \throws InputError naming the file and line when it cannot be read or parsed.
-  explicit LandmarkPixelTruth(const std::filesystem::path& file, double bind_px = 2.0);
-  bool Bind(int64_t id, int64_t t_ns, const Eigen::Vector2d& uv) override;
-  bool Bound(int64_t id) const override { return landmark_of_.count(id) > 0; }
-  std::optional<Eigen::Vector2d> Pixel(int64_t id, int64_t t_ns) const override;
-
- private:
-  double bind_px_;
-  std::map<int64_t, std::unordered_map<int64_t, Eigen::Vector2d>> pixels_;  ///< stamp -> landmark -> uv
-  std::unordered_map<int64_t, int64_t> landmark_of_;                          ///< feature -> landmark
 };
 
 /// The score of one image (see the file comment); `predicted` and `returned` count every
@@ -91,7 +63,7 @@ struct FrameScore {
   size_t findable = 0;
   size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
   size_t new_features = 0;
-  size_t new_bound = 0;           ///< new features the truth could bind
+  size_t new_bound = 0;           ///< new features the truth could bind (on the room's surface)
   double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
   double recall() const { return findable ? static_cast<double>(correct) / findable : 0.0; }
   double found() const { return predicted ? static_cast<double>(returned) / predicted : 0.0; }
@@ -130,7 +102,7 @@ std::string ScoreSummary(const std::vector<FrameScore>& frames, const std::strin
 /// An ObservationSource that forwards to `inner` and scores what it returns against `truth`.
 class ScoredSource : public ObservationSource {
  public:
-  ScoredSource(ObservationSource& inner, TrackTruth& truth, const Config& config, double tolerance_px = 2.0);
+  ScoredSource(ObservationSource& inner, SurfaceTruth& truth, const Config& config, double tolerance_px = 2.0);
   std::vector<FeatureObservation> Observe(int64_t t_ns, const ImageStamp& image,
                                           const std::vector<FeaturePrediction>& predictions,
                                           int new_wanted) override;
@@ -138,7 +110,7 @@ class ScoredSource : public ObservationSource {
 
  private:
   ObservationSource& inner_;
-  TrackTruth& truth_;
+  SurfaceTruth& truth_;
   Config config_;
   double tolerance_px_;
   TrackingScore score_;
