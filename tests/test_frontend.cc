@@ -282,6 +282,39 @@ TEST(Tracker, IdsNeverRepeatAndNewFeaturesOnlyWhereFree) {
   EXPECT_EQ(seen.size(), 25u);
 }
 
+TEST(Tracker, AFeatureWhoseAppearanceTurnsIntoAnotherIsLost) {
+  // The descriptor is the first sight: a scene that fades from texture A into texture B
+  // over 20 images must lose A's features once A is gone, however well the patch around
+  // each last match follows the fade. Before the fallback search (the last match's patch)
+  // had to be confirmed on the first-sight patch, all 10 features were still "found" in
+  // the pure-B image (on V1_01 seed 3 rendered: 1113 such matches, 935 of them wrong).
+  Config c;
+  const int w = c.camera.intrinsics.width, h = c.camera.intrinsics.height;
+  const cv::Mat A = SmoothNoise(w, h, 11, 1.0), B = SmoothNoise(w, h, 12, 1.0);
+  frontend::PatchTracker tracker(c, "");
+  std::vector<FeaturePrediction> preds;
+  const int images = 20;
+  for (int k = 0; k < images; ++k) {
+    const double b = static_cast<double>(k) / (images - 1);
+    cv::Mat im;
+    cv::addWeighted(A, 1.0 - b, B, b, 0.0, im);
+    const auto obs = tracker.ObserveImage(k, im, preds, 0);
+    std::vector<FeaturePrediction> next;
+    for (const auto& o : obs)
+      if (k == 0 || std::any_of(preds.begin(), preds.end(), [&](const FeaturePrediction& p) { return p.id == o.id; }))
+        next.push_back({o.id, o.uv, 4.0 * Eigen::Matrix2d::Identity()});
+    if (k == 0) {
+      ASSERT_EQ(next.size(), static_cast<size_t>(c.features.min_tracked));
+    } else if (b <= 0.3) {
+      // While A dominates (NCC of A with the blend ≥ 0.9), every feature is found.
+      EXPECT_EQ(next.size(), preds.size()) << "image " << k;
+    } else if (k == images - 1) {
+      EXPECT_TRUE(next.empty()) << next.size() << " features of A found in B";
+    }
+    preds = next;
+  }
+}
+
 TEST(Tracker, TopsUpWhenFewerThanTheMinimumAreFound) {
   const RenderedFrames f = RenderFrames(Config{}, 1.0, 2);
   Config c = f.sim.config;

@@ -121,8 +121,8 @@ class ImageFrontend : public ObservationSource {
 ///   at least `frontend.min_ncc` (e.g. at the image edge, where the fit cannot run);
 ///   else there is no match;
 /// - when the first-sight patch is not found, the patch around the feature's last match
-///   (turned by the predicted rotation since) is searched as a fallback, and its peak is
-///   confirmed in the same way on the first-sight patch.
+///   (turned by the predicted rotation since) is searched as a fallback, and its peak is a
+///   match only when a fit of the first-sight patch confirms it (never on its own score).
 /// Without warping, the first-sight patch is searched as it is (NCC + parabola only).
 ///
 /// New features: the `new_wanted` the estimator asks for, and at least enough to bring the
@@ -155,8 +155,9 @@ class PatchTracker : public ImageFrontend {
   cv::Mat Template(const Track& t) const;
   /// The predicted image rotation from the previous matches to the current predictions.
   Eigen::Matrix2d PredictedRotation(const std::vector<FeaturePrediction>& predictions) const;
-  /// Whether the candidate `r` of track `t` is a match, and its pixel `uv` (see the class comment).
-  bool Confirm(const cv::Mat& image, const SearchResult& r, Track* t, Eigen::Vector2d* uv) const;
+  /// Whether the candidate `r` of track `t` is a match, and its pixel `uv` (see the class
+  /// comment); `first_sight`: `r` is a peak of the first-sight patch, not the last match's.
+  bool Confirm(const cv::Mat& image, const SearchResult& r, bool first_sight, Track* t, Eigen::Vector2d* uv) const;
 
   SearchOptions search_;
   std::unordered_map<int64_t, Track> tracks_;
