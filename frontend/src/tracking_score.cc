@@ -42,6 +42,7 @@ void FrameScore::Add(const FrameScore& o) {
   returned += o.returned;
   matches += o.matches;
   correct += o.correct;
+  correct_findable += o.correct_findable;
   findable += o.findable;
   findable_in_region += o.findable_in_region;
   new_features += o.new_features;
@@ -142,6 +143,7 @@ std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageS
     score_.match_errors_px.push_back(e);
     if (e <= tolerance_px_) {
       ++f.correct;
+      if (visible) ++f.correct_findable;
       score_.errors_px.push_back(e);
     }
   }
@@ -152,6 +154,7 @@ std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageS
   }
   score_.matches += f.matches;
   score_.correct += f.correct;
+  score_.correct_findable += f.correct_findable;
   score_.findable += f.findable;
   score_.findable_in_region += f.findable_in_region;
   score_.new_features += f.new_features;

@@ -15,7 +15,7 @@
 ///   patch: a front end may track a feature there);
 /// - a prediction is *findable* when its true pixel lies inside the image, at least half
 ///   a patch from the edge.
-/// Precision = correct / matches; recall = correct / findable.
+/// Precision = correct / matches; recall = correct matches of findable predictions / findable.
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -60,12 +60,13 @@ struct FrameScore {
   size_t returned = 0;
   size_t matches = 0;
   size_t correct = 0;
+  size_t correct_findable = 0;    ///< correct matches of findable predictions
   size_t findable = 0;
   size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
   size_t new_features = 0;
   size_t new_bound = 0;           ///< new features the truth could bind (on the room's surface)
   double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
-  double recall() const { return findable ? static_cast<double>(correct) / findable : 0.0; }
+  double recall() const { return findable ? static_cast<double>(correct_findable) / findable : 0.0; }
   double found() const { return predicted ? static_cast<double>(returned) / predicted : 0.0; }
   void Add(const FrameScore& o);
 };
@@ -74,6 +75,7 @@ struct FrameScore {
 struct TrackingScore {
   size_t matches = 0;
   size_t correct = 0;
+  size_t correct_findable = 0;    ///< correct matches of findable predictions
   size_t findable = 0;
   size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
   size_t new_features = 0;
@@ -82,7 +84,7 @@ struct TrackingScore {
   std::vector<double> match_errors_px;  ///< |uv − truth| of every match whose truth is in the image (px)
   std::vector<FrameScore> frames;       ///< one per image
   double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
-  double recall() const { return findable ? static_cast<double>(correct) / findable : 0.0; }
+  double recall() const { return findable ? static_cast<double>(correct_findable) / findable : 0.0; }
   /// Median and RMS of errors_px (0 when empty).
   double median_error_px() const;
   double rms_error_px() const;
