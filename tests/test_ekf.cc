@@ -351,8 +351,11 @@ TEST(EkfFeatureDepth, InverseDepthFeaturePulledBelowZeroIsDeleted) {
   const FrameReport report = ekf.UpdateFrame(50'000'000, {{7, uv0 - 0.5 * parallax}});
   EXPECT_TRUE(report.vision_update);
   EXPECT_EQ(report.deleted, 1);
-  for (const auto& f : ekf.features())
-    if (f.kind == FeatureKind::kInverseDepth) EXPECT_GT(f.param[5], 0.0) << "feature " << f.id;
+  for (const auto& f : ekf.features()) {
+    if (f.kind == FeatureKind::kInverseDepth) {
+      EXPECT_GT(f.param[5], 0.0) << "feature " << f.id;
+    }
+  }
   int64_t behind_anchor = -1;
   for (const auto& [name, count] : ekf.Counters())
     if (name == "features_behind_anchor") behind_anchor = count;
