@@ -83,7 +83,7 @@ vif_test(test_output_folder LIBS vif_core)
 
 # --- image front end: tracker, renderer, real-frame tracking (RealData* split off) ---
 vif_test_split_realdata(test_frontend LIBS vif_frontend)
-vif_test(test_frontend_flight LIBS vif_frontend vif_factors LABELS slow)
+vif_test_split_realdata(test_frontend_flight LIBS vif_frontend vif_factors LABELS slow)
 vif_test(test_frontend_cli LIBS vif_core)
 add_executable(bench_frontend bench_frontend.cc)
 target_link_libraries(bench_frontend PRIVATE vif_frontend benchmark::benchmark)
