@@ -136,20 +136,20 @@ TEST(RenderedFlight, EkfFromImagesAloneWithin1p5xOfTheKnownAssociationRunOnAvera
     for (double e : s.errors_px) beyond_half += e > 0.5 ? 1 : 0;
     const double frac_beyond_half = static_cast<double>(beyond_half) / static_cast<double>(s.errors_px.size());
     std::cout << "[ measured ] seed " << seed << " (aggressive 20 s, 320x240, 7 Hz): position RMSE features0 "
-              << known.rmse << " m, images " << images.rmse << " m, ratio " << ratio << "; " << s.matches
-              << " matches, precision " << s.precision() << ", recall " << s.recall() << " (" << s.correct << "/"
-              << s.findable << "), pixel error median " << s.median_error_px() << " px, RMS " << s.rms_error_px()
+              << known.rmse << " m, images " << images.rmse << " m, ratio " << ratio << "; " << s.total.matches
+              << " matches, precision " << s.precision() << ", recall " << s.recall() << " (" << s.total.correct << "/"
+              << s.total.findable << "), pixel error median " << s.median_error_px() << " px, RMS " << s.rms_error_px()
               << " px, " << 100 * frac_beyond_half << " % beyond 0.5 px, " << images.ms_per_image
               << " ms per image\n";
     EXPECT_LT(ratio, 2.0) << "seed " << seed;
     EXPECT_LT(images.rmse, 0.05) << "seed " << seed;
-    EXPECT_GT(s.matches, 1200u) << "seed " << seed;
+    EXPECT_GT(s.total.matches, 1200u) << "seed " << seed;
     EXPECT_GE(s.precision(), 0.97) << "seed " << seed;
     EXPECT_GE(s.recall(), 0.88) << "seed " << seed;
     EXPECT_LT(s.median_error_px(), 0.1) << "seed " << seed;
     EXPECT_LT(s.rms_error_px(), 0.25) << "seed " << seed;
     EXPECT_LT(frac_beyond_half, 0.05) << "seed " << seed;
-    EXPECT_EQ(s.new_off_surface, 0u) << "seed " << seed;
+    EXPECT_EQ(s.new_off_surface(), 0u) << "seed " << seed;
     EXPECT_TRUE(images.losses.empty()) << "seed " << seed << ": " << images.losses.front().detail;
     if (seed == 1) {
       RecordProperty("precision", std::to_string(s.precision()));

@@ -139,7 +139,7 @@ Command RunCommand() {
               << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
               << " s; wrote " << out.string() << "\n";
     if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";
-    if (scored) std::cout << frontend::ScoreSummary(scored->score().frames, "the rendered room") << "\n";
+    if (scored) std::cout << frontend::ScoreSummary(scored->score().total, "the rendered room") << "\n";
     return kExitOk;
   };
   return c;

@@ -93,9 +93,7 @@ std::string ScoresCsv(const std::vector<FrameScore>& frames, int64_t t0_ns) {
   return s.str();
 }
 
-std::string ScoreSummary(const std::vector<FrameScore>& frames, const std::string& truth_name) {
-  FrameScore t;
-  for (const FrameScore& f : frames) t.Add(f);
+std::string ScoreSummary(const FrameScore& t, const std::string& truth_name) {
   char buf[320];
   std::snprintf(buf, sizeof buf,
                 "tracking against %s: precision %.3f (%zu of %zu bound matches), recall %.3f (of %zu findable, %zu "
@@ -152,13 +150,7 @@ std::vector<FeatureObservation> ScoredSource::Observe(int64_t t_ns, const ImageS
     ++f.new_features;
     if (truth_.Bind(o.id, t_ns, o.uv)) ++f.new_bound;
   }
-  score_.matches += f.matches;
-  score_.correct += f.correct;
-  score_.correct_findable += f.correct_findable;
-  score_.findable += f.findable;
-  score_.findable_in_region += f.findable_in_region;
-  score_.new_features += f.new_features;
-  score_.new_off_surface += f.new_features - f.new_bound;
+  score_.total.Add(f);
   score_.frames.push_back(f);
   return out;
 }

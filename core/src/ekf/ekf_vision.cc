@@ -21,6 +21,7 @@ struct Ekf::Prediction {
   int dim = 0;
   /// P Hᵀ (N x 2) at the covariance the prediction was gated with; empty when not computed.
   Eigen::Matrix<double, Eigen::Dynamic, 2> pht;
+  Eigen::Matrix2d S = Eigen::Matrix2d::Zero();  ///< H P Hᵀ + R, with pht
 };
 
 bool Ekf::Predict(const MapFeature& f, Prediction* out) const {
@@ -147,10 +148,10 @@ FrameReport Ekf::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>
     attempted[fi] = true;
     ++report.matched;
     p.pht = PHt(P_, p);
-    Eigen::Matrix2d S = HTimes(p, p.pht);
-    S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
+    p.S = HTimes(p, p.pht);
+    p.S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
     const Eigen::Vector2d nu = obs[it->second].uv - p.uv;
-    if (nu.dot(S.ldlt().solve(nu)) > gate_2dof_) {
+    if (nu.dot(p.S.ldlt().solve(nu)) > gate_2dof_) {
       ++report.rejected_gate;
       continue;
     }
@@ -171,8 +172,7 @@ FrameReport Ekf::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>
       c.offset = f.offset;
       c.uv_observed_px = obs[cand_obs[i]].uv;
       c.uv_predicted_px = cand[i].uv;
-      c.S = HTimes(cand[i], cand[i].pht);
-      c.S.diagonal().array() += config_.camera.pixel_sigma * config_.camera.pixel_sigma;
+      c.S = cand[i].S;
       c.PHt = cand[i].pht;
     }
     std::vector<size_t> order(cand.size());

@@ -296,9 +296,10 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       if (gate) {
         const auto p = predicted_.by_id.find(obs[i].id);
         if (p != predicted_.by_id.end()) {
-          const Eigen::Vector2d nu = obs[i].uv - p->second.uv;
-          const double nis = nu.dot(p->second.S.ldlt().solve(nu));
-          refused_by_gate = judge ? !consistency_->Judge(nis, p->second.S) : nis > vision_gate_;
+          const FeaturePrediction& fp = p->second.prediction;
+          const Eigen::Vector2d nu = obs[i].uv - fp.uv;
+          const double nis = nu.dot(fp.S.ldlt().solve(nu));
+          refused_by_gate = judge ? !consistency_->Judge(nis, fp.S) : nis > vision_gate_;
           if (refused_by_gate && !distrusting) {
             ++report.rejected_gate;
             continue;
@@ -319,7 +320,6 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       }
       accepted.push_back({i, &f, std::move(cost), refused_by_gate});
     }
-    constexpr int kMinJudged = 4;       // fewer matched features say too little
     constexpr int kPassedOneIn = 4;     // the image is refused when under 1 in 4 pass
     const int judged = static_cast<int>(accepted.size()) + report.rejected_gate;
     if (distrusting) {
@@ -341,11 +341,11 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
         else ++(agrees ? report.rejected_gate : report.rejected_ransac);
       }
       accepted = std::move(kept);
-      if (accepted.empty() && judged >= kMinJudged) {
+      if (accepted.empty() && judged >= VisionConsistency::kMinJudged) {
         report.all_outliers = true;
         ++counters_.images_without_consensus;
       }
-    } else if (!options_.filter_equivalent && judged >= kMinJudged &&
+    } else if (!options_.filter_equivalent && judged >= VisionConsistency::kMinJudged &&
                kPassedOneIn * static_cast<int>(accepted.size()) < judged) {
       // As the EKF's RANSAC finding no support: when the gate refuses three in four of the
       // matched features or more, the image disagrees with the state (a burst of outliers),

@@ -24,7 +24,6 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   std::vector<FeaturePrediction> out;
   predicted_.t_ns = t_ns_;
   predicted_.by_id.clear();
-  predicted_.linearization.clear();
   const Node& newest = *nodes_.back();
   State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
@@ -104,8 +103,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
       fp.S = H * P_xf * H.transpose();
       fp.S = 0.5 * (fp.S + fp.S.transpose()).eval();
       fp.S.diagonal().array() += r;
-      predicted_.by_id[fp.id] = fp;
-      predicted_.linearization[fp.id] = {H, offset, d, y};
+      predicted_.by_id[fp.id] = {fp, H, offset, d, y};
       out.push_back(fp);
     }
     offset += d;
@@ -121,14 +119,14 @@ std::vector<size_t> Smoother::Consensus(const std::vector<std::pair<int64_t, Eig
   for (size_t i = 0; i < observed.size(); ++i) {
     const auto p = predicted_.by_id.find(observed[i].first);
     if (p == predicted_.by_id.end()) continue;
-    const PredictedLinearization& l = predicted_.linearization.at(observed[i].first);
+    const PredictedFeature& l = p->second;
     RansacCandidate c;
     c.dim = l.dim;
     c.param = l.y;
     c.offset = l.offset;
     c.uv_observed_px = observed[i].second;
-    c.uv_predicted_px = p->second.uv;
-    c.S = p->second.S;
+    c.uv_predicted_px = l.prediction.uv;
+    c.S = l.prediction.S;
     // P Hᵀ of the sparse H: the vehicle's columns and the feature's own.
     c.PHt = predicted_.P.leftCols<Tangent::kDim>() * l.H.leftCols<Tangent::kDim>().transpose() +
             predicted_.P.middleCols(l.offset, l.dim) * l.H.rightCols(l.dim).transpose();

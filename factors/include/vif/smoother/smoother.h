@@ -275,8 +275,10 @@ class Smoother : public Estimator {
   int64_t next_serial_ = 0;
   double imu_gate_ = 0;  ///< χ² (5 dof) bound of smoother.imu_gate_probability
   double vision_gate_ = 0;  ///< χ² (2 dof) bound of smoother.vision_gate_probability
-  /// One predicted feature's linearisation in the joint state of Predicted::P.
-  struct PredictedLinearization {
+  /// One predicted feature: its pixel and S, and its linearisation in the joint state of
+  /// Predicted::P.
+  struct PredictedFeature {
+    FeaturePrediction prediction;
     Eigen::Matrix<double, 2, Eigen::Dynamic> H;  ///< ∂uv/∂[δx, δy]: the vehicle's 18 columns, then the feature's
     Eigen::Index offset = 0;                     ///< the feature's first row in P
     int dim = 6;
@@ -286,10 +288,9 @@ class Smoother : public Estimator {
   /// of the image at that stamp, and what its consensus needs (Consensus).
   struct Predicted {
     int64_t t_ns = -1;
-    std::map<int64_t, FeaturePrediction> by_id;
+    std::map<int64_t, PredictedFeature> by_id;
     State x;            ///< the newest node predicted to the stamp
     Eigen::MatrixXd P;  ///< joint covariance of x and the features (by key)
-    std::map<int64_t, PredictedLinearization> linearization;  ///< by track id, as by_id
   } predicted_;
   struct Prediction {
     State x;

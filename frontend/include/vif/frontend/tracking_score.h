@@ -71,20 +71,16 @@ struct FrameScore {
   void Add(const FrameScore& o);
 };
 
-/// Totals of a scored run (see the file comment).
+/// A scored run (see the file comment).
 struct TrackingScore {
-  size_t matches = 0;
-  size_t correct = 0;
-  size_t correct_findable = 0;    ///< correct matches of findable predictions
-  size_t findable = 0;
-  size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
-  size_t new_features = 0;
-  size_t new_off_surface = 0;     ///< new features the truth could not bind
+  FrameScore total;               ///< the sum of `frames`
+  std::vector<FrameScore> frames;  ///< one per image
   std::vector<double> errors_px;  ///< |uv − truth| of every correct match (px)
   std::vector<double> match_errors_px;  ///< |uv − truth| of every match whose truth is in the image (px)
-  std::vector<FrameScore> frames;       ///< one per image
-  double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
-  double recall() const { return findable ? static_cast<double>(correct_findable) / findable : 0.0; }
+  double precision() const { return total.precision(); }
+  double recall() const { return total.recall(); }
+  /// New features the truth could not bind.
+  size_t new_off_surface() const { return total.new_features - total.new_bound; }
   /// Median and RMS of errors_px (0 when empty).
   double median_error_px() const;
   double rms_error_px() const;
@@ -98,8 +94,9 @@ std::vector<FrameScore> ScoresPerSpan(const std::vector<FrameScore>& frames, dou
 /// findable_in_region,new,new_bound,precision,recall` (t from `t0_ns`).
 std::string ScoresCsv(const std::vector<FrameScore>& frames, int64_t t0_ns);
 
-/// "tracking against <truth>: precision P (c/m), recall R (c/f), found F, new N (b bound)".
-std::string ScoreSummary(const std::vector<FrameScore>& frames, const std::string& truth_name);
+/// "tracking against <truth>: precision P (c/m), recall R (c/f), found F, new N (b bound)"
+/// of the scores summed in `total`.
+std::string ScoreSummary(const FrameScore& total, const std::string& truth_name);
 
 /// An ObservationSource that forwards to `inner` and scores what it returns against `truth`.
 class ScoredSource : public ObservationSource {
