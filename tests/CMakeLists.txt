@@ -1,29 +1,56 @@
-# Every test links gtest_main; real-data tests carry the label "realdata". The label "slow"
-# marks the suites that fly whole estimator runs (minutes under the sanitizers): .ci/run
-# leaves them out of its sanitized fast tier, and the release build runs them all.
+# Test tiers, as ctest labels (README, Tests):
+#   unit         every suite not in another tier; `bash tools/test.sh` runs these
+#   slow         suites that fly whole estimator runs (minutes under the sanitizers)
+#   statistical  seeded Monte-Carlo suites whose name says so (*MonteCarlo*, *OverSeededRuns*)
+#   realdata     suites on the real EuRoC data (RealData*); they look for it in $VIF_DATA_DIR
+#   install      installs this build and builds tests/downstream against it
+#   bench, fuzz  benchmark smoke runs and the fuzz harnesses' kept inputs
+# A test binary's statistical and RealData* suites run as their own ctest entries,
+# `<name>_statistical` and `<name>_realdata`, selected by a gtest filter; those of a slow
+# binary are labelled slow too.
+set(VIF_STATISTICAL_SUITES "*MonteCarlo*:*OverSeededRuns*")
+
+# vif_test(name LIBS ... [LABELS slow]): builds tests/<name>.cc with gtest_main and
+# registers its tiers. LABELS replaces the default tier `unit` of `<name>`.
 function(vif_test name)
   cmake_parse_arguments(T "" "" "LIBS;LABELS" ${ARGN})
   add_executable(${name} ${name}.cc)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main vif_test_support)
   vif_warnings(${name})
-  add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
-  if(T_LABELS)
-    set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}")
+  set(environment "VIF_DATA_DIR_DEFAULT=${PROJECT_SOURCE_DIR}/../shared/data;VIF_SOURCE_DIR=${PROJECT_SOURCE_DIR};VIF_BINARY=$<TARGET_FILE:vif>")
+  if(NOT T_LABELS)
+    set(T_LABELS unit)
   endif()
-endfunction()
-
-# A vif_test whose RealData* suites run as a separate ctest entry `<name>_realdata`
-# (label realdata, same environment plus the filter); `<name>` runs all the others.
-function(vif_test_split_realdata name)
-  cmake_parse_arguments(T "" "" "LIBS;LABELS" ${ARGN})
-  vif_test(${name} LIBS ${T_LIBS} LABELS ${T_LABELS})
-  get_test_property(${name} ENVIRONMENT environment)
-  set_property(TEST ${name} APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-RealData*")
-  add_test(NAME ${name}_realdata COMMAND ${name})
-  set_tests_properties(${name}_realdata PROPERTIES LABELS realdata
-    ENVIRONMENT "GTEST_FILTER=RealData*;${environment}")
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cc source)
+  set(excluded "")
+  foreach(tier realdata statistical)
+    if(tier IN_LIST T_LABELS)
+      continue()
+    endif()
+    if(tier STREQUAL "realdata")
+      set(pattern "RealData*")
+      string(REGEX MATCH "TEST(_F)?\\(RealData" found "${source}")
+    else()
+      set(pattern "${VIF_STATISTICAL_SUITES}")
+      string(REGEX MATCH "TEST(_F)?\\([A-Za-z]+, [A-Za-z]*(MonteCarlo|OverSeededRuns)" found "${source}")
+    endif()
+    if(found)
+      add_test(NAME ${name}_${tier} COMMAND ${name})
+      set(labels ${tier})
+      if("slow" IN_LIST T_LABELS)
+        list(APPEND labels slow)
+      endif()
+      set_tests_properties(${name}_${tier} PROPERTIES LABELS "${labels}"
+        ENVIRONMENT "GTEST_FILTER=${pattern};${environment}")
+      list(APPEND excluded "${pattern}")
+    endif()
+  endforeach()
+  add_test(NAME ${name} COMMAND ${name})
+  if(excluded)
+    list(JOIN excluded ":" excluded)
+    list(APPEND environment "GTEST_FILTER=-${excluded}")
+  endif()
+  set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "${environment}")
 endfunction()
 
 add_library(vif_test_support STATIC support/test_support.cc)
@@ -39,12 +66,12 @@ vif_test(test_vehicle_cross_terms LIBS vif_core)
 vif_test(test_measurement_models LIBS vif_core)
 
 # --- trajectory I/O, evaluation, simulator, config and log I/O: RealData* suites split off ---
-vif_test_split_realdata(test_trajectory_io LIBS vif_core)
-vif_test_split_realdata(test_evaluate LIBS vif_core)
-vif_test_split_realdata(test_simulator LIBS vif_core)
-vif_test_split_realdata(test_config LIBS vif_core)
-vif_test_split_realdata(test_euroc_io LIBS vif_core)
-vif_test_split_realdata(test_standstill LIBS vif_core)
+vif_test(test_trajectory_io LIBS vif_core)
+vif_test(test_evaluate LIBS vif_core)
+vif_test(test_simulator LIBS vif_core)
+vif_test(test_config LIBS vif_core)
+vif_test(test_euroc_io LIBS vif_core)
+vif_test(test_standstill LIBS vif_core)
 vif_test(test_ekf LIBS vif_core)
 vif_test(test_runner LIBS vif_core)
 # --- smoother factors (Ceres) ---
@@ -71,7 +98,7 @@ add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benc
 set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
 vif_test(test_cli_run LIBS vif_core)
 # --- tools: drag calibration, comparison library, progress bar, CLI ---
-vif_test_split_realdata(test_tools_calibrate_drag LIBS vif_core)
+vif_test(test_tools_calibrate_drag LIBS vif_core)
 vif_test(test_tools_compare LIBS vif_factors LABELS slow)
 vif_test(test_smoother LIBS vif_factors LABELS slow)
 vif_test(test_degraded LIBS vif_factors LABELS slow)
@@ -82,8 +109,8 @@ vif_test(test_tools_cli LIBS vif_core)
 vif_test(test_output_folder LIBS vif_core)
 
 # --- image front end: tracker, renderer, real-frame tracking (RealData* split off) ---
-vif_test_split_realdata(test_frontend LIBS vif_frontend)
-vif_test_split_realdata(test_frontend_flight LIBS vif_frontend vif_factors LABELS slow)
+vif_test(test_frontend LIBS vif_frontend)
+vif_test(test_frontend_flight LIBS vif_frontend vif_factors LABELS slow)
 vif_test(test_frontend_cli LIBS vif_core)
 add_executable(bench_frontend bench_frontend.cc)
 target_link_libraries(bench_frontend PRIVATE vif_frontend benchmark::benchmark)

@@ -22,7 +22,7 @@ foreach(harness ${VIF_FUZZ_HARNESSES})
     file(GLOB inputs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${harness}/*
                                        ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${harness}/*)
     add_test(NAME fuzz_regressions_${harness} COMMAND ${target} ${inputs})
-    set_tests_properties(fuzz_regressions_${harness} PROPERTIES LABELS fuzz)
+    set_tests_properties(fuzz_regressions_${harness} PROPERTIES LABELS "unit;fuzz")
   endif()
 endforeach()
 # The config harness's $LOG holds the EuRoC sensor.yaml files of the sensor_yaml corpus.
