@@ -53,9 +53,11 @@ function(vif_test name)
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "${environment}")
 endfunction()
 
+add_subdirectory(kit)
+
 add_library(vif_test_support STATIC support/test_support.cc)
 target_include_directories(vif_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vif_test_support PUBLIC vif_core GTest::gtest)
+target_link_libraries(vif_test_support PUBLIC vif_core vif_testing GTest::gtest)
 
 # --- core models ---
 vif_test(test_so3 LIBS vif_core)

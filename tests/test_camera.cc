@@ -3,6 +3,7 @@
 
 #include "support/test_support.h"
 #include "vif/core/camera.h"
+#include "vif/testing/numerical_derivative.h"
 
 namespace vif {
 namespace {
@@ -35,7 +36,7 @@ TEST_P(CameraModels, ProjectJacobianMatchesCentralDifferences) {
       EXPECT_TRUE(Project<double>(cam, (h + d.head<3>()).eval(), &out));
       return out;
     };
-    test::ExpectJacobianNear(J, test::NumericJacobian(f, 3), 1e-6, "d_uv_d_hC " + ToString(GetParam()));
+    EXPECT_JACOBIAN_NEAR(J, testing::NumericJacobian(f, 3), 1e-6, "d_uv_d_hC " + ToString(GetParam()));
   }
 }
 
@@ -52,7 +53,7 @@ TEST_P(CameraModels, UndistortInvertsProjection) {
       EXPECT_TRUE(Undistort(cam, (uv + d.head<2>()).eval(), &out));
       return out;
     };
-    test::ExpectJacobianNear(J, test::NumericJacobian(f, 2, 1e-4), 1e-6, "d_n_d_uv");
+    EXPECT_JACOBIAN_NEAR(J, testing::NumericJacobian(f, 2, 1e-4), 1e-6, "d_n_d_uv");
   }
 }
 
@@ -80,7 +81,7 @@ TEST(Camera, PerturbedJacobianIsCaught) {
     Project<double>(cam, (h + d.head<3>()).eval(), &out);
     return out;
   };
-  EXPECT_NONFATAL_FAILURE(test::ExpectJacobianNear(J, test::NumericJacobian(f, 3), 1e-6, "perturbed"),
+  EXPECT_NONFATAL_FAILURE(EXPECT_JACOBIAN_NEAR(J, testing::NumericJacobian(f, 3), 1e-6, "perturbed"),
                           "worst Jacobian entry");
 }
 

@@ -38,7 +38,7 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     const int64_t t_last = r.frames.back().t_ns;
     for (const auto& f : r.frames) {
       if ((t_last - f.t_ns) * 1e-9 > 3.0) continue;
-      e += (f.x.p_W_B - test::TrueState(log, Flight().config, f.t_ns).p_W_B).squaredNorm();
+      e += (f.x.p_W_B - testing::TrueState(log, Flight().config, f.t_ns).p_W_B).squaredNorm();
       ++n;
     }
     return std::sqrt(e / n);

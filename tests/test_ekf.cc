@@ -7,6 +7,7 @@
 #include <random>
 
 #include "ekf_test_util.h"
+#include "vif/testing/nees.h"
 #include "vif/core/zero_velocity.h"
 #include "vif/core/chi2.h"
 #include "vif/core/imu_models.h"
@@ -160,7 +161,7 @@ TEST(Ekf, VisionOffKeepsRollPitchAndVelocityDriftFree) {
   int n_tilt = 0, prior_frames = 0;
   const int64_t t0 = r.frames.front().t_ns;
   for (const auto& f : r.frames) {
-    const State x = test::TrueState(s.log, s.config, f.t_ns);
+    const State x = testing::TrueState(s.log, s.config, f.t_ns);
     const int w = std::min(5, static_cast<int>((f.t_ns - t0) * 1e-9 / 10.0));
     window_rms[w] += (f.x.v_B - x.v_B).squaredNorm();
     ++count[w];
@@ -204,8 +205,8 @@ TEST(Ekf, MeanNeesOverSeededMonteCarloRunsLiesInTheChiSquareBand) {
   // ρ ≤ 0 within 1σ (min depth 0.3 m, σ_ρ = 1.42 /m) let the first updates push features
   // to infinity instead of correcting the velocity drawn from the prior (position NEES
   // ~21); min depth 0.8 m fixed it.
-  const test::MonteCarloNees m = test::MeanNeesOverSeeds(
-      20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Ekf>(c); });
+  const testing::MonteCarloNees m = testing::MeanNeesOverSeeds(
+      20, {"ardrone_sim.yaml", 15.0, 1}, 2.0, [](const Config& c) { return std::make_unique<Ekf>(c); });
   std::cout << m.Report("EKF");
   EXPECT_GT(m.position, m.Band(3).first);
   EXPECT_LT(m.position, m.Band(3).second);

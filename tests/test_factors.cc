@@ -1,7 +1,8 @@
-// The smoother's Ceres factors: residuals at consistent inputs, tangent Jacobians
-// against central differences through ⊞, ceres::GradientChecker with the real
-// StateManifold, analytic against autodiff Jacobians, a perturbed Jacobian that the
-// checker must catch, the marginalisation prior's rank reporting, and a small solve.
+// The smoother's Ceres factors, checked with the vif::testing kit: residuals at
+// consistent inputs, tangent Jacobians against central differences through ⊞,
+// ceres::GradientChecker with the real StateManifold, analytic against autodiff
+// Jacobians, a perturbed Jacobian that the kit's check must catch, the
+// marginalisation prior's rank reporting, and a small solve.
 
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/covariance.h>
@@ -20,7 +21,6 @@
 #include <string>
 #include <vector>
 
-#include "model_test_util.h"
 #include "support/test_support.h"
 #include "vif/core/chi2.h"
 #include "vif/core/config.h"
@@ -40,6 +40,9 @@
 #include "vif/factors/state_prior_factor.h"
 #include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
+#include "vif/testing/factor_testing.h"
+#include "vif/testing/numerical_derivative.h"
+#include "vif/testing/random_state.h"
 
 namespace vif {
 namespace {
@@ -96,13 +99,6 @@ std::vector<ImuStep> Steps(int n, double dt) {
   return steps;
 }
 
-TangentVector<double> RandomTangent(std::mt19937& rng, double scale) {
-  std::normal_distribution<double> n(0, scale);
-  TangentVector<double> d;
-  for (int k = 0; k < Tangent::kDim; ++k) d[k] = n(rng);
-  return d;
-}
-
 // A world point in front of the camera of state x.
 Eigen::Vector3d PointInFront(const State& x, const CameraExtrinsics& ext, std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-0.5, 0.5);
@@ -121,181 +117,7 @@ Eigen::Matrix<double, 6, 1> InverseDepthOf(const Eigen::Vector3d& X, const State
   return y;
 }
 
-// The values of a factor's parameter blocks, each with its manifold (nullptr: Euclidean).
-struct Blocks {
-  std::vector<Eigen::VectorXd> values;
-  std::vector<const ceres::Manifold*> manifolds;
-
-  void AddState(const State& x, const ceres::Manifold* m) {
-    values.push_back(x.ToAmbient());
-    manifolds.push_back(m);
-  }
-  void AddVector(const Eigen::VectorXd& v) {
-    values.push_back(v);
-    manifolds.push_back(nullptr);
-  }
-  std::vector<const double*> Pointers() const {
-    std::vector<const double*> p;
-    for (const auto& v : values) p.push_back(v.data());
-    return p;
-  }
-  int TangentSize(size_t i) const {
-    return manifolds[i] ? manifolds[i]->TangentSize() : static_cast<int>(values[i].size());
-  }
-};
-
-Eigen::VectorXd Residual(const ceres::CostFunction& f, const Blocks& b) {
-  Eigen::VectorXd r(f.num_residuals());
-  const std::vector<const double*> p = b.Pointers();
-  EXPECT_TRUE(f.Evaluate(p.data(), r.data(), nullptr));
-  return r;
-}
-
-// Ambient Jacobians from Evaluate, times the manifold's PlusJacobian: what Ceres uses.
-std::vector<Eigen::MatrixXd> TangentJacobians(const ceres::CostFunction& f, const Blocks& b) {
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const int m = f.num_residuals();
-  std::vector<RowMajor> ambient;
-  std::vector<double*> jac;
-  for (const auto& v : b.values) ambient.emplace_back(m, v.size());
-  for (auto& a : ambient) jac.push_back(a.data());
-  Eigen::VectorXd r(m);
-  const std::vector<const double*> p = b.Pointers();
-  EXPECT_TRUE(f.Evaluate(p.data(), r.data(), jac.data()));
-  std::vector<Eigen::MatrixXd> out;
-  for (size_t i = 0; i < b.values.size(); ++i) {
-    if (!b.manifolds[i]) {
-      out.emplace_back(ambient[i]);
-      continue;
-    }
-    const ceres::Manifold& man = *b.manifolds[i];
-    RowMajor plus(man.AmbientSize(), man.TangentSize());
-    man.PlusJacobian(b.values[i].data(), plus.data());
-    out.emplace_back(ambient[i] * plus);
-  }
-  return out;
-}
-
-// Central differences of the residual through ⊞ of block i.
-Eigen::MatrixXd NumericTangentJacobian(const ceres::CostFunction& f, const Blocks& b, size_t i,
-                                       double h) {
-  const auto g = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
-    Blocks moved = b;
-    if (b.manifolds[i]) {
-      b.manifolds[i]->Plus(b.values[i].data(), d.data(), moved.values[i].data());
-    } else {
-      moved.values[i] += d;
-    }
-    return Residual(f, moved);
-  };
-  return test::NumericJacobian(g, b.TangentSize(i), h);
-}
-
-// Worst |a - n| / max(1, |n|) over all entries (the measure ExpectJacobianNear uses).
-double MaxRelativeError(const Eigen::MatrixXd& a, const Eigen::MatrixXd& n) {
-  return ((a - n).cwiseAbs().array() / n.cwiseAbs().array().max(1.0)).maxCoeff();
-}
-
-// The same factor with its residual rows mixed by a fixed random orthogonal U
-// (r -> U r, J -> U J; the cost |U r|² = |r|² and the check |U (J - J_num)| = |J - J_num|
-// per column are unchanged). GradientChecker judges each entry by a purely relative
-// error, so an entry that is zero in exact arithmetic (rounding noise ~1e-15 of the
-// block's scale in both the analytic and the numeric value) reads as "100% wrong";
-// mixing the rows gives every such entry a non-zero reference value.
-class RowMixed : public ceres::CostFunction {
- public:
-  RowMixed(const ceres::CostFunction& inner, unsigned seed) : inner_(inner) {
-    set_num_residuals(inner.num_residuals());
-    *mutable_parameter_block_sizes() = inner.parameter_block_sizes();
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> n(0, 1);
-    Eigen::MatrixXd A(num_residuals(), num_residuals());
-    for (int i = 0; i < A.size(); ++i) A.data()[i] = n(rng);
-    U_ = Eigen::HouseholderQR<Eigen::MatrixXd>(A).householderQ();
-  }
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    const int m = num_residuals();
-    const size_t nb = parameter_block_sizes().size();
-    Eigen::VectorXd r(m);
-    std::vector<RowMajor> J(nb);
-    std::vector<double*> jp(nb, nullptr);
-    for (size_t i = 0; i < nb; ++i) {
-      if (jacobians && jacobians[i]) {
-        J[i].resize(m, parameter_block_sizes()[i]);
-        jp[i] = J[i].data();
-      }
-    }
-    if (!inner_.Evaluate(parameters, r.data(), jacobians ? jp.data() : nullptr)) return false;
-    Eigen::Map<Eigen::VectorXd>(residuals, m) = U_ * r;
-    for (size_t i = 0; i < nb; ++i) {
-      if (jp[i]) {
-        Eigen::Map<RowMajor> out(jacobians[i], m, parameter_block_sizes()[i]);
-        out = U_ * J[i];
-      }
-    }
-    return true;
-  }
-
- private:
-  const ceres::CostFunction& inner_;
-  Eigen::MatrixXd U_;
-};
-
-// Checks (b) and (c) for one factor at one point and prints the measured errors:
-// (b) tangent Jacobians (ambient x PlusJacobian) against central differences through ⊞;
-// (c) ceres::GradientChecker (Ridders) with the real StateManifold. On the factor as it
-// is, Probe may only fail on entries that are zero in exact arithmetic (|analytic| and
-// |numeric| both below 1e-11 of the block's largest entry: the one-step process factor
-// has such structural zeros); on the row-mixed factor, Probe must pass outright.
-void CheckJacobians(const std::string& name, const ceres::CostFunction& f, const Blocks& b,
-                    double numeric_tol, double checker_precision, double h = 1e-6) {
-  const std::vector<Eigen::MatrixXd> analytic = TangentJacobians(f, b);
-  double worst_numeric = 0;
-  for (size_t i = 0; i < b.values.size(); ++i) {
-    const Eigen::MatrixXd numeric = NumericTangentJacobian(f, b, i, h);
-    test::ExpectJacobianNear(analytic[i], numeric, numeric_tol,
-                             name + " block " + std::to_string(i));
-    worst_numeric = std::max(worst_numeric, MaxRelativeError(analytic[i], numeric));
-  }
-  const ceres::NumericDiffOptions options;
-  const std::vector<const double*> p = b.Pointers();
-
-  const ceres::GradientChecker checker(&f, &b.manifolds, options);
-  ceres::GradientChecker::ProbeResults raw;
-  const bool raw_ok = checker.Probe(p.data(), checker_precision, &raw);
-  int structural_zeros = 0;
-  if (!raw_ok) {
-    ASSERT_TRUE(raw.return_value) << name << ": " << raw.error_log;
-    ASSERT_EQ(raw.local_numeric_jacobians.size(), b.values.size()) << name << raw.error_log;
-    for (size_t k = 0; k < b.values.size(); ++k) {
-      const Eigen::MatrixXd& a = raw.local_jacobians[k];
-      const Eigen::MatrixXd& n = raw.local_numeric_jacobians[k];
-      const double zero = 1e-11 * std::max(a.cwiseAbs().maxCoeff(), n.cwiseAbs().maxCoeff());
-      for (int i = 0; i < a.rows(); ++i) {
-        for (int j = 0; j < a.cols(); ++j) {
-          const double diff = std::abs(a(i, j) - n(i, j));
-          const double mag = std::max(std::abs(a(i, j)), std::abs(n(i, j)));
-          const double rel = (a(i, j) == 0 || n(i, j) == 0) ? diff : diff / mag;
-          if (rel < checker_precision) continue;
-          ++structural_zeros;
-          EXPECT_LE(mag, zero) << name << ": GradientChecker entry (" << k << "," << i << "," << j
-                               << ") analytic " << a(i, j) << " numeric " << n(i, j);
-        }
-      }
-    }
-  }
-  const RowMixed mixed(f, 7);
-  const ceres::GradientChecker mixed_checker(&mixed, &b.manifolds, options);
-  ceres::GradientChecker::ProbeResults mixed_results;
-  EXPECT_TRUE(mixed_checker.Probe(p.data(), checker_precision, &mixed_results))
-      << name << " (rows mixed): " << mixed_results.error_log;
-  std::cout << "[measured] " << name << ": central-difference max rel error " << worst_numeric
-            << "; GradientChecker maximum_relative_error " << raw.maximum_relative_error;
-  if (structural_zeros > 0) std::cout << " (" << structural_zeros << " structural zeros)";
-  std::cout << ", rows mixed " << mixed_results.maximum_relative_error << "\n";
-}
+using Blocks = testing::FactorBlocks;
 
 // ---------------------------------------------------------------------------------------
 // MinusWithJacobians is in state.h (tested in test_state.cc); the factors start here.
@@ -305,18 +127,18 @@ class ProcessFactorTest : public ::testing::TestWithParam<ProcessModelKind> {};
 TEST_P(ProcessFactorTest, ZeroResidualWhenTheNextStateIsThePrediction) {
   std::mt19937 rng(31);
   for (const int n : {1, 10}) {
-    const State x_i = test::RandomState(rng);
+    const State x_i = testing::RandomState(rng);
     const ProcessFactor f(Params(GetParam()), Steps(n, 0.005), x_i);
     StateManifold manifold;
     Blocks b;
     b.AddState(x_i, &manifold);
     b.AddState(f.Predict(x_i), &manifold);
-    EXPECT_LT(Residual(f, b).norm(), 1e-6) << n << " steps";
+    EXPECT_LT(testing::EvaluateResidual(f, b).norm(), 1e-6) << n << " steps";
     // ...and clearly non-zero off it: 3σ along p_x gives |r| ≥ 3 (dᵀQ⁻¹d ≥ d_0²/Q_00).
     TangentVector<double> d = TangentVector<double>::Zero();
     d[Tangent::kP] = 3.0 * std::sqrt(f.covariance()(0, 0));
     b.values[1] = f.Predict(x_i).Plus(d).ToAmbient();
-    EXPECT_GT(Residual(f, b).norm(), 3.0 - 1e-6);
+    EXPECT_GT(testing::EvaluateResidual(f, b).norm(), 3.0 - 1e-6);
   }
 }
 
@@ -330,7 +152,7 @@ TEST_P(ProcessFactorTest, WhitenedResidualIsStandardNormalUnderTheModelNoise) {
   std::mt19937 rng(32);
   std::normal_distribution<double> gauss(0, 1);
   const ProcessModelParams m = ScaledNoise(Params(GetParam()), 0.1);
-  const State x_i = test::RandomState(rng);
+  const State x_i = testing::RandomState(rng);
   for (const int n : {1, 10}) {
     const std::vector<ImuStep> steps = Steps(n, 0.005);
     const ProcessFactor f(m, steps, x_i);
@@ -374,14 +196,14 @@ TEST_P(ProcessFactorTest, JacobiansMatchCentralDifferencesAndGradientChecker) {
   StateManifold manifold;
   for (const int n : {1, 10}) {
     for (int trial = 0; trial < 3; ++trial) {
-      const State x_i = test::RandomState(rng);
+      const State x_i = testing::RandomState(rng);
       const ProcessFactor f(Params(GetParam()), Steps(n, 0.005), x_i);
       Blocks b;
       b.AddState(x_i, &manifold);
-      b.AddState(f.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+      b.AddState(f.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
       // Whitened entries reach ~1e6, so 1e-6 of max(1, |J|) in absolute terms is 1e-12 of
       // the residual's scale: central differences (h = 1e-6) are good to ~1e-5 of it.
-      CheckJacobians("ProcessFactor(" + std::to_string(n) + " steps)", f, b, 1e-4, 1e-5);
+      EXPECT_FACTOR_JACOBIANS("ProcessFactor(" + std::to_string(n) + " steps)", f, b, 1e-4, 1e-5);
     }
   }
 }
@@ -406,7 +228,7 @@ TEST(ProcessFactor, RejectsBadSteps) {
 TEST(ProcessFactor, OneStepCovarianceIsTheEkfsQ) {
   std::mt19937 rng(34);
   const ProcessModelParams m = Params(ProcessModelKind::kDrag);
-  const State x = test::RandomState(rng);
+  const State x = testing::RandomState(rng);
   const ImuStep s = Steps(1, 0.005)[0];
   ProcessJacobian G;
   PropagateState<double>(m, x, s.u, s.dt, nullptr, &G);
@@ -420,13 +242,13 @@ TEST(GyroFactor, ResidualIsTheWhitenedNoiseAndJacobiansCheck) {
   StateManifold manifold;
   const double sigma = 2e-4 * std::sqrt(200.0);
   for (int trial = 0; trial < 3; ++trial) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     const Eigen::Vector3d n(0.3, -1.2, 0.7);
     const GyroFactor f(GyroMeasurement<double>(x) + sigma * n, sigma);
     Blocks b;
     b.AddState(x, &manifold);
-    EXPECT_LT((Residual(f, b) - n).norm(), 1e-9);
-    CheckJacobians("GyroFactor", f, b, 1e-7, 1e-7);
+    EXPECT_LT((testing::EvaluateResidual(f, b) - n).norm(), 1e-9);
+    EXPECT_FACTOR_JACOBIANS("GyroFactor", f, b, 1e-7, 1e-7);
   }
   EXPECT_THROW(GyroFactor(Eigen::Vector3d::Zero(), 0.0), EstimatorError);
 }
@@ -436,17 +258,17 @@ TEST(ZeroVelocityFactor, ResidualIsTheWhitenedVelocityAndJacobiansCheck) {
   StateManifold manifold;
   const double sigma = 0.01;
   for (int trial = 0; trial < 3; ++trial) {
-    State x = test::RandomState(rng);
+    State x = testing::RandomState(rng);
     const ZeroVelocityFactor f(sigma);
     Blocks b;
     b.AddState(x, &manifold);
-    EXPECT_LT((Residual(f, b) + x.v_B / sigma).norm(), 1e-9);
-    CheckJacobians("ZeroVelocityFactor", f, b, 1e-7, 1e-7);
+    EXPECT_LT((testing::EvaluateResidual(f, b) + x.v_B / sigma).norm(), 1e-9);
+    EXPECT_FACTOR_JACOBIANS("ZeroVelocityFactor", f, b, 1e-7, 1e-7);
     // At rest (the truth of a standstill) the residual is zero.
     x.v_B.setZero();
     Blocks rest;
     rest.AddState(x, &manifold);
-    EXPECT_EQ(Residual(f, rest).norm(), 0.0);
+    EXPECT_EQ(testing::EvaluateResidual(f, rest).norm(), 0.0);
   }
   EXPECT_THROW(ZeroVelocityFactor(0.0), EstimatorError);
 }
@@ -455,13 +277,13 @@ TEST(AccelDragFactor, ResidualIsTheWhitenedNoiseAndJacobiansCheck) {
   std::mt19937 rng(42);
   StateManifold manifold;
   for (int trial = 0; trial < 3; ++trial) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     const Eigen::Vector2d n(-0.8, 1.1);
     const AccelDragFactor f(AccelDragMeasurement<double>(x, 0.35) + 0.1 * n, 0.35, 0.1);
     Blocks b;
     b.AddState(x, &manifold);
-    EXPECT_LT((Residual(f, b) - n).norm(), 1e-12);
-    CheckJacobians("AccelDragFactor", f, b, 1e-7, 1e-7);
+    EXPECT_LT((testing::EvaluateResidual(f, b) - n).norm(), 1e-12);
+    EXPECT_FACTOR_JACOBIANS("AccelDragFactor", f, b, 1e-7, 1e-7);
   }
   EXPECT_THROW(AccelDragFactor(Eigen::Vector2d::Zero(), 0.35, -1.0), EstimatorError);
 }
@@ -472,19 +294,19 @@ TEST(ReprojectionInverseDepthFactor, ZeroAtTheTrueFeatureAndJacobiansCheck) {
   const CameraIntrinsics cam = TestCamera();
   const CameraExtrinsics ext = FrontCamera();
   for (int trial = 0; trial < 5; ++trial) {
-    const State anchor = test::RandomState(rng);
+    const State anchor = testing::RandomState(rng);
     const Eigen::Vector3d X = PointInFront(anchor, ext, rng);
     const Eigen::Matrix<double, 6, 1> y = InverseDepthOf(X, anchor, ext);
-    const State x = anchor.Plus(RandomTangent(rng, 0.05));
+    const State x = anchor.Plus(testing::RandomTangent(rng, 0.05));
     Eigen::Vector2d uv;
     ASSERT_TRUE(Project<double>(cam, EuclideanPointInCamera<double>(x, ext, X), &uv));
     const ReprojectionInverseDepthFactor f(uv, cam, ext, 0.5);
     Blocks b;
     b.AddState(x, &manifold);
     b.AddVector(y);
-    EXPECT_LT(Residual(f, b).norm(), 1e-8);
+    EXPECT_LT(testing::EvaluateResidual(f, b).norm(), 1e-8);
     b.values[1][5] *= 1.05;  // probe off the solution too
-    CheckJacobians("ReprojectionInverseDepthFactor", f, b, 1e-6, 1e-6);
+    EXPECT_FACTOR_JACOBIANS("ReprojectionInverseDepthFactor", f, b, 1e-6, 1e-6);
   }
 }
 
@@ -494,7 +316,7 @@ TEST(ReprojectionEuclideanFactor, ZeroAtTheTruePointAndJacobiansCheck) {
   const CameraIntrinsics cam = TestCamera();
   const CameraExtrinsics ext = FrontCamera();
   for (int trial = 0; trial < 5; ++trial) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     const Eigen::Vector3d X = PointInFront(x, ext, rng);
     Eigen::Vector2d uv;
     ASSERT_TRUE(Project<double>(cam, EuclideanPointInCamera<double>(x, ext, X), &uv));
@@ -502,16 +324,16 @@ TEST(ReprojectionEuclideanFactor, ZeroAtTheTruePointAndJacobiansCheck) {
     Blocks b;
     b.AddState(x, &manifold);
     b.AddVector(X);
-    EXPECT_LT(Residual(f, b).norm(), 1e-8);
+    EXPECT_LT(testing::EvaluateResidual(f, b).norm(), 1e-8);
     b.values[1] += Eigen::Vector3d(0.05, -0.03, 0.02);
-    CheckJacobians("ReprojectionEuclideanFactor", f, b, 1e-6, 1e-6);
+    EXPECT_FACTOR_JACOBIANS("ReprojectionEuclideanFactor", f, b, 1e-6, 1e-6);
   }
 }
 
 TEST(ReprojectionFactors, ReturnFalseBehindTheCamera) {
   std::mt19937 rng(45);
   const CameraExtrinsics ext = FrontCamera();
-  const State x = test::RandomState(rng);
+  const State x = testing::RandomState(rng);
   const Eigen::Vector3d X_front = PointInFront(x, ext, rng);
   const Eigen::Vector3d c = CameraCentre(x, ext);
   const Eigen::Vector3d X_behind = c - (X_front - c);
@@ -519,7 +341,7 @@ TEST(ReprojectionFactors, ReturnFalseBehindTheCamera) {
   const ReprojectionInverseDepthFactor fi(Eigen::Vector2d(160, 120), TestCamera(), ext, 0.5);
   const AmbientVector<double> xa = x.ToAmbient();
   const Eigen::Matrix<double, 6, 1> y =
-      InverseDepthOf(X_behind, x.Plus(RandomTangent(rng, 0.3)), ext);
+      InverseDepthOf(X_behind, x.Plus(testing::RandomTangent(rng, 0.3)), ext);
   double r[2];
   const double* pe[] = {xa.data(), X_behind.data()};
   const double* pi[] = {xa.data(), y.data()};
@@ -533,7 +355,7 @@ TEST(StatePriorFactor, ResidualIsTheWhitenedOffsetAndJacobiansCheck) {
   std::mt19937 rng(46);
   StateManifold manifold;
   for (int trial = 0; trial < 3; ++trial) {
-    const State x0 = test::RandomState(rng);
+    const State x0 = testing::RandomState(rng);
     // A dense SPD covariance with σ from 1e-3 to 0.3.
     const Eigen::MatrixXd A = Eigen::MatrixXd::Random(18, 18);
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
@@ -543,12 +365,12 @@ TEST(StatePriorFactor, ResidualIsTheWhitenedOffsetAndJacobiansCheck) {
     const TangentMatrix P0 = U * s.cwiseAbs2().asDiagonal() * U.transpose();
     const auto f = StatePriorFactor::FromCovariance(x0, P0);
     // x = x0 ⊞ L n with P0 = L Lᵀ gives r = n exactly.
-    const TangentVector<double> n = RandomTangent(rng, 1.0);
+    const TangentVector<double> n = testing::RandomTangent(rng, 1.0);
     const TangentMatrix L = Eigen::LLT<TangentMatrix>(P0).matrixL();
     Blocks b;
     b.AddState(x0.Plus(L * n), &manifold);
-    EXPECT_LT((Residual(*f, b) - n).norm(), 1e-8);
-    CheckJacobians("StatePriorFactor", *f, b, 1e-6, 1e-6);
+    EXPECT_LT((testing::EvaluateResidual(*f, b) - n).norm(), 1e-8);
+    EXPECT_FACTOR_JACOBIANS("StatePriorFactor", *f, b, 1e-6, 1e-6);
   }
   TangentMatrix bad = TangentMatrix::Identity();
   bad(3, 3) = -1;
@@ -559,14 +381,14 @@ TEST(StatePriorFactor, ResidualIsTheWhitenedOffsetAndJacobiansCheck) {
 // Marginalisation prior.
 
 std::vector<PriorBlock> MixedBlocks(std::mt19937& rng, Blocks* at, const ceres::Manifold* m) {
-  const State xs = test::RandomState(rng);
+  const State xs = testing::RandomState(rng);
   Eigen::Matrix<double, 6, 1> y;
   y << 0.1, -0.2, 1.0, 0.3, -0.1, 0.4;
   const Eigen::Vector3d X(1.0, 2.0, 0.5);
   std::vector<PriorBlock> blocks = {PriorBlock::StateBlock(xs.ToAmbient()),
                                     PriorBlock::VectorBlock(y), PriorBlock::VectorBlock(X)};
   if (at) {
-    at->AddState(xs.Plus(RandomTangent(rng, 0.2)), m);
+    at->AddState(xs.Plus(testing::RandomTangent(rng, 0.2)), m);
     at->AddVector(y + 0.05 * Eigen::VectorXd::Ones(6));
     at->AddVector(X - Eigen::Vector3d(0.1, 0.0, -0.2));
   }
@@ -678,12 +500,12 @@ TEST(MarginalizationPrior, ResidualIsR0AtTheLinearisationPointAndJacobiansCheck)
       at_x0.values.push_back(blk.x0);
       at_x0.manifolds.push_back(blk.kind == PriorBlock::Kind::kState ? &manifold : nullptr);
     }
-    EXPECT_LT((Residual(f, at_x0) - r0).norm(), 1e-12);
+    EXPECT_LT((testing::EvaluateResidual(f, at_x0) - r0).norm(), 1e-12);
     // Linear in the tangent offsets: r(x0 ⊞ δ) = r0 + J δ.
-    const TangentVector<double> d = RandomTangent(rng, 0.3);
+    const TangentVector<double> d = testing::RandomTangent(rng, 0.3);
     at_x0.values[0] = State::FromAmbient(blocks[0].x0.data()).Plus(d).ToAmbient();
-    EXPECT_LT((Residual(f, at_x0) - (r0 + J.leftCols<18>() * d)).norm(), 1e-10);
-    CheckJacobians("MarginalizationPriorFactor", f, b, 1e-6, 1e-6);
+    EXPECT_LT((testing::EvaluateResidual(f, at_x0) - (r0 + J.leftCols<18>() * d)).norm(), 1e-10);
+    EXPECT_FACTOR_JACOBIANS("MarginalizationPriorFactor", f, b, 1e-6, 1e-6);
   }
 }
 
@@ -736,23 +558,23 @@ TEST(AnalyticVsAutodiff, ProcessFactor) {
   for (const ProcessModelKind kind :
        {ProcessModelKind::kDrag, ProcessModelKind::kStrapdown, ProcessModelKind::kConstVel}) {
     for (const int n : {1, 10}) {
-      const State x_i = test::RandomState(rng);
+      const State x_i = testing::RandomState(rng);
       const ProcessFactor f(Params(kind), Steps(n, 0.005), x_i);
       const ceres::AutoDiffCostFunction<ProcessResidual, 18, 19, 19> ad(
           new ProcessResidual{Params(kind), Steps(n, 0.005), f.sqrt_information()});
       Blocks b;
       b.AddState(x_i, &manifold);
-      b.AddState(f.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
-      EXPECT_LT((Residual(f, b) - Residual(ad, b)).norm(), 1e-9 * Residual(f, b).norm());
-      const auto Ja = TangentJacobians(f, b);
-      const auto Jd = TangentJacobians(ad, b);
+      b.AddState(f.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
+      EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(ad, b)).norm(), 1e-9 * testing::EvaluateResidual(f, b).norm());
+      const auto Ja = testing::TangentJacobians(f, b);
+      const auto Jd = testing::TangentJacobians(ad, b);
       for (int k = 0; k < 2; ++k) {
         // Relative to the block's largest entry: whitened entries span 1e-3..1e6.
         const double scale = Jd[k].cwiseAbs().maxCoeff();
         const double err = (Ja[k] - Jd[k]).cwiseAbs().maxCoeff() / scale;
         EXPECT_LT(err, 1e-10) << "block " << k << " steps " << n;
         worst = std::max(worst, err);
-        test::ExpectJacobianNear(Ja[k], Jd[k], 1e-6, "process vs autodiff");
+        EXPECT_JACOBIAN_NEAR(Ja[k], Jd[k], 1e-6, "process vs autodiff");
       }
     }
   }
@@ -767,10 +589,10 @@ TEST(AnalyticVsAutodiff, ReprojectionInverseDepthFactor) {
   const CameraExtrinsics ext = FrontCamera();
   double worst = 0;
   for (int trial = 0; trial < 10; ++trial) {
-    const State anchor = test::RandomState(rng);
+    const State anchor = testing::RandomState(rng);
     const Eigen::Vector3d X = PointInFront(anchor, ext, rng);
     Eigen::Matrix<double, 6, 1> y = InverseDepthOf(X, anchor, ext);
-    const State x = anchor.Plus(RandomTangent(rng, 0.05));
+    const State x = anchor.Plus(testing::RandomTangent(rng, 0.05));
     const Eigen::Vector2d uv(150 + trial, 110 - trial);
     const ReprojectionInverseDepthFactor f(uv, cam, ext, 0.5);
     const ceres::AutoDiffCostFunction<InverseDepthReprojection, 2, 19, 6> ad(
@@ -779,11 +601,11 @@ TEST(AnalyticVsAutodiff, ReprojectionInverseDepthFactor) {
     Blocks b;
     b.AddState(x, &manifold);
     b.AddVector(y);
-    EXPECT_LT((Residual(f, b) - Residual(ad, b)).norm(), 1e-10);
-    const auto Ja = TangentJacobians(f, b);
-    const auto Jd = TangentJacobians(ad, b);
+    EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(ad, b)).norm(), 1e-10);
+    const auto Ja = testing::TangentJacobians(f, b);
+    const auto Jd = testing::TangentJacobians(ad, b);
     for (int k = 0; k < 2; ++k) {
-      const double err = MaxRelativeError(Ja[k], Jd[k]);
+      const double err = testing::CompareJacobians(Ja[k], Jd[k], 0).worst;
       EXPECT_LT(err, 1e-10);
       worst = std::max(worst, err);
     }
@@ -819,29 +641,28 @@ class PerturbedJacobian : public ceres::CostFunction {
   double rel_;
 };
 
-TEST(GradientChecker, CatchesAPerturbedJacobianEntry) {
+TEST(FactorJacobianCheck, CatchesAPerturbedJacobianEntry) {
   std::mt19937 rng(71);
   StateManifold manifold;
-  const State x_i = test::RandomState(rng);
+  const State x_i = testing::RandomState(rng);
   const ProcessFactor process(Params(ProcessModelKind::kDrag), Steps(10, 0.005), x_i);
   Blocks bp;
   bp.AddState(x_i, &manifold);
-  bp.AddState(process.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+  bp.AddState(process.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
 
-  const State anchor = test::RandomState(rng);
+  const State anchor = testing::RandomState(rng);
   const CameraExtrinsics ext = FrontCamera();
   const Eigen::Vector3d X = PointInFront(anchor, ext, rng);
   const ReprojectionInverseDepthFactor reproj(Eigen::Vector2d(150, 110), TestCamera(), ext, 0.5);
   Blocks br;
-  br.AddState(anchor.Plus(RandomTangent(rng, 0.05)), &manifold);
+  br.AddState(anchor.Plus(testing::RandomTangent(rng, 0.05)), &manifold);
   br.AddVector(InverseDepthOf(X, anchor, ext));
 
-  // The one-step factor has structural zeros, so it is probed with its rows mixed.
+  // The one-step factor has structural zeros, which the check's row-mixed probe covers.
   const ProcessFactor process1(Params(ProcessModelKind::kDrag), Steps(1, 0.005), x_i);
-  const RowMixed mixed1(process1, 7);
   Blocks b1;
   b1.AddState(x_i, &manifold);
-  b1.AddState(process1.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+  b1.AddState(process1.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
 
   struct Case {
     std::string name;
@@ -856,17 +677,13 @@ TEST(GradientChecker, CatchesAPerturbedJacobianEntry) {
       {"process x_j, v column", &process, &bp, 1, 4, 4},
       {"ID reprojection, q column", &reproj, &br, 0, 1, 8},
       {"ID reprojection, rho", &reproj, &br, 1, 0, 5},
-      {"1-step process (rows mixed), x_i q column", &mixed1, &b1, 0, 3, 8}};
-  const ceres::NumericDiffOptions options;
+      {"1-step process, x_i q column", &process1, &b1, 0, 3, 8}};
   for (const Case& c : cases) {
-    const std::vector<const double*> p = c.b->Pointers();
-    ceres::GradientChecker::ProbeResults results;
-    const ceres::GradientChecker good(c.f, &c.b->manifolds, options);
-    EXPECT_TRUE(good.Probe(p.data(), 1e-5, &results)) << c.name << results.error_log;
+    const testing::FactorJacobianCheck good = testing::CheckFactorJacobians(*c.f, *c.b, 1e-4, 1e-5);
+    EXPECT_TRUE(good.ok) << c.name << ": " << good.failures;
     const PerturbedJacobian bad_f(*c.f, c.block, c.row, c.col, 1e-3);
-    const ceres::GradientChecker bad(&bad_f, &c.b->manifolds, options);
-    EXPECT_FALSE(bad.Probe(p.data(), 1e-5, &results)) << c.name;
-    EXPECT_GT(results.maximum_relative_error, 1e-4) << c.name;
+    const testing::FactorJacobianCheck bad = testing::CheckFactorJacobians(bad_f, *c.b, 1e-4, 1e-5);
+    EXPECT_FALSE(bad.ok) << c.name << ": " << bad.Summary();
   }
 }
 
@@ -946,8 +763,8 @@ TEST(EndToEnd, TwoStateProblemConvergesToTheTruth) {
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(po);
-  AmbientVector<double> x0 = tp.x0_true.Plus(RandomTangent(rng, 0.1)).ToAmbient();
-  AmbientVector<double> x1 = tp.x1_true.Plus(RandomTangent(rng, 0.1)).ToAmbient();
+  AmbientVector<double> x0 = tp.x0_true.Plus(testing::RandomTangent(rng, 0.1)).ToAmbient();
+  AmbientVector<double> x1 = tp.x1_true.Plus(testing::RandomTangent(rng, 0.1)).ToAmbient();
   tp.Build(&problem, x0.data(), x1.data(), &manifold);
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
@@ -1015,7 +832,7 @@ TEST(EndToEnd, SchurMarginalOfPriorAndProcessIsTheEkfPrediction) {
   EXPECT_TRUE(prior->prior().FullRank());
   Blocks at;
   at.AddState(tp.x1_true, &manifold);
-  const Eigen::MatrixXd Jp = TangentJacobians(*prior, at)[0];
+  const Eigen::MatrixXd Jp = testing::TangentJacobians(*prior, at)[0];
   const Eigen::MatrixXd P1_prior = (Jp.transpose() * Jp).inverse();
   const double rel_prior = (P1_prior - P1_ekf).cwiseAbs().maxCoeff() / P1_ekf.cwiseAbs().maxCoeff();
   EXPECT_LT(rel_prior, 1e-8) << "marginalisation prior vs EKF prediction";
@@ -1059,19 +876,19 @@ TEST(InertialIntervalFactor, ZeroAtNoiseFreeReadingsAndJacobiansCheck) {
   const ProcessModelParams m = Params(ProcessModelKind::kDrag);
   const std::vector<ImuStep> steps = Steps(10, 0.005);
   for (int trial = 0; trial < 3; ++trial) {
-    const State x_i = test::RandomState(rng);
+    const State x_i = testing::RandomState(rng);
     const InertialIntervalFactor f(m, steps, ReadingsAlong(m, steps, x_i, {0, 2, 5, 8}, 0.0, rng),
                                    TestReadingNoise(), x_i);
     EXPECT_EQ(f.num_residuals(), 18 + 18);  // 4 x 5 innovation rows compressed to 18
     Blocks b;
     b.AddState(x_i, &manifold);
     b.AddState(f.Predict(x_i), &manifold);
-    EXPECT_LT(Residual(f, b).norm(), 1e-6);
-    b.values[0] = x_i.Plus(RandomTangent(rng, 0.02)).ToAmbient();
-    b.values[1] = f.Predict(x_i).Plus(RandomTangent(rng, 0.05)).ToAmbient();
-    EXPECT_GT(Residual(f, b).norm(), 1.0);
+    EXPECT_LT(testing::EvaluateResidual(f, b).norm(), 1e-6);
+    b.values[0] = x_i.Plus(testing::RandomTangent(rng, 0.02)).ToAmbient();
+    b.values[1] = f.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)).ToAmbient();
+    EXPECT_GT(testing::EvaluateResidual(f, b).norm(), 1.0);
     // Ridders on the tiny gain-coupled entries (1e-11 of the largest) is good to ~1e-5.
-    CheckJacobians("InertialIntervalFactor(10 steps, 4 readings)", f, b, 1e-4, 1e-4);
+    EXPECT_FACTOR_JACOBIANS("InertialIntervalFactor(10 steps, 4 readings)", f, b, 1e-4, 1e-4);
   }
 }
 
@@ -1080,14 +897,14 @@ TEST(InertialIntervalFactor, WithoutReadingsItIsTheProcessFactor) {
   StateManifold manifold;
   const ProcessModelParams m = Params(ProcessModelKind::kDrag);
   const std::vector<ImuStep> steps = Steps(7, 0.005);
-  const State x_i = test::RandomState(rng);
+  const State x_i = testing::RandomState(rng);
   const InertialIntervalFactor f(m, steps, {}, TestReadingNoise(), x_i);
   const ProcessFactor p(m, steps, x_i);
   Blocks b;
-  b.AddState(x_i.Plus(RandomTangent(rng, 0.01)), &manifold);
-  b.AddState(p.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
-  EXPECT_LT((Residual(f, b) - Residual(p, b)).norm(), 1e-12 * Residual(p, b).norm());
-  const auto Jf = TangentJacobians(f, b), Jp = TangentJacobians(p, b);
+  b.AddState(x_i.Plus(testing::RandomTangent(rng, 0.01)), &manifold);
+  b.AddState(p.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
+  EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(p, b)).norm(), 1e-12 * testing::EvaluateResidual(p, b).norm());
+  const auto Jf = testing::TangentJacobians(f, b), Jp = testing::TangentJacobians(p, b);
   for (int k = 0; k < 2; ++k) EXPECT_LT((Jf[k] - Jp[k]).norm(), 1e-12 * Jp[k].norm()) << "block " << k;
 }
 
@@ -1098,24 +915,24 @@ TEST(InertialIntervalFactor, ReusedJacobiansAreExactlyAFreshEvaluation) {
   StateManifold manifold;
   const ProcessModelParams m = Params(ProcessModelKind::kDrag);
   const std::vector<ImuStep> steps = Steps(9, 0.005);
-  const State x_i = test::RandomState(rng);
+  const State x_i = testing::RandomState(rng);
   const std::vector<IntervalReading> readings = ReadingsAlong(m, steps, x_i, {1, 4, 6}, 1.0, rng);
   const InertialIntervalFactor f(m, steps, readings, TestReadingNoise(), x_i);
   std::vector<Blocks> points(2);
   for (Blocks& b : points) {
-    b.AddState(x_i.Plus(RandomTangent(rng, 0.01)), &manifold);
-    b.AddState(f.Predict(x_i).Plus(RandomTangent(rng, 0.05)), &manifold);
+    b.AddState(x_i.Plus(testing::RandomTangent(rng, 0.01)), &manifold);
+    b.AddState(f.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
   }
   // x_j alone moved: the cached recursion from the same x_i still holds.
   Blocks moved_j = points[0];
-  moved_j.values[1] = State::FromAmbient(moved_j.values[1].data()).Plus(RandomTangent(rng, 0.05)).ToAmbient();
+  moved_j.values[1] = State::FromAmbient(moved_j.values[1].data()).Plus(testing::RandomTangent(rng, 0.05)).ToAmbient();
   points.push_back(moved_j);
   for (int which : {0, 1, 0, 0, 2, 1, 2}) {
     const Blocks& b = points[which];
     const InertialIntervalFactor fresh(m, steps, readings, TestReadingNoise(), x_i);
-    const Eigen::VectorXd r = Residual(f, b);  // no Jacobian: leaves the cache as it was
-    EXPECT_EQ(r, Residual(fresh, b)) << "point " << which;
-    const auto J = TangentJacobians(f, b), J_fresh = TangentJacobians(fresh, b);
+    const Eigen::VectorXd r = testing::EvaluateResidual(f, b);  // no Jacobian: leaves the cache as it was
+    EXPECT_EQ(r, testing::EvaluateResidual(fresh, b)) << "point " << which;
+    const auto J = testing::TangentJacobians(f, b), J_fresh = testing::TangentJacobians(fresh, b);
     for (int k = 0; k < 2; ++k) EXPECT_EQ(J[k], J_fresh[k]) << "point " << which << ", block " << k;
   }
 }
@@ -1155,12 +972,12 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
   const std::vector<ImuStep> steps = Steps(k, 0.005);
   std::vector<int> after;
   for (int s = 0; s + 1 < k; ++s) after.push_back(s);
-  const State x_i = test::RandomState(rng);
+  const State x_i = testing::RandomState(rng);
   std::vector<State> x = {x_i};
   for (const ImuStep& s : steps) x.push_back(PropagateState<double>(m, x.back(), s.u, s.dt));
   // x_k off the prediction (a gradient to compare), but not in rotation: a rotation residual
   // e brings J_r⁻¹(e) into the last step only in the chain, into all of P_j in the factor.
-  TangentVector<double> off = RandomTangent(rng, 0.01);
+  TangentVector<double> off = testing::RandomTangent(rng, 0.01);
   off.segment<3>(Tangent::kTheta).setZero();
   x[k] = x[k].Plus(off);
 
@@ -1173,11 +990,11 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
     const auto add = [&](const ceres::CostFunction& f, const std::vector<int>& nodes) {
       Blocks b;
       for (int i : nodes) b.AddState(x[i], &manifold);
-      const auto J = TangentJacobians(f, b);
+      const auto J = testing::TangentJacobians(f, b);
       Eigen::MatrixXd A = Eigen::MatrixXd::Zero(f.num_residuals(), n);
       for (size_t q = 0; q < nodes.size(); ++q) A.middleCols(18 * nodes[q], 18) = J[q];
       rows.push_back(A);
-      res.push_back(Residual(f, b));
+      res.push_back(testing::EvaluateResidual(f, b));
     };
     for (int s = 0; s < k; ++s) add(ProcessFactor(m, steps[s].u, steps[s].dt, x[s]), {s, s + 1});
     for (const IntervalReading& r : readings) {
@@ -1208,11 +1025,11 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
     Blocks b;
     b.AddState(x[0], &manifold);
     b.AddState(x[k], &manifold);
-    const auto Jt = TangentJacobians(f, b);
+    const auto Jt = testing::TangentJacobians(f, b);
     Eigen::MatrixXd A(f.num_residuals(), 36);
     A << Jt[0], Jt[1];
     *Hf = A.transpose() * A;
-    *gf = A.transpose() * Residual(f, b);
+    *gf = A.transpose() * testing::EvaluateResidual(f, b);
   };
   const auto compare = [&](const std::vector<IntervalReading>& readings, const IntervalReadingNoise& noise) {
     Eigen::MatrixXd H_chain, H_f;
@@ -1258,7 +1075,7 @@ TEST(InertialIntervalFactor, WhatItSaysOfTheEndStateIsConsistentOverSeededRuns) 
   double nees = 0;
   StateManifold manifold;
   for (int run = 0; run < runs; ++run) {
-    const State x_i = test::RandomState(rng);
+    const State x_i = testing::RandomState(rng);
     State x = x_i;
     std::vector<IntervalReading> readings;
     for (int s = 0; s < k; ++s) {
@@ -1275,16 +1092,16 @@ TEST(InertialIntervalFactor, WhatItSaysOfTheEndStateIsConsistentOverSeededRuns) 
       readings.push_back(r);
     }
     // Linearised at a first estimate of x_i off by about an estimator's error.
-    const InertialIntervalFactor f(m, steps, readings, rn, x_i.Plus(RandomTangent(rng, 0.01)));
+    const InertialIntervalFactor f(m, steps, readings, rn, x_i.Plus(testing::RandomTangent(rng, 0.01)));
     // What the factor says of x_j given x_i: its minimiser over x_j and the information there.
     Blocks b;
     b.AddState(x_i, &manifold);
     b.AddState(f.Predict(x_i), &manifold);
     Eigen::MatrixXd H_j;
     for (int it = 0; it < 5; ++it) {
-      const Eigen::MatrixXd J_j = TangentJacobians(f, b)[1];
+      const Eigen::MatrixXd J_j = testing::TangentJacobians(f, b)[1];
       H_j = J_j.transpose() * J_j;
-      const TangentVector<double> step = -H_j.ldlt().solve(J_j.transpose() * Residual(f, b));
+      const TangentVector<double> step = -H_j.ldlt().solve(J_j.transpose() * testing::EvaluateResidual(f, b));
       b.values[1] = State::FromAmbient(b.values[1].data()).Plus(step).ToAmbient();
     }
     const TangentVector<double> e = x.Minus(State::FromAmbient(b.values[1].data()));
@@ -1310,7 +1127,7 @@ TEST(MarginalCovariance, MatchesCeresCovariance) {
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(po);
   std::vector<AmbientVector<double>> x(4);
-  State s = test::RandomState(rng);
+  State s = testing::RandomState(rng);
   TangentMatrix P0 = TangentMatrix::Identity() * 1e-2;
   for (int i = 0; i < 4; ++i) {
     x[i] = s.ToAmbient();

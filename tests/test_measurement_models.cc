@@ -4,11 +4,12 @@
 #include <cmath>
 #include <random>
 
-#include "model_test_util.h"
 #include "support/test_support.h"
 #include "vif/core/feature_models.h"
 #include "vif/core/imu_models.h"
 #include "vif/core/zero_velocity.h"
+#include "vif/testing/numerical_derivative.h"
+#include "vif/testing/random_state.h"
 
 namespace vif {
 namespace {
@@ -35,27 +36,27 @@ CameraExtrinsics FrontCamera() {
 TEST(ImuModels, GyroAndAccelDragJacobians) {
   std::mt19937 rng(21);
   for (int i = 0; i < 10; ++i) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     Eigen::Matrix<double, 3, 18> Jg;
     const Eigen::Vector3d hg = GyroMeasurement<double>(x, &Jg);
     EXPECT_LT((hg - (x.w_B + x.b_g)).norm(), 1e-15);
     const auto fg = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
       return GyroMeasurement<double>(x.Plus(d.head<18>())) - hg;
     };
-    test::ExpectJacobianNear(Jg, test::NumericJacobian(fg, 18), 1e-8, "h_g");
+    EXPECT_JACOBIAN_NEAR(Jg, testing::NumericJacobian(fg, 18), 1e-8, "h_g");
     Eigen::Matrix<double, 2, 18> Ja;
     const Eigen::Vector2d ha = AccelDragMeasurement<double>(x, 0.3, &Ja);
     EXPECT_NEAR(ha.x(), -0.3 * x.v_B.x() + x.b_a.x(), 1e-15);
     const auto fa = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
       return AccelDragMeasurement<double>(x.Plus(d.head<18>()), 0.3) - ha;
     };
-    test::ExpectJacobianNear(Ja, test::NumericJacobian(fa, 18), 1e-8, "h_a");
+    EXPECT_JACOBIAN_NEAR(Ja, testing::NumericJacobian(fa, 18), 1e-8, "h_a");
   }
 }
 
 TEST(ImuModels, ReadingPredictionStacksGyroAndDragRowsWithTheirNoise) {
   std::mt19937 rng(22);
-  const State x = test::RandomState(rng);
+  const State x = testing::RandomState(rng);
   Eigen::Matrix<double, 18, 18> A = Eigen::Matrix<double, 18, 18>::Random();
   const Eigen::Matrix<double, 18, 18> P = 1e-3 * A * A.transpose() + 1e-4 * Eigen::Matrix<double, 18, 18>::Identity();
   const Eigen::Vector3d w(0.1, -0.2, 0.3);
@@ -76,14 +77,14 @@ TEST(ImuModels, ReadingPredictionStacksGyroAndDragRowsWithTheirNoise) {
 TEST(ZeroVelocityModel, MeasuresBodyVelocityWithAnExactJacobian) {
   std::mt19937 rng(23);
   for (int i = 0; i < 5; ++i) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     Eigen::Matrix<double, 3, 18> J;
     const Eigen::Vector3d h = ZeroVelocityMeasurement<double>(x, &J);
     EXPECT_EQ(h, x.v_B);
     const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
       return ZeroVelocityMeasurement<double>(x.Plus(d.head<18>())) - h;
     };
-    test::ExpectJacobianNear(J, test::NumericJacobian(f, 18), 1e-8, "h_z");
+    EXPECT_JACOBIAN_NEAR(J, testing::NumericJacobian(f, 18), 1e-8, "h_z");
   }
 }
 
@@ -99,7 +100,7 @@ TEST(FeatureModels, EuclideanProjectionJacobians) {
   const CameraIntrinsics cam = TestCamera();
   const CameraExtrinsics ext = FrontCamera();
   for (int i = 0; i < 20; ++i) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     const Eigen::Vector3d X = PointInFront(x, ext, rng);
     Eigen::Matrix<double, 3, 18> dh_dx;
     Eigen::Matrix3d dh_dX;
@@ -118,8 +119,8 @@ TEST(FeatureModels, EuclideanProjectionJacobians) {
       Project<double>(cam, EuclideanPointInCamera<double>(x, ext, (X + d.head<3>()).eval()), &p);
       return p;
     };
-    test::ExpectJacobianNear(J_x, test::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x (Euclidean)");
-    test::ExpectJacobianNear(J_X, test::NumericJacobian(fX, 3), 1e-6, "d_uv_d_X");
+    EXPECT_JACOBIAN_NEAR(J_x, testing::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x (Euclidean)");
+    EXPECT_JACOBIAN_NEAR(J_X, testing::NumericJacobian(fX, 3), 1e-6, "d_uv_d_X");
   }
 }
 
@@ -128,7 +129,7 @@ TEST(FeatureModels, InverseDepthProjectionJacobiansAndAgreementWithEuclidean) {
   const CameraIntrinsics cam = TestCamera();
   const CameraExtrinsics ext = FrontCamera();
   for (int i = 0; i < 20; ++i) {
-    const State x0 = test::RandomState(rng);
+    const State x0 = testing::RandomState(rng);
     const Eigen::Vector3d X = PointInFront(x0, ext, rng);
     // Anchor at x0's camera, observe from a nearby state x.
     const Eigen::Vector3d c0 = CameraCentre(x0, ext);
@@ -160,14 +161,14 @@ TEST(FeatureModels, InverseDepthProjectionJacobiansAndAgreementWithEuclidean) {
       Project<double>(cam, InverseDepthPointInCamera<double>(x, ext, yy), &p);
       return p;
     };
-    test::ExpectJacobianNear(J_x, test::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x (ID)");
-    test::ExpectJacobianNear(J_y, test::NumericJacobian(fy, 6), 1e-6, "d_uv_d_y (ID)");
+    EXPECT_JACOBIAN_NEAR(J_x, testing::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x (ID)");
+    EXPECT_JACOBIAN_NEAR(J_y, testing::NumericJacobian(fy, 6), 1e-6, "d_uv_d_y (ID)");
   }
 }
 
 TEST(FeatureModels, InverseDepthAtInfinityStaysFinite) {
   std::mt19937 rng(24);
-  const State x = test::RandomState(rng);
+  const State x = testing::RandomState(rng);
   Eigen::Matrix<double, 6, 1> y;
   y << x.p_W_B, 0.1, 0.05, 0.0;
   const Eigen::Vector3d h = InverseDepthPointInCamera<double>(x, FrontCamera(), y);
@@ -180,7 +181,7 @@ TEST(FeatureModels, UndelayedInitialisationReprojectsAndHasCorrectJacobians) {
   const CameraIntrinsics cam = TestCamera();
   const CameraExtrinsics ext = FrontCamera();
   for (int i = 0; i < 10; ++i) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     const Eigen::Vector2d uv(40 + 240 * (i / 10.0), 200 - 15 * i);
     const auto init = InitInverseDepth(x, ext, cam, uv, 0.5);
     ASSERT_TRUE(init.has_value());
@@ -193,8 +194,8 @@ TEST(FeatureModels, UndelayedInitialisationReprojectsAndHasCorrectJacobians) {
     const auto fuv = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
       return InitInverseDepth(x, ext, cam, (uv + d.head<2>()).eval(), 0.5)->y - init->y;
     };
-    test::ExpectJacobianNear(init->d_y_d_x, test::NumericJacobian(fx, 18), 1e-7, "d_y_d_x");
-    test::ExpectJacobianNear(init->d_y_d_uv, test::NumericJacobian(fuv, 2, 1e-4), 1e-7, "d_y_d_uv");
+    EXPECT_JACOBIAN_NEAR(init->d_y_d_x, testing::NumericJacobian(fx, 18), 1e-7, "d_y_d_x");
+    EXPECT_JACOBIAN_NEAR(init->d_y_d_uv, testing::NumericJacobian(fuv, 2, 1e-4), 1e-7, "d_y_d_uv");
   }
 }
 
@@ -215,7 +216,7 @@ TEST(FeatureModels, ConversionJacobianAndLinearityIndex) {
   const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
     return InverseDepthToEuclidean((y + d.head<6>()).eval()) - X;
   };
-  test::ExpectJacobianNear(J, test::NumericJacobian(f, 6), 1e-7, "d_X_d_y");
+  EXPECT_JACOBIAN_NEAR(J, testing::NumericJacobian(f, 6), 1e-7, "d_X_d_y");
   // Seen along its own ray from the anchor the index is large; with parallax and a small σ_ρ
   // it falls below the usual 0.1 threshold.
   const double L_anchor = LinearityIndex(y, 0.2, y.head<3>());
@@ -242,7 +243,7 @@ TEST(FeatureModels, EuclideanToInverseDepthInvertsTheConversion) {
   const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {  // d = [δx0, δX]
     return EuclideanToInverseDepth((X + d.tail<3>()).eval(), (x0 + d.head<3>()).eval()) - y;
   };
-  test::ExpectJacobianNear(d_y_d_x0X, test::NumericJacobian(f, 6), 1e-7, "d_y_d_(x0, X)");
+  EXPECT_JACOBIAN_NEAR(d_y_d_x0X, testing::NumericJacobian(f, 6), 1e-7, "d_y_d_(x0, X)");
   Eigen::Matrix<double, 6, 6> d_x0X_d_y = Eigen::Matrix<double, 6, 6>::Zero();
   d_x0X_d_y.topLeftCorner<3, 3>().setIdentity();
   d_x0X_d_y.bottomRows<3>() = d_X_d_y;

@@ -4,9 +4,10 @@
 #include <Eigen/Cholesky>
 #include <random>
 
-#include "model_test_util.h"
 #include "support/test_support.h"
 #include "vif/core/process_model.h"
+#include "vif/testing/numerical_derivative.h"
+#include "vif/testing/random_state.h"
 
 namespace vif {
 namespace {
@@ -31,14 +32,14 @@ TEST_P(ProcessModel, StateJacobianMatchesCentralDifferencesThroughBoxPlus) {
   std::mt19937 rng(11);
   const ProcessModelParams m = Params();
   for (int i = 0; i < 20; ++i) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     for (const double dt : {0.005, 0.05}) {
       ProcessJacobian F;
       const State y = PropagateState<double>(m, x, Input(), dt, &F);
       const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
         return PropagateState<double>(m, x.Plus(d.head<18>()), Input(), dt).Minus(y);
       };
-      test::ExpectJacobianNear(F, test::NumericJacobian(f, 18), 1e-7, "F");
+      EXPECT_JACOBIAN_NEAR(F, testing::NumericJacobian(f, 18), 1e-7, "F");
     }
   }
 }
@@ -47,20 +48,20 @@ TEST_P(ProcessModel, NoiseJacobianMatchesCentralDifferences) {
   std::mt19937 rng(12);
   const ProcessModelParams m = Params();
   for (int i = 0; i < 10; ++i) {
-    const State x = test::RandomState(rng);
+    const State x = testing::RandomState(rng);
     ProcessJacobian G;
     const State y = PropagateState<double>(m, x, Input(), 0.005, nullptr, &G);
     const auto f = [&](const Eigen::VectorXd& n) -> Eigen::VectorXd {
       const Eigen::Matrix<double, 18, 1> nn = n.head<18>();
       return PropagateState<double>(m, x, Input(), 0.005, nullptr, nullptr, &nn).Minus(y);
     };
-    test::ExpectJacobianNear(G, test::NumericJacobian(f, 18), 1e-7, "G");
+    EXPECT_JACOBIAN_NEAR(G, testing::NumericJacobian(f, 18), 1e-7, "G");
   }
 }
 
 TEST_P(ProcessModel, NoiseCovarianceIsFullRankAndSymmetric) {
   std::mt19937 rng(13);
-  const State x = test::RandomState(rng);
+  const State x = testing::RandomState(rng);
   ProcessJacobian G;
   PropagateState<double>(Params(), x, Input(), 0.005, nullptr, &G);
   const ProcessJacobian Q = ProcessNoiseCovariance(Params(), 0.005, G);
@@ -72,14 +73,14 @@ TEST_P(ProcessModel, NoiseCovarianceIsFullRankAndSymmetric) {
 TEST_P(ProcessModel, PerturbedJacobianIsCaught) {
   std::mt19937 rng(14);
   const ProcessModelParams m = Params();
-  const State x = test::RandomState(rng);
+  const State x = testing::RandomState(rng);
   ProcessJacobian F;
   const State y = PropagateState<double>(m, x, Input(), 0.05, &F);
   F(Tangent::kV, Tangent::kTheta + 1) += 1e-4;
   const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
     return PropagateState<double>(m, x.Plus(d.head<18>()), Input(), 0.05).Minus(y);
   };
-  EXPECT_NONFATAL_FAILURE(test::ExpectJacobianNear(F, test::NumericJacobian(f, 18), 1e-7, "F"),
+  EXPECT_NONFATAL_FAILURE(EXPECT_JACOBIAN_NEAR(F, testing::NumericJacobian(f, 18), 1e-7, "F"),
                           "worst Jacobian entry");
 }
 
@@ -153,7 +154,7 @@ TEST(ProcessModelStrapdown, StepIsExactForConstantBodyRateAndThrustToThirdOrder)
   ProcessModelParams m;
   m.kind = ProcessModelKind::kStrapdown;
   std::mt19937 rng(21);
-  State x = test::RandomState(rng);
+  State x = testing::RandomState(rng);
   x.v_B = {2.0, -1.5, 0.8};
   BodyImu<double> u;
   u.w_B = x.b_g + Eigen::Vector3d(2.0, -2.5, 1.5);

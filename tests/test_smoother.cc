@@ -6,10 +6,13 @@
 #include <array>
 #include <climits>
 #include <cmath>
+#include <optional>
 #include <set>
 #include <tuple>
 
 #include "ekf_test_util.h"
+#include "vif/testing/nees.h"
+#include "vif/testing/numerical_derivative.h"
 #include "vif/smoother/smoother.h"
 
 namespace vif {
@@ -364,10 +367,11 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 // was 1.91 and its b_a block 4.97: a smoother that marginalised nothing measured the
 // same, so it was the model, not the window.
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
-  for (const test::NeesOutput output : {test::NeesOutput::kOnline, test::NeesOutput::kFrames}) {
-    const test::MonteCarloNees m = test::MeanNeesOverSeeds(
-        20, 15.0, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); }, output);
-    const std::string which = output == test::NeesOutput::kOnline ? "smoother newest" : "smoother fixed-lag";
+  for (const testing::NeesOutput output : {testing::NeesOutput::kOnline, testing::NeesOutput::kFrames}) {
+    const testing::MonteCarloNees m = testing::MeanNeesOverSeeds(
+        20, {"ardrone_sim.yaml", 15.0, 1}, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); },
+        output);
+    const std::string which = output == testing::NeesOutput::kOnline ? "smoother newest" : "smoother fixed-lag";
     std::cout << m.Report(which);
     EXPECT_GT(m.position, m.Band(3).first) << which;
     EXPECT_LT(m.position, m.Band(3).second) << which;
@@ -386,7 +390,7 @@ TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
 // over 15 s), because the tight integration noise between close states makes the start
 // converge slowly and the half-converged estimate became the first prior.
 TEST(Smoother, StatesBetweenFramesConvergeFromThePriorDraws) {
-  const test::MonteCarloNees m = test::MeanNeesOverSeeds(4, 6.0, 2.0, [](const Config& c0) {
+  const testing::MonteCarloNees m = testing::MeanNeesOverSeeds(4, {"ardrone_sim.yaml", 6.0, 1}, 2.0, [](const Config& c0) {
     Config c = c0;
     c.smoother.state_stride = 5;
     c.smoother.linear_solver = "SPARSE_NORMAL_CHOLESKY";
@@ -464,6 +468,19 @@ TEST(Smoother, DeterministicForTheSameInput) {
 // y -> (x0, X_W) of a feature turned Euclidean, whose φ row has the same wrong sign for such
 // a feature (11 of the 83 converted). With both signs taken from the feature's own
 // angles: 3.1e-11 before the first slide, 1.8e-6 over the flight (implied σ 7.9e-3 rad).
+// nᵀHn / Σᵢ nᵢ² Hᵢᵢ for the window's unobservable direction k (0 when its blocks carry no
+// information at all).
+double RelativeInformationAlong(const WindowInformation& w, int k) {
+  const Eigen::VectorXd n = w.N.col(k);
+  const double scale = n.cwiseAbs2().dot(w.H.diagonal());
+  return scale > 0 ? n.dot(w.H * n) / scale : 0.0;
+}
+
+// The window nullspace check's tolerances: translation x, y, z, yaw. The prior's 1e8
+// variance alone leaves far less than these; yaw's allows the 1.8e-6 measured with both
+// signs taken from the feature's own angles.
+constexpr double kNullspaceTolerance[] = {1e-6, 1e-6, 1e-6, 1e-5};
+
 TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationOrYaw) {
   const sim::Simulation s = SimulateFlight(60.0, 1);
   const Config& c = s.config;
@@ -486,12 +503,11 @@ TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationO
     for (int k = 0; k < 4; ++k) {
       const Eigen::VectorXd n = w.N.col(k);
       const double along = n.dot(w.H * n);
-      const double scale = n.cwiseAbs2().dot(w.H.diagonal());
+      const double relative = RelativeInformationAlong(w, k);
       if (along > 0) least_sigma[k] = std::min(least_sigma[k], 1 / std::sqrt(along));
-      if (sm.counters().nodes_marginalized == 0 && scale > 0)
-        before_first_slide[k] = std::max(before_first_slide[k], along / scale);
-      if (scale > 0 && along / scale > worst[k]) {
-        worst[k] = along / scale;
+      if (sm.counters().nodes_marginalized == 0) before_first_slide[k] = std::max(before_first_slide[k], relative);
+      if (relative > worst[k]) {
+        worst[k] = relative;
         at_s[k] = log_s;
       }
     }
@@ -501,16 +517,98 @@ TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationO
   EXPECT_GT(checks, 400);  // 414 images
   EXPECT_GT(sm.counters().nodes_marginalized, 300);
   const char* names[] = {"translation x", "translation y", "translation z", "yaw"};
-  // The prior's 1e8 variance alone leaves far less than these; yaw's allows the 1.8e-6
-  // measured with both signs taken from the feature's own angles.
-  constexpr double kTolerance[] = {1e-6, 1e-6, 1e-6, 1e-5};
   for (int k = 0; k < 4; ++k) {
     std::cout << "[ measured ] " << names[k] << ": largest relative information " << worst[k] << " at " << at_s[k]
               << " s, over " << checks << " images; least implied σ " << least_sigma[k]
               << "; before the first marginalisation " << before_first_slide[k] << "\n";
-    EXPECT_LT(before_first_slide[k], kTolerance[k]) << names[k];
-    EXPECT_LT(worst[k], kTolerance[k]) << names[k];
+    EXPECT_LT(before_first_slide[k], kNullspaceTolerance[k]) << names[k];
+    EXPECT_LT(worst[k], kNullspaceTolerance[k]) << names[k];
   }
+}
+
+// The check above can fail. A test double of a window that linearises one state at two
+// points: the window's information at an image, plus a landmark X seen from the newest
+// node by a factor whose Jacobian is taken with that node moved by δp, while every other
+// factor sees the node where it is. The factor, r = R_W_Bᵀ (X − p_W_B) / σ, is invariant
+// to global translation and yaw, so at one linearisation point it adds nothing along
+// them (checked: δp = 0); at two, it gives the window yaw information, about
+// (|δp_xy| / σ)² along the yaw direction. The check measures that relative to the
+// information of the yaw direction's blocks, so it sees a two-point linearisation only
+// once it is large against the whole window: measured (seed 1, the image after 8 s) yaw
+// 7.6e-7 for the window, the same at one point, 1.1e-6 for σ = 1 mm moved by 6 cm (under
+// the tolerance) and 1.2e-3 for σ = 0.1 mm moved by 37 cm (over it); translation stays at
+// rounding level at both points.
+TEST(SmootherConsistency, TheNullspaceCheckFailsWhenOneStateIsLinearisedAtTwoPoints) {
+  const sim::Simulation s = SimulateFlight(10.0, 1);
+  const Config& c = s.config;
+  StateEstimate init = InitialEstimate(s.log, c, /*from_ground_truth=*/true);
+  Eigen::Matrix<double, Tangent::kDim, 4> N0 = Eigen::Matrix<double, Tangent::kDim, 4>::Zero();
+  N0.block<3, 3>(Tangent::kP, 0).setIdentity();
+  N0.block<3, 1>(Tangent::kP, 3) = Eigen::Vector3d::UnitZ().cross(init.x.p_W_B);
+  N0.block<3, 1>(Tangent::kTheta, 3) = init.x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ();
+  init.P += 1e8 * N0 * N0.transpose();
+  Smoother sm(c);
+  RunOptions ro;
+  ro.initial = init;
+  std::optional<WindowInformation> w;
+  State x_B;  // the newest node
+  int newest = -1;
+  ro.progress = [&](double, double log_s) {
+    if (w || log_s < 8.0) return;
+    w = sm.Information();
+    x_B = sm.Current().x;
+    newest = (sm.window_nodes() - 1) * Tangent::kDim;
+  };
+  RunEstimator(sm, s.log, c, ro);
+  ASSERT_TRUE(w.has_value());
+  ASSERT_GT(sm.counters().nodes_marginalized, 20);
+  // The newest node's rows of N are its yaw direction (e_z × p_W_B, R_W_Bᵀ e_z).
+  const Eigen::Vector3d e_z = Eigen::Vector3d::UnitZ();
+  ASSERT_LT((w->N.block<3, 1>(newest + Tangent::kP, 3) - e_z.cross(x_B.p_W_B)).norm(), 1e-9);
+  ASSERT_LT((w->N.block<3, 1>(newest + Tangent::kTheta, 3) - x_B.q_W_B.conjugate() * e_z).norm(), 1e-9);
+
+  const Eigen::Vector3d X_W = x_B.p_W_B + x_B.q_W_B * Eigen::Vector3d(2.0, 0.3, -0.2);
+  const auto landmark_in_body = [](const State& x, const Eigen::Vector3d& X) -> Eigen::VectorXd {
+    return x.q_W_B.conjugate() * (X - x.p_W_B);
+  };
+  // The window with X appended (N's rows for a point: I and e_z × X) and the factor on
+  // (newest node, X) linearised with the node at x_B ⊞ δp.
+  const auto with_factor_moved_by = [&](const Eigen::Vector3d& dp, double sigma_m) {
+    TangentVector<double> d = TangentVector<double>::Zero();
+    d.segment<3>(Tangent::kP) = dp;
+    const State x_lin = x_B.Plus(d);
+    Eigen::MatrixXd J(3, Tangent::kDim + 3);
+    J.leftCols(Tangent::kDim) = testing::NumericJacobianThroughPlus(
+        [&](const State& x) -> Eigen::VectorXd { return landmark_in_body(x, X_W); }, x_lin);
+    J.rightCols(3) = testing::NumericJacobian(
+        [&](const Eigen::VectorXd& dX) -> Eigen::VectorXd { return landmark_in_body(x_lin, X_W + dX); }, 3);
+    const Eigen::Index n = w->H.rows();
+    WindowInformation v;
+    v.H = Eigen::MatrixXd::Zero(n + 3, n + 3);
+    v.H.topLeftCorner(n, n) = w->H;
+    v.N = Eigen::MatrixXd::Zero(n + 3, 4);
+    v.N.topRows(n) = w->N;
+    v.N.block<3, 3>(n, 0).setIdentity();
+    v.N.block<3, 1>(n, 3) = e_z.cross(X_W);
+    const Eigen::MatrixXd JtJ = J.transpose() * J / (sigma_m * sigma_m);
+    const Eigen::Index at[] = {newest, n};
+    const Eigen::Index size[] = {Tangent::kDim, 3};
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j)
+        v.H.block(at[i], at[j], size[i], size[j]) += JtJ.block(i * Tangent::kDim, j * Tangent::kDim, size[i], size[j]);
+    return v;
+  };
+  const WindowInformation one_point = with_factor_moved_by(Eigen::Vector3d::Zero(), 1e-3);
+  const WindowInformation small_shift = with_factor_moved_by(Eigen::Vector3d(0.05, -0.03, 0.02), 1e-3);
+  const WindowInformation two_points = with_factor_moved_by(Eigen::Vector3d(0.3, -0.2, 0.1), 1e-4);
+  std::cout << "[ measured ] yaw: window " << RelativeInformationAlong(*w, 3) << ", with the factor at one point "
+            << RelativeInformationAlong(one_point, 3) << ", at two points (1 mm, 6 cm) "
+            << RelativeInformationAlong(small_shift, 3) << ", (0.1 mm, 37 cm) " << RelativeInformationAlong(two_points, 3)
+            << "; translation x at one / two points " << RelativeInformationAlong(one_point, 0) << " / "
+            << RelativeInformationAlong(two_points, 0) << "\n";
+  for (int k = 0; k < 4; ++k) EXPECT_LT(RelativeInformationAlong(one_point, k), kNullspaceTolerance[k]) << k;
+  EXPECT_GT(RelativeInformationAlong(two_points, 3), kNullspaceTolerance[3]);
+  for (int k = 0; k < 3; ++k) EXPECT_LT(RelativeInformationAlong(two_points, k), kNullspaceTolerance[k]) << k;
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include "support/test_support.h"
 #include "vif/core/so3.h"
+#include "vif/testing/numerical_derivative.h"
 
 namespace vif {
 namespace {
@@ -27,7 +28,7 @@ TEST(So3, RightJacobianMatchesCentralDifferences) {
       return LogQuat<double>(ExpQuat<double>(phi).conjugate() *
                              ExpQuat<double>((phi + d.head<3>()).eval()));
     };
-    test::ExpectJacobianNear(RightJacobian<double>(phi), test::NumericJacobian(f, 3), 1e-7, "Jr");
+    EXPECT_JACOBIAN_NEAR(RightJacobian<double>(phi), testing::NumericJacobian(f, 3), 1e-7, "Jr");
     EXPECT_LT((RightJacobianInverse<double>(phi) * RightJacobian<double>(phi) -
                Eigen::Matrix3d::Identity()).norm(), 1e-10);
   }

@@ -4,11 +4,13 @@
 
 #include "support/test_support.h"
 #include "vif/core/state.h"
+#include "vif/testing/numerical_derivative.h"
 
 namespace vif {
 namespace {
 
-State RandomState(std::mt19937& rng) {
+// Any attitude and unit-scale speeds (the kit's RandomState stays near level).
+State AnyState(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   State x;
   x.p_W_B = {n(rng), n(rng), n(rng)};
@@ -24,11 +26,11 @@ TEST(State, PlusMinusRoundTrip) {
   std::mt19937 rng(1);
   std::normal_distribution<double> n(0, 0.3);
   for (int i = 0; i < 50; ++i) {
-    const State x = RandomState(rng);
+    const State x = AnyState(rng);
     TangentVector<double> d;
     for (int k = 0; k < 18; ++k) d[k] = n(rng);
     EXPECT_LT((x.Plus(d).Minus(x) - d).norm(), 1e-12);
-    const State y = RandomState(rng);
+    const State y = AnyState(rng);
     const State back = x.Plus(y.Minus(x));
     EXPECT_LT(back.Minus(y).norm(), 1e-10);
   }
@@ -46,7 +48,7 @@ TEST(State, RightPerturbation) {
 
 TEST(State, AmbientRoundTripStoresWxyz) {
   std::mt19937 rng(2);
-  const State x = RandomState(rng);
+  const State x = AnyState(rng);
   const AmbientVector<double> a = x.ToAmbient();
   EXPECT_EQ(a[Ambient::kQ], x.q_W_B.w());
   EXPECT_EQ(a[Ambient::kQ + 1], x.q_W_B.x());
@@ -56,11 +58,11 @@ TEST(State, AmbientRoundTripStoresWxyz) {
 TEST(State, PlusAndMinusJacobiansMatchCentralDifferences) {
   std::mt19937 rng(3);
   for (int i = 0; i < 10; ++i) {
-    const State x = RandomState(rng);
+    const State x = AnyState(rng);
     const auto plus = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
       return x.Plus(d.head<18>()).ToAmbient();
     };
-    test::ExpectJacobianNear(PlusJacobian(x), test::NumericJacobian(plus, 18), 1e-8, "PlusJacobian");
+    EXPECT_JACOBIAN_NEAR(PlusJacobian(x), testing::NumericJacobian(plus, 18), 1e-8, "PlusJacobian");
     const AmbientVector<double> ax = x.ToAmbient();
     const auto minus = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
       AmbientVector<double> ay = ax + d.head<19>();
@@ -70,10 +72,10 @@ TEST(State, PlusAndMinusJacobiansMatchCentralDifferences) {
     };
     // Perturbing along the quaternion's own direction changes nothing after
     // normalisation, so compare on the tangent directions Ceres uses: Minus*Plus = I.
-    const Eigen::MatrixXd num = test::NumericJacobian(minus, 19);
-    test::ExpectJacobianNear(num * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18), 1e-7,
+    const Eigen::MatrixXd num = testing::NumericJacobian(minus, 19);
+    EXPECT_JACOBIAN_NEAR(num * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18), 1e-7,
                              "numeric Minus * Plus");
-    test::ExpectJacobianNear(MinusJacobian(x) * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18),
+    EXPECT_JACOBIAN_NEAR(MinusJacobian(x) * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18),
                              1e-12, "MinusJacobian * PlusJacobian");
   }
 }
@@ -88,7 +90,7 @@ TEST(State, MinusWithJacobiansMatchesCentralDifferencesThroughBoxPlus) {
   std::mt19937 rng(4);
   std::normal_distribution<double> n(0, 0.8);
   for (int i = 0; i < 20; ++i) {
-    const State x = RandomState(rng);
+    const State x = AnyState(rng);
     TangentVector<double> step;
     for (int k = 0; k < 18; ++k) step[k] = n(rng);  // rotation steps up to ~2.5 rad
     const State y = x.Plus(step);
@@ -101,8 +103,8 @@ TEST(State, MinusWithJacobiansMatchesCentralDifferencesThroughBoxPlus) {
     const auto fx = [&](const Eigen::VectorXd& dx) -> Eigen::VectorXd {
       return y.Minus(x.Plus(dx.head<18>()));
     };
-    test::ExpectJacobianNear(d_d_dy, test::NumericJacobian(fy, 18), 1e-8, "d(y-x)/d dy");
-    test::ExpectJacobianNear(d_d_dx, test::NumericJacobian(fx, 18), 1e-8, "d(y-x)/d dx");
+    EXPECT_JACOBIAN_NEAR(d_d_dy, testing::NumericJacobian(fy, 18), 1e-8, "d(y-x)/d dy");
+    EXPECT_JACOBIAN_NEAR(d_d_dx, testing::NumericJacobian(fx, 18), 1e-8, "d(y-x)/d dx");
     // Off the identity, the rotation blocks are not ±I: the test can tell them apart.
     EXPECT_GT((d_d_dy.block<3, 3>(Tangent::kTheta, Tangent::kTheta) - Eigen::Matrix3d::Identity())
                   .norm(),

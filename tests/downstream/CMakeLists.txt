@@ -17,5 +17,11 @@ target_compile_options(vif_downstream_test PRIVATE -Wall -Wextra -Wpedantic)
 # vifConfig.cmake says where the installed rig configs are.
 target_compile_definitions(vif_downstream_test PRIVATE VIF_INSTALLED_CONFIG_DIR="${vif_CONFIG_DIR}")
 
+# A suite on the installed testing kit.
+add_executable(vif_downstream_kit_test kit_test.cc)
+target_link_libraries(vif_downstream_kit_test PRIVATE vif::testing GTest::gtest_main)
+target_compile_options(vif_downstream_kit_test PRIVATE -Wall -Wextra -Wpedantic)
+
 enable_testing()
 add_test(NAME vif_downstream_test COMMAND vif_downstream_test)
+add_test(NAME vif_downstream_kit_test COMMAND vif_downstream_kit_test)

@@ -3,7 +3,7 @@
 #      the installed `vif --version` runs
 #   2. configure tests/downstream with CMAKE_PREFIX_PATH=WORK_DIR/prefix into WORK_DIR/build
 #   3. build it (-j2)
-#   4. run its gtest binary
+#   4. run its gtest binaries (one on the libraries, one on the testing kit)
 # Any failing step fails the script (FATAL_ERROR, non-zero exit). WORK_DIR is wiped
 # first, and removed again after a success (kept after a failure, to look into).
 # Required -D variables: VIF_BUILD_DIR, DOWNSTREAM_SOURCE_DIR, WORK_DIR.
@@ -36,7 +36,7 @@ endfunction()
 
 run_step(install ${CMAKE_COMMAND} --install "${VIF_BUILD_DIR}" --prefix "${prefix}")
 foreach(installed include/vif/core/state.h include/vif/factors/state_manifold.h
-                  include/vif/frontend bin/vif share/vif/config/ardrone_sim.yaml
+                  include/vif/frontend include/vif/testing/factor_testing.h bin/vif share/vif/config/ardrone_sim.yaml
                   lib/cmake/vif/vifConfig.cmake lib/cmake/vif/vifConfigVersion.cmake)
   if(NOT EXISTS "${prefix}/${installed}")
     message(FATAL_ERROR "downstream: the install lacks ${installed}")
@@ -59,5 +59,7 @@ endif()
 run_step(configure ${CMAKE_COMMAND} ${configure_args})
 run_step(build ${CMAKE_COMMAND} --build "${build}" -j2)
 run_step(test "${build}/vif_downstream_test")
+message(STATUS "downstream: ${step_output}")
+run_step("test with the kit" "${build}/vif_downstream_kit_test")
 message(STATUS "downstream: ${step_output}")
 file(REMOVE_RECURSE "${WORK_DIR}")

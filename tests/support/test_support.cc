@@ -87,40 +87,4 @@ void WriteFile(const fs::path& p, const std::string& text) {
   f << text;
 }
 
-Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
-                                int n, double h) {
-  const Eigen::VectorXd f0 = f(Eigen::VectorXd::Zero(n));
-  Eigen::MatrixXd J(f0.size(), n);
-  for (int i = 0; i < n; ++i) {
-    Eigen::VectorXd d = Eigen::VectorXd::Zero(n);
-    d[i] = h;
-    const Eigen::VectorXd fp = f(d);
-    d[i] = -h;
-    const Eigen::VectorXd fm = f(d);
-    J.col(i) = (fp - fm) / (2 * h);
-  }
-  return J;
-}
-
-void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric,
-                        double tol, const std::string& what) {
-  ASSERT_EQ(analytic.rows(), numeric.rows()) << what;
-  ASSERT_EQ(analytic.cols(), numeric.cols()) << what;
-  double worst = 0;
-  int wi = 0, wj = 0;
-  for (int i = 0; i < analytic.rows(); ++i)
-    for (int j = 0; j < analytic.cols(); ++j) {
-      const double e =
-          std::abs(analytic(i, j) - numeric(i, j)) / std::max(1.0, std::abs(numeric(i, j)));
-      if (!(e <= worst)) {
-        worst = e;
-        wi = i;
-        wj = j;
-      }
-    }
-  EXPECT_LE(worst, tol) << what << ": worst Jacobian entry (" << wi << "," << wj
-                        << ") analytic " << analytic(wi, wj) << " numeric " << numeric(wi, wj)
-                        << "\nanalytic:\n" << analytic << "\nnumeric:\n" << numeric;
-}
-
 }  // namespace vif::test

@@ -1,6 +1,6 @@
 #pragma once
-// Shared test helpers: real-data discovery, temporary folders, running the vif
-// binary, and central-difference Jacobians through ⊞.
+// Shared test helpers: real-data discovery, temporary folders and running the vif
+// binary (the installed kit, vif::testing, holds the Jacobian and flight helpers).
 
 #include <gtest/gtest.h>
 
@@ -55,14 +55,5 @@ CommandResult RunVifIn(const std::filesystem::path& cwd, const std::string& args
 std::string ReadFile(const std::filesystem::path& p);
 void WriteFile(const std::filesystem::path& p, const std::string& text);
 std::filesystem::path SourceDir();
-
-/// Central-difference Jacobian of f: R^n -> R^m at 0 (f takes a tangent step).
-Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
-                                int n, double h = 1e-6);
-
-/// Fails (EXPECT) when analytic and numeric Jacobians differ by more than
-/// tol * max(1, |numeric|) in any entry; prints the worst entry.
-void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric,
-                        double tol, const std::string& what);
 
 }  // namespace vif::test

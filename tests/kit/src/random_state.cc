@@ -1,12 +1,8 @@
-#pragma once
-// Random states and inputs for the model Jacobian tests.
-#include <random>
+#include "vif/testing/random_state.h"
 
-#include "vif/core/state.h"
+namespace vif::testing {
 
-namespace vif::test {
-
-inline State RandomState(std::mt19937& rng) {
+State RandomState(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   State x;
   x.p_W_B = {n(rng), n(rng), 1.5 + 0.3 * n(rng)};
@@ -18,4 +14,11 @@ inline State RandomState(std::mt19937& rng) {
   return x;
 }
 
-}  // namespace vif::test
+TangentVector<double> RandomTangent(std::mt19937& rng, double scale) {
+  std::normal_distribution<double> n(0, scale);
+  TangentVector<double> d;
+  for (int k = 0; k < Tangent::kDim; ++k) d[k] = n(rng);
+  return d;
+}
+
+}  // namespace vif::testing

@@ -1,0 +1,94 @@
+#include "vif/testing/nees.h"
+
+#include <Eigen/Cholesky>
+#include <random>
+#include <sstream>
+#include <vector>
+
+#include "vif/core/chi2.h"
+#include "vif/pipeline/runner.h"
+
+namespace vif::testing {
+
+double Nees(const Eigen::VectorXd& e, const Eigen::MatrixXd& P) { return e.dot(P.ldlt().solve(e)); }
+
+std::pair<double, double> Chi2MeanBand(int dof, int runs, double probability) {
+  const double tail = (1 - probability) / 2;
+  return {Chi2Quantile(tail, runs * dof) / runs, Chi2Quantile(1 - tail, runs * dof) / runs};
+}
+
+std::string MonteCarloNees::Report(const std::string& who) const {
+  std::ostringstream s;
+  s << who << " mean NEES per 3-dof block p v θ (ω: not in the truth) bg ba: " << block.transpose() << "\n"
+    << who << " mean NEES: position " << position << " attitude " << attitude << " (3-dof band " << Band(3).first
+    << " .. " << Band(3).second << "), vehicle " << vehicle << " (15-dof band " << Band(15).first << " .. "
+    << Band(15).second << "), pose " << pose << " (6-dof band " << Band(6).first << " .. " << Band(6).second << ")\n";
+  return s.str();
+}
+
+MonteCarloNees MeanNeesOverSeeds(int runs, const FlightFixture& flight, double skip_s,
+                                 const std::function<std::unique_ptr<Estimator>(const Config&)>& make,
+                                 NeesOutput output) {
+  MonteCarloNees m;
+  m.runs = runs;
+  int n = 0;
+  for (int seed = 1; seed <= runs; ++seed) {
+    FlightFixture f = flight;
+    f.seed = 100 + seed;
+    Config sc = FixtureConfig(f);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> n01(0, 1);
+    for (int k = 0; k < 3; ++k) {
+      sc.sim.initial_gyro_bias[k] = sc.init.sigma_bg * n01(rng);
+      sc.sim.initial_accel_bias[k] = sc.init.sigma_ba * n01(rng);
+    }
+    const sim::Simulation s = sim::Simulate(sc);
+    StateEstimate init = InitialEstimate(s.log, s.config, true);
+    const Eigen::LLT<TangentMatrix> L(init.P);
+    TangentVector<double> draw;
+    for (int k = 0; k < Tangent::kDim; ++k) draw[k] = n01(rng);
+    init.x = init.x.Plus((L.matrixL() * draw).eval());
+    const std::unique_ptr<Estimator> estimator = make(s.config);
+    RunOptions ro;
+    ro.initial = init;
+    const RunResult r = RunEstimator(*estimator, s.log, s.config, ro);
+    const std::vector<StateEstimate>& out = output == NeesOutput::kOnline ? r.online : r.frames;
+    const int64_t t0 = out.front().t_ns;
+    for (const auto& est : out) {
+      if ((est.t_ns - t0) * 1e-9 < skip_s) continue;
+      const State x = TrueState(s.log, s.config, est.t_ns);
+      const TangentVector<double> e = x.Minus(est.x);
+      std::vector<int> idx;
+      for (int k = 0; k < Tangent::kDim; ++k)
+        if (k < Tangent::kW || k >= Tangent::kW + 3) idx.push_back(k);
+      Eigen::VectorXd e15(15);
+      Eigen::MatrixXd P15(15, 15);
+      for (int a = 0; a < 15; ++a) {
+        e15[a] = e[idx[a]];
+        for (int b = 0; b < 15; ++b) P15(a, b) = est.P(idx[a], idx[b]);
+      }
+      m.position += Nees(e.segment<3>(Tangent::kP), est.P.block<3, 3>(Tangent::kP, Tangent::kP));
+      m.attitude += Nees(e.segment<3>(Tangent::kTheta), est.P.block<3, 3>(Tangent::kTheta, Tangent::kTheta));
+      m.vehicle += Nees(e15, P15);
+      Eigen::Matrix<double, 6, 1> e6;
+      e6 << e.segment<3>(Tangent::kP), e.segment<3>(Tangent::kTheta);
+      Eigen::Matrix<double, 6, 6> P6;
+      P6 << est.P.block<3, 3>(Tangent::kP, Tangent::kP), est.P.block<3, 3>(Tangent::kP, Tangent::kTheta),
+          est.P.block<3, 3>(Tangent::kTheta, Tangent::kP), est.P.block<3, 3>(Tangent::kTheta, Tangent::kTheta);
+      m.pose += Nees(e6, P6);
+      for (int b = 0; b < 6; ++b) {
+        if (b == 3) continue;
+        m.block[b] += Nees(e.segment<3>(3 * b), est.P.block<3, 3>(3 * b, 3 * b));
+      }
+      ++n;
+    }
+  }
+  m.position /= n;
+  m.attitude /= n;
+  m.vehicle /= n;
+  m.pose /= n;
+  m.block /= n;
+  return m;
+}
+
+}  // namespace vif::testing
