@@ -1,7 +1,7 @@
 // Google Benchmark of the EKF's image cycle (and of the smoother's, BM_SmootherFlight20s
 // below): 35 IMU samples (prediction + gyro and accel-drag update each) and one vision
 // update with 30 features in the state.
-// Target (issue): median cycle < 1 ms on the development machine.
+// Target: median cycle < 1 ms on the development machine.
 //
 // Setup, outside every timed region: a simulated 8 s flight (config/ardrone_sim.yaml,
 // 30 features, dense landmarks, camera at imu rate / 35 so that one frame = 35 IMU
@@ -23,7 +23,7 @@
 // - BM_SmootherFlight20s: the sliding-window smoother (default config, 30 features in its
 //   state) over vif bench's flight, the built-in 20 s aggressive flight from ground truth;
 //   one iteration is one run, timed by its image cycles (the IMU steps since the last image
-//   and the window's update), whose distribution is printed at the end. Target (issue):
+//   and the window's update), whose distribution is printed at the end. Target:
 //   median image cycle < 15 ms.
 // - BM_BaselineMatmul198: a 198x198 dense product (198 = 18 + 30·6, the size of the full
 //   covariance), to express the cycles as machine-independent ratios.

@@ -481,18 +481,23 @@ double RelativeInformationAlong(const WindowInformation& w, int k) {
 // signs taken from the feature's own angles.
 constexpr double kNullspaceTolerance[] = {1e-6, 1e-6, 1e-6, 1e-5};
 
-TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationOrYaw) {
-  const sim::Simulation s = SimulateFlight(60.0, 1);
-  const Config& c = s.config;
-  StateEstimate init = InitialEstimate(s.log, c, /*from_ground_truth=*/true);
+// The initial estimate with variance 1e8 added along global translation and yaw, so that
+// its prior, folded into the marginalisation prior, does not inform them.
+StateEstimate UninformativeAlongTheNullspace(StateEstimate init) {
   Eigen::Matrix<double, Tangent::kDim, 4> N0 = Eigen::Matrix<double, Tangent::kDim, 4>::Zero();
   N0.block<3, 3>(Tangent::kP, 0).setIdentity();
   N0.block<3, 1>(Tangent::kP, 3) = Eigen::Vector3d::UnitZ().cross(init.x.p_W_B);
   N0.block<3, 1>(Tangent::kTheta, 3) = init.x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ();
   init.P += 1e8 * N0 * N0.transpose();
+  return init;
+}
+
+TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationOrYaw) {
+  const sim::Simulation s = SimulateFlight(60.0, 1);
+  const Config& c = s.config;
   Smoother sm(c);
   RunOptions ro;
-  ro.initial = init;
+  ro.initial = UninformativeAlongTheNullspace(InitialEstimate(s.log, c, /*from_ground_truth=*/true));
   std::array<double, 4> worst{};
   std::array<double, 4> at_s{};
   std::array<double, 4> least_sigma{1e300, 1e300, 1e300, 1e300};  // 1/√(nᵀHn): m, rad
@@ -541,15 +546,9 @@ TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationO
 TEST(SmootherConsistency, TheNullspaceCheckFailsWhenOneStateIsLinearisedAtTwoPoints) {
   const sim::Simulation s = SimulateFlight(10.0, 1);
   const Config& c = s.config;
-  StateEstimate init = InitialEstimate(s.log, c, /*from_ground_truth=*/true);
-  Eigen::Matrix<double, Tangent::kDim, 4> N0 = Eigen::Matrix<double, Tangent::kDim, 4>::Zero();
-  N0.block<3, 3>(Tangent::kP, 0).setIdentity();
-  N0.block<3, 1>(Tangent::kP, 3) = Eigen::Vector3d::UnitZ().cross(init.x.p_W_B);
-  N0.block<3, 1>(Tangent::kTheta, 3) = init.x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ();
-  init.P += 1e8 * N0 * N0.transpose();
   Smoother sm(c);
   RunOptions ro;
-  ro.initial = init;
+  ro.initial = UninformativeAlongTheNullspace(InitialEstimate(s.log, c, /*from_ground_truth=*/true));
   std::optional<WindowInformation> w;
   State x_B;  // the newest node
   int newest = -1;
