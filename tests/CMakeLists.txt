@@ -80,6 +80,17 @@ vif_test(test_runner LIBS vif_core)
 vif_test(test_factors LIBS vif_factors)
 vif_test(test_estimators_realdata LIBS vif_factors LABELS realdata)
 
+# --- layering: no source includes a header of a higher layer (tests/layering); the
+# fixture tree `violation` holds one such include, which the check must name ---
+add_test(NAME test_layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+                                    -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.cmake)
+add_test(NAME test_layering_names_a_violation
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering/violation
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/check_layers.cmake)
+set_tests_properties(test_layering test_layering_names_a_violation PROPERTIES LABELS unit)
+set_tests_properties(test_layering_names_a_violation PROPERTIES
+  PASS_REGULAR_EXPRESSION "core/src/bad_include.cc:2: includes a higher layer: vif/smoother/smoother.h \\(smoother\\) from base")
+
 # --- install + consume: installs this build into a temporary prefix, then configures,
 # builds (-j2) and runs tests/downstream, a stand-alone project using find_package(vif) ---
 add_test(NAME test_downstream_consumer

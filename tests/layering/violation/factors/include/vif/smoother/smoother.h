@@ -1,0 +1,2 @@
+#pragma once
+// Stands for the smoother header in this fixture tree.
