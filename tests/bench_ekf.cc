@@ -42,6 +42,7 @@
 
 #include "vif/core/config.h"
 #include "vif/ekf/ekf.h"
+#include "vif/eval/metrics.h"
 #include "vif/pipeline/runner.h"
 #include "vif/sim/simulator.h"
 #include "vif/smoother/smoother.h"
@@ -183,18 +184,11 @@ void TimeOnCopies(benchmark::State& state, const vif::Ekf& start, std::vector<do
   }
 }
 
-/// Nearest-rank percentile, p in [0, 1].
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<size_t>(std::lround(p * static_cast<double>(v.size() - 1)))];
-}
-
 void PrintDistribution(const char* what, const std::vector<double>& samples_s) {
   if (samples_s.empty()) return;
   std::printf("%s over %zu cycles: p10 %.1f us, p50 %.1f us, p90 %.1f us, p99 %.1f us\n", what,
-              samples_s.size(), 1e6 * Percentile(samples_s, 0.1), 1e6 * Percentile(samples_s, 0.5),
-              1e6 * Percentile(samples_s, 0.9), 1e6 * Percentile(samples_s, 0.99));
+              samples_s.size(), 1e6 * vif::eval::Percentile(samples_s, 0.1), 1e6 * vif::eval::Percentile(samples_s, 0.5),
+              1e6 * vif::eval::Percentile(samples_s, 0.9), 1e6 * vif::eval::Percentile(samples_s, 0.99));
 }
 
 /// Console output plus the median time (ns) of every benchmark family, for the ratios.
@@ -368,7 +362,7 @@ int main(int argc, char** argv) {
                 *cycle / *base, *base / 1e3);
   if (!smoother_samples_s.empty()) {
     PrintDistribution("BM_SmootherFlight20s, each image cycle", smoother_samples_s);
-    const double median = Percentile(smoother_samples_s, 0.5);
+    const double median = vif::eval::Percentile(smoother_samples_s, 0.5);
     std::printf("smoother median image cycle: %.2f ms (target < 15 ms: %s)\n", 1e3 * median,
                 median < 15e-3 ? "met" : "NOT met");
     if (base) std::printf("ratio smoother image cycle / 198x198 matmul: %.1f\n", 1e9 * median / *base);

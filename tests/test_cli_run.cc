@@ -44,9 +44,9 @@ TEST_F(CliRun, DurationCutsTheLogAndTheSummaryCountsWhatWasUsed) {
                         " --init-from-gt --duration 2 --quiet");
   ASSERT_EQ(r.exit_status, 0) << r.output;
   const json::Value s = json::ReadFile(dir_ / "run" / "summary.json");
-  EXPECT_EQ(s["counts"]["imu_samples"].AsInt(), 400);          // 2 s at 200 Hz
-  EXPECT_EQ(s["counts"]["imu_samples_in_log"].AsInt(), 1201);  // the whole 6 s log
-  EXPECT_EQ(s["counts"]["frames"].AsInt(), 13);                // 2 s at 7 Hz
+  EXPECT_EQ(s.at("counts").at("imu_samples").get<int64_t>(), 400);          // 2 s at 200 Hz
+  EXPECT_EQ(s.at("counts").at("imu_samples_in_log").get<int64_t>(), 1201);  // the whole 6 s log
+  EXPECT_EQ(s.at("counts").at("frames").get<int64_t>(), 13);                // 2 s at 7 Hz
 }
 
 TEST_F(CliRun, UsageErrorsExitTwo) {

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "ekf_test_util.h"
+#include "vif/io/json.h"
 #include "vif/pipeline/compare.h"
 
 namespace vif {
@@ -68,10 +69,10 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     RunResult r = Run(log);
     EXPECT_TRUE(AllFinite(r));
     const json::Value summary = Summary(r, log);
-    EXPECT_GE(summary["degraded"]["all_outliers"].AsInt(), 1);
+    EXPECT_GE(summary.at("degraded").at("all_outliers").get<int64_t>(), 1);
     if (GetParam() != "ekf") {
-      EXPECT_GE(summary["estimator_counters"]["vision_distrust_episodes"].AsInt(), 1);
-      EXPECT_GE(summary["estimator_counters"]["images_without_consensus"].AsInt(), 1);
+      EXPECT_GE(summary.at("estimator_counters").at("vision_distrust_episodes").get<int64_t>(), 1);
+      EXPECT_GE(summary.at("estimator_counters").at("images_without_consensus").get<int64_t>(), 1);
     }
     return r;
   }
@@ -102,7 +103,7 @@ TEST_P(Degraded, ZeroFeaturesForSeveralSeconds) {
   for (auto& f : log.features)
     if (f.t_ns > T0() + 6'000'000'000 && f.t_ns < T0() + 10'000'000'000) f.observations.clear();
   const RunResult r = ExpectReportedOnceAndRecovered(log, "no_features");
-  EXPECT_EQ(Summary(r, log)["degraded"]["no_features"].AsInt(), 1);
+  EXPECT_EQ(Summary(r, log).at("degraded").at("no_features").get<int64_t>(), 1);
 }
 
 TEST_P(Degraded, ImuGap) {

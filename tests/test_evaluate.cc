@@ -171,7 +171,7 @@ TEST(Alignment, Sim3RecoversAKnownTransformExactly) {
   EXPECT_EQ(se3.scale, 1.0);
   ASSERT_TRUE(se3.sim3_scale.has_value());
   EXPECT_NEAR(*se3.sim3_scale, s, 1e-12);
-  EXPECT_NEAR(ToJson(se3)["sim3_scale"].AsDouble(), s, 1e-12);
+  EXPECT_NEAR(ToJson(se3).at("sim3_scale").get<double>(), s, 1e-12);
 }
 
 TEST(Alignment, Se3MatchesUmeyamaOnNoisyData) {
@@ -479,23 +479,23 @@ TEST(EvaluateJson, HasTheContractKeys) {
   const char* keys[] = {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m",
                         "ate_max_m", "rms_xyz_m", "rot_rmse_deg", "scale", "sim3_scale", "rpe"};
   for (size_t k = 0; k < 10; ++k) {
-    ASSERT_LT(k, j.members().size());
-    EXPECT_EQ(j.members()[k].first, keys[k]);
+    ASSERT_LT(k, j.size());
+    EXPECT_EQ(std::next(j.begin(), k).key(), keys[k]);
   }
-  EXPECT_EQ(j["pairs"].AsInt(), 100);
-  EXPECT_EQ(j["ate_rmse_m"].AsDouble(), r.ate_m.rmse);
-  EXPECT_EQ(j["rms_xyz_m"].size(), 3u);
-  EXPECT_EQ(j["rms_xyz_m"][2].AsDouble(), r.rms_xyz_m.z());
-  EXPECT_EQ(j["scale"].AsDouble(), 1.0);
-  const json::Value& rpe = j["rpe"];
+  EXPECT_EQ(j.at("pairs").get<int64_t>(), 100);
+  EXPECT_EQ(j.at("ate_rmse_m").get<double>(), r.ate_m.rmse);
+  EXPECT_EQ(j.at("rms_xyz_m").size(), 3u);
+  EXPECT_EQ(j.at("rms_xyz_m").at(2).get<double>(), r.rms_xyz_m.z());
+  EXPECT_EQ(j.at("scale").get<double>(), 1.0);
+  const json::Value& rpe = j.at("rpe");
   ASSERT_EQ(rpe.size(), 3u);
-  EXPECT_EQ(rpe.members()[0].first, "1");
-  EXPECT_EQ(rpe.members()[1].first, "0.5");
-  EXPECT_EQ(rpe.members()[2].first, "1000000");
-  for (const char* k : {"rmse", "mean", "median", "max", "count"}) EXPECT_NE(rpe["1"].Find(k), nullptr) << k;
-  EXPECT_EQ(rpe["1"]["count"].AsInt(), static_cast<int64_t>(r.rpe[0].translation_m.count));
-  EXPECT_TRUE(rpe["1000000"]["rmse"].IsNull());  // no segment that long: null, never NaN
-  EXPECT_TRUE(j["nees"].IsNull());
+  EXPECT_EQ(std::next(rpe.begin(), 0).key(), "1");
+  EXPECT_EQ(std::next(rpe.begin(), 1).key(), "0.5");
+  EXPECT_EQ(std::next(rpe.begin(), 2).key(), "1000000");
+  for (const char* k : {"rmse", "mean", "median", "max", "count"}) EXPECT_TRUE(rpe.at("1").contains(k)) << k;
+  EXPECT_EQ(rpe.at("1").at("count").get<int64_t>(), static_cast<int64_t>(r.rpe[0].translation_m.count));
+  EXPECT_TRUE(rpe.at("1000000").at("rmse").is_null());  // no segment that long: null, never NaN
+  EXPECT_TRUE(j.at("nees").is_null());
   const std::string text = json::Dump(j);
   EXPECT_EQ(text.find("nan"), std::string::npos);
   EXPECT_EQ(json::Parse(text), j);
@@ -524,10 +524,10 @@ TEST_F(EvaluateCli, PrintsTableAndWritesJson) {
   EXPECT_NE(r.output.find("posyaw"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("ATE (m)"), std::string::npos) << r.output;
   const json::Value j = json::ReadFile(dir_ / "m.json");
-  EXPECT_EQ(j["pairs"].AsInt(), 200);
-  EXPECT_LT(j["ate_rmse_m"].AsDouble(), 0.02);
-  EXPECT_NE(j["rpe"].Find("0.5"), nullptr);
-  EXPECT_EQ(j["alignment"].AsString(), "posyaw");
+  EXPECT_EQ(j.at("pairs").get<int64_t>(), 200);
+  EXPECT_LT(j.at("ate_rmse_m").get<double>(), 0.02);
+  EXPECT_TRUE(j.at("rpe").contains("0.5"));
+  EXPECT_EQ(j.at("alignment").get<std::string>(), "posyaw");
   // Deterministic: the same run gives the same bytes.
   const std::string first = test::ReadFile(dir_ / "m.json");
   ASSERT_EQ(test::RunVif("evaluate --gt " + Path("gt.tum") + " --est " + Path("est.tum") +
@@ -603,8 +603,8 @@ TEST(RealDataEvaluateCli, TumFr2DeskSe3) {
   EXPECT_NE(r.output.find("2174 pairs"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("rmse 0.008119"), std::string::npos) << r.output;
   const json::Value j = json::ReadFile(tmp / "m.json");
-  EXPECT_EQ(j["pairs"].AsInt(), 2174);
-  EXPECT_NEAR(j["ate_rmse_m"].AsDouble(), 0.008119, 1e-6);
+  EXPECT_EQ(j.at("pairs").get<int64_t>(), 2174);
+  EXPECT_NEAR(j.at("ate_rmse_m").get<double>(), 0.008119, 1e-6);
 }
 
 }  // namespace

@@ -255,8 +255,8 @@ TEST_F(OutputRule, EvaluateJsonRefusesFilesItDidNotWriteAndItsInputs) {
 
   auto r = RunVif(args((t_ / "m.json").string()));
   ASSERT_EQ(r.exit_status, 0) << r.output;
-  EXPECT_EQ(json::ReadFile(t_ / "m.json")[io::kJsonOutputKey].AsString(), "evaluate");
-  EXPECT_EQ(json::ReadFile(t_ / "m.json")["ate_rmse_m"].AsDouble(), 0.0);
+  EXPECT_EQ(json::ReadFile(t_ / "m.json").at(io::kJsonOutputKey).get<std::string>(), "evaluate");
+  EXPECT_EQ(json::ReadFile(t_ / "m.json").at("ate_rmse_m").get<double>(), 0.0);
   r = RunVif(args((t_ / "m.json").string()));
   EXPECT_EQ(r.exit_status, 0) << r.output;
   r = RunVif(args((t_ / "m.json").string() + "/"));
@@ -271,7 +271,7 @@ TEST_F(OutputRule, CalibrateDragAndBenchJsonRefuseFilesTheyDidNotWrite) {
   ExpectRefused(calib + (t_ / "notes.txt").string(), t_ / "notes.txt", t_ / "notes.txt");
   ExpectRefused(calib + Gt(), Gt(), Log());
   ASSERT_EQ(RunVif(calib + (t_ / "drag.json").string()).exit_status, 0);
-  EXPECT_EQ(json::ReadFile(t_ / "drag.json")[io::kJsonOutputKey].AsString(), "calibrate-drag");
+  EXPECT_EQ(json::ReadFile(t_ / "drag.json").at(io::kJsonOutputKey).get<std::string>(), "calibrate-drag");
   EXPECT_EQ(RunVif(calib + (t_ / "drag.json").string()).exit_status, 0);
   ExpectRefused("bench --quiet --json " + (t_ / "notes.txt").string(), t_ / "notes.txt", t_ / "notes.txt");
   ExpectRefused("bench --quiet --json " + (t_ / "drag.json").string(), t_ / "drag.json", t_ / "drag.json");
@@ -354,15 +354,15 @@ TEST(OutputFolder, InputsAreComparedResolved) {
 
 TEST(OutputFolder, JsonOutputsCarryTheirKindAndReplaceOnlyTheirOwn) {
   test::TempDir t;
-  json::Value v = json::Value::Object();
-  v.Set("x", 1);
+  json::Value v = json::Value::object();
+  v["x"] = 1;
   io::WriteJsonOutput(v, t / "a.json", "evaluate", {});
   const json::Value back = json::ReadFile(t / "a.json");
-  EXPECT_EQ(back.members().back().first, io::kJsonOutputKey);
-  EXPECT_EQ(back["x"].AsInt(), 1);
-  v.Set("x", 2);
+  EXPECT_EQ(std::prev(back.end()).key(), io::kJsonOutputKey);
+  EXPECT_EQ(back.at("x").get<int64_t>(), 1);
+  v["x"] = 2;
   io::WriteJsonOutput(v, t / "a.json", "evaluate", {});
-  EXPECT_EQ(json::ReadFile(t / "a.json")["x"].AsInt(), 2);
+  EXPECT_EQ(json::ReadFile(t / "a.json").at("x").get<int64_t>(), 2);
   EXPECT_THROW(io::WriteJsonOutput(v, t / "a.json", "bench", {}), InputError);
   test::WriteFile(t / "b.json", "not json");
   EXPECT_THROW(io::WriteJsonOutput(v, t / "b.json", "evaluate", {}), InputError);

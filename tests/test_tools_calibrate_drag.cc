@@ -9,6 +9,7 @@
 #include "vif/core/config.h"
 #include "vif/core/error.h"
 #include "vif/io/euroc.h"
+#include "vif/io/json.h"
 #include "vif/sim/simulator.h"
 
 namespace vif {
@@ -80,10 +81,10 @@ TEST(DragCalibration, ApplyKeepsTheCameraOnTheImu) {
   EXPECT_LT((base.imu.q_B_I.conjugate() * base.camera.p_B_C - c.imu.q_B_I.conjugate() * c.camera.p_B_C).norm(), 1e-12);
   const json::Value j = calib::ToJson(fit);
   const char* keys[] = {"k1", "bias_xy", "r2_xy", "residual_std_xy", "thrust_axis_imu", "samples"};
-  for (size_t k = 0; k < std::size(keys); ++k) EXPECT_EQ(j.members()[k].first, keys[k]);
-  EXPECT_EQ(j["bias_xy"].size(), 2u);
-  EXPECT_EQ(j["thrust_axis_imu"].size(), 3u);
-  EXPECT_EQ(j["samples"].AsInt(), static_cast<int64_t>(fit.samples));
+  for (size_t k = 0; k < std::size(keys); ++k) EXPECT_EQ(std::next(j.begin(), k).key(), keys[k]);
+  EXPECT_EQ(j.at("bias_xy").size(), 2u);
+  EXPECT_EQ(j.at("thrust_axis_imu").size(), 3u);
+  EXPECT_EQ(j.at("samples").get<int64_t>(), static_cast<int64_t>(fit.samples));
 }
 
 TEST(DragCalibration, RefusesALogWithoutGroundTruth) {

@@ -119,7 +119,7 @@ TEST_F(ToolsCli, CompareGoodRunWritesTheReportAndNoProgressWhenPiped) {
   EXPECT_FALSE(Contains(r.output, "\r")) << "progress bar drawn into a pipe";
   const json::Value m = json::ReadFile(out / "metrics.json");
   EXPECT_EQ(m.size(), 2u);
-  EXPECT_GT(m["ekf_drag"]["pairs"].AsInt(), 30);
+  EXPECT_GT(m.at("ekf_drag").at("pairs").get<int64_t>(), 30);
   const std::string report = test::ReadFile(out / "report.md");
   EXPECT_TRUE(Contains(report, "- config: " + SimConfig())) << report;
   EXPECT_TRUE(Contains(report, "- log: " + Flight().string())) << report;
@@ -212,15 +212,15 @@ TEST_F(ToolsCli, CalibrateDragWritesJsonAndAConfigTheRunnerLoads) {
   EXPECT_TRUE(Contains(r.output, "R^2 x, y")) << r.output;
   const json::Value j = json::ReadFile(Tmp("drag.json"));
   const char* keys[] = {"k1", "bias_xy", "r2_xy", "residual_std_xy", "thrust_axis_imu", "samples"};
-  for (size_t k = 0; k < std::size(keys); ++k) EXPECT_EQ(j.members()[k].first, keys[k]);
-  EXPECT_NEAR(j["k1"].AsDouble(), 0.3, 0.03);  // the simulator's k1, from 6 s of flight
-  const Eigen::Vector3d axis(j["thrust_axis_imu"][0].AsDouble(), j["thrust_axis_imu"][1].AsDouble(),
-                             j["thrust_axis_imu"][2].AsDouble());
+  for (size_t k = 0; k < std::size(keys); ++k) EXPECT_EQ(std::next(j.begin(), k).key(), keys[k]);
+  EXPECT_NEAR(j.at("k1").get<double>(), 0.3, 0.03);  // the simulator's k1, from 6 s of flight
+  const Eigen::Vector3d axis(j.at("thrust_axis_imu").at(0).get<double>(), j.at("thrust_axis_imu").at(1).get<double>(),
+                             j.at("thrust_axis_imu").at(2).get<double>());
   const Eigen::Matrix3d R_B_I =
       Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
   EXPECT_LT(std::acos(std::min(1.0, axis.dot(R_B_I.row(2).transpose()))), 0.5 * M_PI / 180.0) << axis.transpose();
   const Config rig = LoadConfig(Tmp("rig.yaml"));
-  EXPECT_DOUBLE_EQ(rig.model.k1, j["k1"].AsDouble());
+  EXPECT_DOUBLE_EQ(rig.model.k1, j.at("k1").get<double>());
   EXPECT_LT(rig.imu.q_B_I.angularDistance(Eigen::Quaterniond(R_B_I)), 1.0 * M_PI / 180.0);
 }
 
@@ -249,26 +249,26 @@ TEST_F(ToolsCli, BenchPrintsTheTableAndJson) {
   EXPECT_TRUE(Contains(r.output, "ms/image median")) << r.output;
   EXPECT_FALSE(Contains(r.output, "\r"));
   const json::Value j = json::ReadFile(Tmp("bench.json"));
-  EXPECT_EQ(j["repeats"].AsInt(), 2);
-  EXPECT_GT(j["baseline"]["median_ms"].AsDouble(), 0.0);
+  EXPECT_EQ(j.at("repeats").get<int64_t>(), 2);
+  EXPECT_GT(j.at("baseline").at("median_ms").get<double>(), 0.0);
   for (const char* v : {"ekf_drag", "ekf_strapdown", "ekf_drag_no_vision"}) {
-    const json::Value& e = j["estimators"][v];
-    EXPECT_GT(e["per_image_median_ms"].AsDouble(), 0.0) << v;
-    EXPECT_GE(e["per_image_p99_ms"].AsDouble(), e["per_image_median_ms"].AsDouble()) << v;
-    EXPECT_GT(e["realtime_factor"].AsDouble(), 1.0) << v;
-    EXPECT_EQ(e["runs"].size(), 2u) << v;
-    EXPECT_NEAR(e["ratio_to_baseline"].AsDouble(),
-                e["per_image_median_ms"].AsDouble() / j["baseline"]["median_ms"].AsDouble(), 1e-9);
+    const json::Value& e = j.at("estimators").at(v);
+    EXPECT_GT(e.at("per_image_median_ms").get<double>(), 0.0) << v;
+    EXPECT_GE(e.at("per_image_p99_ms").get<double>(), e.at("per_image_median_ms").get<double>()) << v;
+    EXPECT_GT(e.at("realtime_factor").get<double>(), 1.0) << v;
+    EXPECT_EQ(e.at("runs").size(), 2u) << v;
+    EXPECT_NEAR(e.at("ratio_to_baseline").get<double>(),
+                e.at("per_image_median_ms").get<double>() / j.at("baseline").at("median_ms").get<double>(), 1e-9);
   }
   // How many features the timed estimators carried (the speed targets name a count).
   EXPECT_TRUE(Contains(r.output, "in state")) << r.output;
   for (const char* v : {"ekf_drag", "smoother_drag"}) {
-    const json::Value& e = j["estimators"][v];
-    EXPECT_GE(e["features_in_state_median"].AsDouble(), e["features_matched_median"].AsDouble()) << v;
-    EXPECT_GT(e["features_matched_median"].AsDouble(), 5.0) << v;
-    EXPECT_LE(e["features_in_state_median"].AsDouble(), Config{}.features.max_in_state) << v;
+    const json::Value& e = j.at("estimators").at(v);
+    EXPECT_GE(e.at("features_in_state_median").get<double>(), e.at("features_matched_median").get<double>()) << v;
+    EXPECT_GT(e.at("features_matched_median").get<double>(), 5.0) << v;
+    EXPECT_LE(e.at("features_in_state_median").get<double>(), Config{}.features.max_in_state) << v;
   }
-  EXPECT_EQ(j["estimators"]["ekf_drag_no_vision"]["features_in_state_median"].AsDouble(), 0.0);
+  EXPECT_EQ(j.at("estimators").at("ekf_drag_no_vision").at("features_in_state_median").get<double>(), 0.0);
 }
 
 // ---- demo ----

@@ -78,14 +78,14 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
   ASSERT_EQ(m.size(), 6u);
   for (const char* name : {"ekf_drag", "smoother_drag", "batch_drag", "ekf_strapdown", "smoother_strapdown",
                            "ekf_drag_no_vision"}) {
-    const json::Value& e = m[name];
+    const json::Value& e = m.at(name);
     for (const char* key : {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m",
                             "rms_xyz_m", "rot_rmse_deg", "scale", "sim3_scale", "rpe", "nees", "timing"})
-      EXPECT_NE(e.Find(key), nullptr) << name << " lacks " << key;
-    EXPECT_EQ(e["rms_xyz_m"].size(), 3u);
-    EXPECT_GT(e["timing"]["per_image"]["median_ms"].AsDouble(), 0.0);
+      EXPECT_TRUE(e.contains(key)) << name << " lacks " << key;
+    EXPECT_EQ(e.at("rms_xyz_m").size(), 3u);
+    EXPECT_GT(e.at("timing").at("per_image").at("median_ms").get<double>(), 0.0);
   }
-  EXPECT_DOUBLE_EQ(m["ekf_drag"]["ate_rmse_m"].AsDouble(), r.variants[0].evaluation.ate_m.rmse);
+  EXPECT_DOUBLE_EQ(m.at("ekf_drag").at("ate_rmse_m").get<double>(), r.variants[0].evaluation.ate_m.rmse);
 
   const std::string report = test::ReadFile(out / "report.md");
   for (const char* s : {"| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | sim3 scale | rot (deg) | ms/image median",
@@ -212,7 +212,7 @@ TEST_F(CompareTest, AFailingVariantIsReportedAndTheOthersRun) {
   EXPECT_NE(r.variants[1].error.find("unknown estimator 'kalman'; this build knows: ekf"), std::string::npos)
       << r.variants[1].error;
   const json::Value m = json::ReadFile(dir_ / "cmp" / "metrics.json");
-  EXPECT_NE(m["mystery"]["error"].AsString().find("kalman"), std::string::npos);
+  EXPECT_NE(m.at("mystery").at("error").get<std::string>().find("kalman"), std::string::npos);
   const std::string report = test::ReadFile(dir_ / "cmp" / "report.md");
   EXPECT_NE(report.find("| mystery | failed |"), std::string::npos) << report;
   EXPECT_NE(report.find("**mystery failed:** unknown estimator"), std::string::npos) << report;

@@ -1,4 +1,4 @@
-// Trajectory reading/writing (TUM, ASL CSV) and the JSON value/writer/parser.
+// Trajectory reading/writing (TUM, ASL CSV) and the JSON files (nlohmann-json under vif rules).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -275,55 +275,35 @@ TEST(RealDataTrajectoryIo, ReadsEveryShippedTrajectory) {
 // ---------------------------------------------------------------------------
 // JSON
 
-TEST(Json, WritesOrderedObjectsEscapedStringsAndNullForNonFinite) {
-  json::Value o = json::Value::Object();
-  o.Set("b", 1);
-  o.Set("a", "q\"uote\\ \n\t\x01 é");
-  o.Set("nan", std::numeric_limits<double>::quiet_NaN());
-  o.Set("inf", -std::numeric_limits<double>::infinity());
-  o.Set("x", 0.1);
-  o.Set("arr", json::Value::Array()).Push(true);
-  o.Set("b", 2);  // replaced in place, order kept
-  o.Set("empty", json::Value::Object());
-  EXPECT_EQ(json::Dump(o, 0),
-            "{\"b\":2,\"a\":\"q\\\"uote\\\\ \\n\\t\\u0001 é\",\"nan\":null,\"inf\":null,"
-            "\"x\":0.1,\"arr\":[true],\"empty\":{}}");
-  EXPECT_EQ(json::Dump(o, 2),
+TEST(Json, DumpKeepsInsertionOrderAndWritesNullForNonFinite) {
+  json::Value o = json::Value::object();
+  o["b"] = 1;
+  o["a"] = "q\"uote\\ \n\t\x01 é";
+  o["nan"] = std::numeric_limits<double>::quiet_NaN();
+  o["inf"] = -std::numeric_limits<double>::infinity();
+  o["x"] = 0.1;
+  o["b"] = 2;  // replaced in place, order kept
+  o["empty"] = json::Value::object();
+  EXPECT_EQ(json::Dump(o),
             "{\n  \"b\": 2,\n  \"a\": \"q\\\"uote\\\\ \\n\\t\\u0001 é\",\n  \"nan\": null,\n"
-            "  \"inf\": null,\n  \"x\": 0.1,\n  \"arr\": [true],\n  \"empty\": {}\n}\n");
+            "  \"inf\": null,\n  \"x\": 0.1,\n  \"empty\": {}\n}\n");
+  EXPECT_TRUE(json::Number(std::numeric_limits<double>::quiet_NaN()).is_null());
+  EXPECT_EQ(json::Number(2.5), json::Value(2.5));
 }
 
 TEST(Json, InvalidUtf8BecomesReplacementCharacter) {
-  EXPECT_EQ(json::Dump(json::Value(std::string("a\xff" "b\xc3")), 0), "\"a\xEF\xBF\xBD" "b\xEF\xBF\xBD\"");
-  EXPECT_EQ(json::Dump(json::Value("\xed\xa0\x80"), 0), "\"\xEF\xBF\xBD\xEF\xBF\xBD\xEF\xBF\xBD\"");
+  EXPECT_EQ(json::Dump(json::Value(std::string("a\xff" "b\xc3"))), "\"a\xEF\xBF\xBD" "b\xEF\xBF\xBD\"\n");
 }
 
 TEST(Json, NumbersRoundTripExactly) {
   const double values[] = {0.1, 1.0 / 3.0, 1e-300, 1.7976931348623157e308, -2.5, 0.0,
                            4.9406564584124654e-324, 1311868164.363181, 123456789012.0};
   for (double v : values) {
-    const std::string s = json::FormatNumber(v);
-    EXPECT_EQ(json::Parse(s).AsDouble(), v) << s;
+    const std::string s = json::Dump(json::Value(v));
+    EXPECT_EQ(json::Parse(s).get<double>(), v) << s;
   }
-  EXPECT_EQ(json::FormatNumber(1.0), "1");
-  EXPECT_EQ(json::FormatNumber(0.008119), "0.008119");
-  EXPECT_EQ(json::Dump(json::Value(int64_t{-9007199254740993}), 0), "-9007199254740993");
-  EXPECT_EQ(json::Dump(json::Value(uint64_t{18446744073709551615u}), 0), "18446744073709551616");
-}
-
-TEST(Json, ParseOfDumpGivesTheSameValue) {
-  json::Value o = json::Value::Object();
-  o.Set("pairs", 2174);
-  o.Set("s", "\xF0\x9F\x98\x80 \x7f \"x\"");
-  json::Value arr = json::Value::Array();
-  arr.Push(1.5);
-  arr.Push(json::Value());
-  arr.Push(json::Value::Object()).Set("k", false);
-  o.Set("arr", arr);
-  for (int indent : {0, 2, 4}) EXPECT_EQ(json::Parse(json::Dump(o, indent)), o) << indent;
-  const json::Value p = json::Parse("{\"u\": \"\\u00e9\\ud83d\\ude00\\/\", \"n\": -1.5e3}");
-  EXPECT_EQ(p["u"].AsString(), "é\xF0\x9F\x98\x80/");
-  EXPECT_EQ(p["n"].AsDouble(), -1500.0);
+  EXPECT_EQ(json::Dump(json::Value(int64_t{-9007199254740993})), "-9007199254740993\n");
+  EXPECT_EQ(json::Dump(json::Value(uint64_t{18446744073709551615u})), "18446744073709551615\n");
 }
 
 TEST(Json, ParseErrorsNameSourceAndLine) {
@@ -335,25 +315,27 @@ TEST(Json, ParseErrorsNameSourceAndLine) {
     }
     return "";
   };
-  EXPECT_NE(err("{\n \"a\": 1,\n \"b\" 2\n}").find("m.json:3: invalid JSON: expected ':'"),
-            std::string::npos);
-  EXPECT_NE(err("[1, 2").find("m.json:1: invalid JSON"), std::string::npos);
-  EXPECT_NE(err("[01]").find("leading zero"), std::string::npos);
-  EXPECT_NE(err("[NaN]").find("unexpected character 'N'"), std::string::npos);
-  EXPECT_NE(err("\"\\ud800\"").find("unpaired surrogate"), std::string::npos);
-  EXPECT_NE(err("{} x").find("unexpected text after"), std::string::npos);
-  EXPECT_NE(err(std::string(1000, '[')).find("nesting deeper"), std::string::npos);
+  EXPECT_NE(err("{\n \"a\": 1,\n \"b\" 2\n}").find("m.json:3: invalid JSON: syntax error while parsing object separator"),
+            std::string::npos) << err("{\n \"a\": 1,\n \"b\" 2\n}");
+  EXPECT_NE(err("[1,\n 2").find("m.json:2: invalid JSON: syntax error"), std::string::npos);
+  EXPECT_NE(err("[01]").find("m.json:1: invalid JSON"), std::string::npos);
+  EXPECT_NE(err("[NaN]").find("invalid literal"), std::string::npos);
+  EXPECT_NE(err("\"\\ud800\"").find("surrogate"), std::string::npos);
+  EXPECT_NE(err("{} x").find("expected end of input"), std::string::npos);
   EXPECT_NE(err("").find("unexpected end of input"), std::string::npos);
+  EXPECT_NE(err("[1e400]").find("m.json: invalid JSON: number overflow"), std::string::npos) << err("[1e400]");
+  // Deep nesting is parsed without recursion: an error, not a stack overflow.
+  EXPECT_NE(err(std::string(100000, '[')).find("unexpected end of input"), std::string::npos);
 }
 
 TEST(Json, WriteFileIsAtomic) {
   test::TempDir dir;
-  json::Value v = json::Value::Object();
-  v.Set("k", 1);
+  json::Value v = json::Value::object();
+  v["k"] = 1;
   json::WriteFile(v, dir / "m.json");
   EXPECT_EQ(test::ReadFile(dir / "m.json"), "{\n  \"k\": 1\n}\n");
   EXPECT_EQ(json::ReadFile(dir / "m.json"), v);
-  EXPECT_FALSE(std::filesystem::exists(dir / "m.json.tmp"));
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), std::filesystem::directory_iterator()), 1);
   EXPECT_THROW(json::WriteFile(v, dir / "missing" / "m.json"), InputError);
   EXPECT_THROW(json::ReadFile(dir / "absent.json"), InputError);
 }

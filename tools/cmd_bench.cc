@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "progress.h"
 #include "vif/core/config.h"
+#include "vif/eval/metrics.h"
 #include "vif/io/json.h"
 #include "vif/io/output_folder.h"
 #include "vif/pipeline/compare.h"
@@ -39,15 +40,6 @@ constexpr const char* kUsage =
     "\n"
     "Exit status: 0 ok, 1 the JSON file cannot be written, 2 usage.";
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = p * static_cast<double>(v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
 /// Median wall time (ms) of one P -= L Lᵀ update, 198x198 with L 198x60, over 101 repetitions.
 double BaselineMs() {
   Eigen::MatrixXd L(198, 60);
@@ -61,7 +53,7 @@ double BaselineMs() {
     P(0, 0) += 1e-9;  // keep the compiler from hoisting repetitions
   }
   if (!std::isfinite(P.sum())) ms.push_back(0.0);
-  return Percentile(ms, 0.5);
+  return eval::Percentile(ms, 0.5);
 }
 
 std::string Num(double v, int digits) {
@@ -86,7 +78,7 @@ int Run(const Args& a) {
   const sim::Simulation s = sim::Simulate(config);
   const double baseline_ms = BaselineMs();
 
-  json::Value estimators = json::Value::Object();
+  json::Value estimators = json::Value::object();
   std::ostringstream table;
   table << "variant               " << Cell("ms/image median", 16) << Cell("p99", 9) << Cell("realtime x", 12)
         << Cell("x baseline", 12) << Cell("in state", 10) << Cell("matched", 9) << "\n";
@@ -94,7 +86,7 @@ int Run(const Args& a) {
   bool first = true;
   for (const Variant& v : DefaultVariants()) {
     std::vector<double> medians, p99s, realtimes, in_state, matched;
-    json::Value runs = json::Value::Array();
+    json::Value runs = json::Value::array();
     for (long long r = 0; r < repeats; ++r) {
       if (!first) bar.Finish();
       first = false;
@@ -109,8 +101,8 @@ int Run(const Args& a) {
       ro.quiet = a.Has("quiet");
       ro.progress = bar.Callback();
       const RunResult run = RunEstimator(*estimator, s.log, c, ro);
-      const double med = 1e3 * Percentile(run.frame_seconds, 0.5);
-      const double p99 = 1e3 * Percentile(run.frame_seconds, 0.99);
+      const double med = 1e3 * eval::Percentile(run.frame_seconds, 0.5);
+      const double p99 = 1e3 * eval::Percentile(run.frame_seconds, 0.99);
       const double rt = run.wall_seconds > 0 ? run.log_seconds / run.wall_seconds : 0.0;
       std::vector<double> n_state, n_matched;
       for (const FrameReport& f : run.reports) {
@@ -120,31 +112,31 @@ int Run(const Args& a) {
       medians.push_back(med);
       p99s.push_back(p99);
       realtimes.push_back(rt);
-      in_state.push_back(Percentile(n_state, 0.5));
-      matched.push_back(Percentile(n_matched, 0.5));
-      json::Value one = json::Value::Object();
-      one.Set("per_image_median_ms", med);
-      one.Set("per_image_p99_ms", p99);
-      one.Set("realtime_factor", rt);
-      one.Set("images", static_cast<int64_t>(run.frames.size()));
-      one.Set("features_in_state_median", in_state.back());
-      one.Set("features_matched_median", matched.back());
-      runs.Push(one);
+      in_state.push_back(eval::Percentile(n_state, 0.5));
+      matched.push_back(eval::Percentile(n_matched, 0.5));
+      json::Value one = json::Value::object();
+      one["per_image_median_ms"] = med;
+      one["per_image_p99_ms"] = p99;
+      one["realtime_factor"] = rt;
+      one["images"] = static_cast<int64_t>(run.frames.size());
+      one["features_in_state_median"] = in_state.back();
+      one["features_matched_median"] = matched.back();
+      runs.push_back(one);
     }
-    const double med = Percentile(medians, 0.5), p99 = Percentile(p99s, 0.5), rt = Percentile(realtimes, 0.5);
-    const double state_med = Percentile(in_state, 0.5), matched_med = Percentile(matched, 0.5);
-    json::Value e = json::Value::Object();
-    e.Set("estimator", v.estimator);
-    e.Set("model", ToString(v.model));
-    e.Set("vision", v.vision);
-    e.Set("per_image_median_ms", med);
-    e.Set("per_image_p99_ms", p99);
-    e.Set("realtime_factor", rt);
-    e.Set("ratio_to_baseline", baseline_ms > 0 ? med / baseline_ms : 0.0);
-    e.Set("features_in_state_median", state_med);
-    e.Set("features_matched_median", matched_med);
-    e.Set("runs", runs);
-    estimators.Set(v.name, e);
+    const double med = eval::Percentile(medians, 0.5), p99 = eval::Percentile(p99s, 0.5), rt = eval::Percentile(realtimes, 0.5);
+    const double state_med = eval::Percentile(in_state, 0.5), matched_med = eval::Percentile(matched, 0.5);
+    json::Value e = json::Value::object();
+    e["estimator"] = v.estimator;
+    e["model"] = ToString(v.model);
+    e["vision"] = v.vision;
+    e["per_image_median_ms"] = med;
+    e["per_image_p99_ms"] = p99;
+    e["realtime_factor"] = rt;
+    e["ratio_to_baseline"] = baseline_ms > 0 ? med / baseline_ms : 0.0;
+    e["features_in_state_median"] = state_med;
+    e["features_matched_median"] = matched_med;
+    e["runs"] = runs;
+    estimators[v.name] = e;
     std::string name = v.name;
     name.resize(22, ' ');
     table << name << Cell(Num(med, 3), 16) << Cell(Num(p99, 3), 9) << Cell(Num(rt, 0), 12)
@@ -156,22 +148,22 @@ int Run(const Args& a) {
             << " images each; baseline (dense 198x198 update) " << Num(baseline_ms, 4) << " ms\n";
 
   if (!json_path.empty()) {
-    json::Value j = json::Value::Object();
-    j.Set("vif_version", VIF_VERSION);
-    json::Value flight = json::Value::Object();
-    flight.Set("trajectory", "aggressive");
-    flight.Set("duration_s", duration);
-    flight.Set("seed", 1);
-    flight.Set("images", static_cast<int64_t>(s.stats.images));
-    flight.Set("imu_samples", static_cast<int64_t>(s.stats.imu_samples));
-    j.Set("flight", flight);
-    j.Set("repeats", static_cast<int64_t>(repeats));
-    json::Value baseline = json::Value::Object();
-    baseline.Set("name", "dense_update_198x60");
-    baseline.Set("what", "median of P -= L L^T, P 198x198, L 198x60");
-    baseline.Set("median_ms", baseline_ms);
-    j.Set("baseline", baseline);
-    j.Set("estimators", estimators);
+    json::Value j = json::Value::object();
+    j["vif_version"] = VIF_VERSION;
+    json::Value flight = json::Value::object();
+    flight["trajectory"] = "aggressive";
+    flight["duration_s"] = duration;
+    flight["seed"] = 1;
+    flight["images"] = static_cast<int64_t>(s.stats.images);
+    flight["imu_samples"] = static_cast<int64_t>(s.stats.imu_samples);
+    j["flight"] = flight;
+    j["repeats"] = static_cast<int64_t>(repeats);
+    json::Value baseline = json::Value::object();
+    baseline["name"] = "dense_update_198x60";
+    baseline["what"] = "median of P -= L L^T, P 198x198, L 198x60";
+    baseline["median_ms"] = baseline_ms;
+    j["baseline"] = baseline;
+    j["estimators"] = estimators;
     io::WriteJsonOutput(j, json_path, "bench", {});
     std::cout << "wrote " << json_path << "\n";
   }

@@ -96,7 +96,7 @@ int Run(const Args& a) {
             << Num(fit.lowpass_residual_std_xy.x(), 4) << ", " << Num(fit.lowpass_residual_std_xy.y(), 4) << "\n";
   if (!json_path.empty()) {
     json::Value j = calib::ToJson(fit);
-    j.Set("log", log_dir.string());
+    j["log"] = log_dir.string();
     io::WriteJsonOutput(j, json_path, "calibrate-drag", {log_dir, a.Get("config")});
     std::cout << "wrote " << json_path << "\n";
   }

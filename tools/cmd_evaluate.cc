@@ -10,6 +10,7 @@
 
 #include "commands.h"
 #include "vif/eval/evaluate.h"
+#include "vif/io/csv.h"
 #include "vif/io/json.h"
 #include "vif/io/output_folder.h"
 #include "vif/io/trajectory_io.h"
@@ -90,7 +91,7 @@ void PrintTable(const eval::EvaluationResult& r, const std::string& gt_path,
   o << "ground truth  " << gt_path << " (" << r.gt_poses << " poses, " << ToString(gt_format)
     << ")\n";
   o << "association   " << eval::ToString(r.association.method) << ", max dt "
-    << json::FormatNumber(r.association.max_dt_s) << " s: " << r.pairs << " pairs, coverage "
+    << io::FormatDouble(r.association.max_dt_s) << " s: " << r.pairs << " pairs, coverage "
     << Num(100.0 * r.coverage, 1) << " %\n";
   o << "alignment     " << eval::ToString(r.alignment) << " (scale " << Num(r.scale, 6)
     << "); sim3 scale " << (r.sim3_scale ? Num(*r.sim3_scale, 6) : std::string("undefined")) << "\n";
@@ -107,7 +108,7 @@ void PrintTable(const eval::EvaluationResult& r, const std::string& gt_path,
     o << "\nRPE  length (m)   pairs   rmse (m)   mean (m) median (m)    max (m)  rot rmse (deg)\n";
     for (const auto& s : r.rpe) {
       const auto& t = s.translation_m;
-      o << "     " << Pad(json::FormatNumber(s.length_m), 10) << Pad(std::to_string(t.count), 8)
+      o << "     " << Pad(io::FormatDouble(s.length_m), 10) << Pad(std::to_string(t.count), 8)
         << Pad(Num(t.rmse, 6), 11) << Pad(Num(t.mean, 6), 11) << Pad(Num(t.median, 6), 11)
         << Pad(Num(t.max, 6), 11) << Pad(Num(s.rotation_deg.rmse, 3), 16) << "\n";
     }
@@ -163,8 +164,8 @@ int Run(const Args& args) {
   PrintTable(result, gt_path, gt_format, est_path, est_format);
   if (!json_path.empty()) {
     json::Value j = eval::ToJson(result);
-    j.Set("gt_file", gt_path);
-    j.Set("est_file", est_path);
+    j["gt_file"] = gt_path;
+    j["est_file"] = est_path;
     io::WriteJsonOutput(j, json_path, "evaluate", {gt_path, est_path});
     std::cout << "\nwrote " << json_path << "\n";
   }

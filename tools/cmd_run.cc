@@ -1,17 +1,17 @@
 // vif run: one estimator over one flight log, into a run folder.
+#include <algorithm>
 #include <iostream>
 
 #include "commands.h"
 #include "progress.h"
 #include "vif/core/config.h"
-#include "vif/ekf/ekf.h"
 #include "vif/frontend/tracker.h"
 #include "vif/frontend/tracking_report.h"
 #include "vif/frontend/tracking_score.h"
 #include "vif/io/euroc.h"
 #include "vif/io/output_folder.h"
+#include "vif/pipeline/compare.h"
 #include "vif/pipeline/runner.h"
-#include "vif/smoother/smoother.h"
 
 namespace vif::cli {
 
@@ -55,7 +55,8 @@ Command RunCommand() {
              {"quiet", false, "no progress bar"}};
   c.run = [](const Args& a) -> int {
     const std::string estimator = a.Require("estimator");
-    if (estimator != "ekf" && estimator != "smoother" && estimator != "batch")
+    const std::vector<std::string> known = KnownEstimators();
+    if (std::find(known.begin(), known.end(), estimator) == known.end())
       throw UsageError("--estimator must be ekf, smoother or batch, got '" + estimator + "'");
     const std::filesystem::path log_dir = a.Require("log");
     const std::filesystem::path out = a.OutputPath("out");
@@ -101,17 +102,9 @@ Command RunCommand() {
       scored = std::make_unique<frontend::ScoredSource>(*tracker, *truth, config);
       options.observations = scored.get();
     }
-    std::unique_ptr<Estimator> est;
-    if (estimator == "ekf") {
-      EkfOptions ekf_options;
-      ekf_options.vision = !a.Has("no-vision");
-      est = std::make_unique<Ekf>(config, ekf_options);
-    } else {
-      SmootherOptions so;
-      so.vision = !a.Has("no-vision");
-      so.batch = estimator == "batch";
-      est = std::make_unique<Smoother>(config, so);
-    }
+    EstimatorOptions estimator_options;
+    estimator_options.vision = !a.Has("no-vision");
+    const std::unique_ptr<Estimator> est = MakeEstimator(estimator, config, estimator_options);
     ProgressBar bar(ProgressWanted(a.Has("quiet")));
     bar.Start("run " + estimator);
     options.progress = bar.Callback();

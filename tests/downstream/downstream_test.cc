@@ -6,12 +6,14 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
+#include <string>
 
 #include "vif/core/camera.h"
 #include "vif/core/config.h"
 #include "vif/core/state.h"
 #include "vif/ekf/ekf.h"
 #include "vif/factors/state_manifold.h"
+#include "vif/io/json.h"
 #include "vif/pipeline/runner.h"
 #include "vif/sim/simulator.h"
 
@@ -113,4 +115,8 @@ TEST(Downstream, SimulateAndRunEkf) {
   const auto gt = vif::sim::InterpolateGroundTruth(sim.log.ground_truth, last.t_ns);
   ASSERT_TRUE(gt.has_value());
   EXPECT_LT((last.x.p_W_B - gt->p_W_I).norm(), 0.1);
+  // The run summary is an nlohmann-json value (found through vif's package config).
+  const vif::json::Value summary = vif::json::Parse(vif::json::Dump(vif::Summary(result, sim.log)));
+  EXPECT_EQ(summary.at("estimator").get<std::string>(), "ekf");
+  EXPECT_EQ(summary.at("counts").at("frames").get<size_t>(), result.frames.size());
 }

@@ -9,6 +9,7 @@
 
 #include "vif/core/error.h"
 #include "vif/core/so3.h"
+#include "vif/io/json.h"
 #include "vif/sim/simulator.h"
 
 namespace vif::calib {
@@ -106,8 +107,8 @@ std::string Fixed(double x, int digits) {
 }
 
 json::Value Array(const Eigen::VectorXd& v) {
-  json::Value a = json::Value::Array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.Push(v[i]);
+  json::Value a = json::Value::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
   return a;
 }
 
@@ -296,27 +297,27 @@ DragFit FitDrag(const FlightLog& log, const DragFitOptions& options) {
 }
 
 json::Value ToJson(const DragFit& fit) {
-  json::Value j = json::Value::Object();
-  j.Set("k1", fit.k1);
-  j.Set("bias_xy", Array(fit.bias_xy));
-  j.Set("r2_xy", Array(fit.r2_xy));
-  j.Set("residual_std_xy", Array(fit.residual_std_xy));
-  j.Set("thrust_axis_imu", Array(fit.thrust_axis_imu));
-  j.Set("samples", static_cast<int64_t>(fit.samples));
-  j.Set("k1_std", fit.k1_std);
-  j.Set("lowpass_residual_std_xy", Array(fit.lowpass_residual_std_xy));
+  json::Value j = json::Value::object();
+  j["k1"] = fit.k1;
+  j["bias_xy"] = Array(fit.bias_xy);
+  j["r2_xy"] = Array(fit.r2_xy);
+  j["residual_std_xy"] = Array(fit.residual_std_xy);
+  j["thrust_axis_imu"] = Array(fit.thrust_axis_imu);
+  j["samples"] = static_cast<int64_t>(fit.samples);
+  j["k1_std"] = fit.k1_std;
+  j["lowpass_residual_std_xy"] = Array(fit.lowpass_residual_std_xy);
   Eigen::Vector3d angles;
   for (int k = 0; k < 3; ++k)
     angles[k] = std::acos(std::clamp(fit.thrust_axis_imu[k], -1.0, 1.0)) * 180.0 / M_PI;
-  j.Set("thrust_axis_angle_to_imu_xyz_deg", Array(angles));
+  j["thrust_axis_angle_to_imu_xyz_deg"] = Array(angles);
   const Eigen::Matrix3d R = fit.q_B_I.toRotationMatrix();
-  json::Value rows = json::Value::Array();
+  json::Value rows = json::Value::array();
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) rows.Push(R(r, c));
-  j.Set("R_B_I", rows);
-  j.Set("max_speed_xy_m_s", fit.max_speed_xy_m_s);
-  j.Set("cutoff_hz", fit.cutoff_hz);
-  j.Set("iterations", static_cast<int64_t>(fit.iterations));
+    for (int c = 0; c < 3; ++c) rows.push_back(R(r, c));
+  j["R_B_I"] = rows;
+  j["max_speed_xy_m_s"] = fit.max_speed_xy_m_s;
+  j["cutoff_hz"] = fit.cutoff_hz;
+  j["iterations"] = static_cast<int64_t>(fit.iterations);
   return j;
 }
 

@@ -13,6 +13,8 @@
 
 #include "vif/core/error.h"
 #include "vif/core/so3.h"
+#include "vif/io/csv.h"
+#include "vif/io/json.h"
 
 namespace vif::eval {
 namespace {
@@ -29,7 +31,7 @@ void CheckOptions(const EvaluationOptions& o, const Trajectory& est) {
   for (double d : o.rpe_lengths_m) {
     if (!(d > 0) || !std::isfinite(d))
       throw std::invalid_argument("RPE lengths must be positive and finite, got " +
-                                  json::FormatNumber(d));
+                                  io::FormatDouble(d));
     if (!keys.insert(RpeLengthKey(d)).second)
       throw std::invalid_argument("RPE length " + RpeLengthKey(d) + " is given twice");
   }
@@ -151,20 +153,20 @@ NeesStats ComputeNees(const std::vector<TrajectoryPose>& G, const std::vector<Tr
 }
 
 json::Value StatsJson(const ErrorStats& s) {
-  json::Value o = json::Value::Object();
-  o.Set("rmse", s.rmse);
-  o.Set("mean", s.mean);
-  o.Set("median", s.median);
-  o.Set("max", s.max);
-  o.Set("min", s.min);
-  o.Set("std", s.std);
-  o.Set("count", s.count);
+  json::Value o = json::Value::object();
+  o["rmse"] = json::Number(s.rmse);
+  o["mean"] = json::Number(s.mean);
+  o["median"] = json::Number(s.median);
+  o["max"] = json::Number(s.max);
+  o["min"] = json::Number(s.min);
+  o["std"] = json::Number(s.std);
+  o["count"] = s.count;
   return o;
 }
 
 json::Value VectorJson(const Eigen::Vector3d& v) {
-  json::Value a = json::Value::Array();
-  for (int k = 0; k < 3; ++k) a.Push(v[k]);
+  json::Value a = json::Value::array();
+  for (int k = 0; k < 3; ++k) a.push_back(json::Number(v[k]));
   return a;
 }
 
@@ -184,7 +186,7 @@ void CheckEvaluable(const Trajectory& t, const std::string& name) {
 }  // namespace
 
 std::string RpeLengthKey(double length_m) {
-  if (!std::isfinite(length_m)) return json::FormatNumber(length_m);
+  if (!std::isfinite(length_m)) return io::FormatDouble(length_m);
   char buf[400];
   const auto res = std::to_chars(buf, buf + sizeof(buf), length_m, std::chars_format::fixed);
   return std::string(buf, res.ptr);
@@ -265,53 +267,53 @@ EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
 }
 
 json::Value ToJson(const EvaluationResult& r) {
-  json::Value o = json::Value::Object();
-  o.Set("pairs", r.pairs);
-  o.Set("coverage", r.coverage);
-  o.Set("ate_rmse_m", r.ate_m.rmse);
-  o.Set("ate_mean_m", r.ate_m.mean);
-  o.Set("ate_median_m", r.ate_m.median);
-  o.Set("ate_max_m", r.ate_m.max);
-  o.Set("rms_xyz_m", VectorJson(r.rms_xyz_m));
-  o.Set("rot_rmse_deg", r.rotation_deg.rmse);
-  o.Set("scale", r.scale);
-  o.Set("sim3_scale", r.sim3_scale ? json::Value(*r.sim3_scale) : json::Value());
-  json::Value rpe = json::Value::Object();
+  json::Value o = json::Value::object();
+  o["pairs"] = r.pairs;
+  o["coverage"] = json::Number(r.coverage);
+  o["ate_rmse_m"] = json::Number(r.ate_m.rmse);
+  o["ate_mean_m"] = json::Number(r.ate_m.mean);
+  o["ate_median_m"] = json::Number(r.ate_m.median);
+  o["ate_max_m"] = json::Number(r.ate_m.max);
+  o["rms_xyz_m"] = VectorJson(r.rms_xyz_m);
+  o["rot_rmse_deg"] = json::Number(r.rotation_deg.rmse);
+  o["scale"] = json::Number(r.scale);
+  o["sim3_scale"] = r.sim3_scale ? json::Number(*r.sim3_scale) : json::Value();
+  json::Value rpe = json::Value::object();
   for (const RpeStats& s : r.rpe) {
     json::Value e = StatsJson(s.translation_m);
-    e.Set("rot_rmse_deg", s.rotation_deg.rmse);
-    e.Set("rot_mean_deg", s.rotation_deg.mean);
-    rpe.Set(RpeLengthKey(s.length_m), std::move(e));
+    e["rot_rmse_deg"] = json::Number(s.rotation_deg.rmse);
+    e["rot_mean_deg"] = json::Number(s.rotation_deg.mean);
+    rpe[RpeLengthKey(s.length_m)] = std::move(e);
   }
-  o.Set("rpe", std::move(rpe));
-  o.Set("ate_min_m", r.ate_m.min);
-  o.Set("ate_std_m", r.ate_m.std);
-  o.Set("ate_sse_m2", r.ate_m.sse);
-  o.Set("rot_mean_deg", r.rotation_deg.mean);
-  o.Set("rot_max_deg", r.rotation_deg.max);
+  o["rpe"] = std::move(rpe);
+  o["ate_min_m"] = json::Number(r.ate_m.min);
+  o["ate_std_m"] = json::Number(r.ate_m.std);
+  o["ate_sse_m2"] = json::Number(r.ate_m.sse);
+  o["rot_mean_deg"] = json::Number(r.rotation_deg.mean);
+  o["rot_max_deg"] = json::Number(r.rotation_deg.max);
   if (r.nees) {
-    json::Value ne = json::Value::Object();
-    ne.Set("count", r.nees->count);
-    ne.Set("skipped", r.nees->skipped);
-    ne.Set("pose_mean", r.nees->pose_mean);
-    ne.Set("position_mean", r.nees->position_mean);
-    ne.Set("rotation_mean", r.nees->rotation_mean);
-    o.Set("nees", std::move(ne));
+    json::Value ne = json::Value::object();
+    ne["count"] = r.nees->count;
+    ne["skipped"] = r.nees->skipped;
+    ne["pose_mean"] = json::Number(r.nees->pose_mean);
+    ne["position_mean"] = json::Number(r.nees->position_mean);
+    ne["rotation_mean"] = json::Number(r.nees->rotation_mean);
+    o["nees"] = std::move(ne);
   } else {
-    o.Set("nees", json::Value());
+    o["nees"] = json::Value();
   }
-  o.Set("alignment", ToString(r.alignment));
-  o.Set("association", ToString(r.association.method));
-  o.Set("max_dt_s", r.association.max_dt_s);
-  o.Set("gt_poses", r.gt_poses);
-  o.Set("est_poses", r.est_poses);
-  json::Value tf = json::Value::Object();
-  tf.Set("scale", r.transform.scale);
-  json::Value R = json::Value::Array();
-  for (int i = 0; i < 3; ++i) R.Push(VectorJson(r.transform.R_G_E.row(i).transpose()));
-  tf.Set("R_G_E", std::move(R));
-  tf.Set("t_G_E", VectorJson(r.transform.t_G_E));
-  o.Set("transform", std::move(tf));
+  o["alignment"] = ToString(r.alignment);
+  o["association"] = ToString(r.association.method);
+  o["max_dt_s"] = json::Number(r.association.max_dt_s);
+  o["gt_poses"] = r.gt_poses;
+  o["est_poses"] = r.est_poses;
+  json::Value tf = json::Value::object();
+  tf["scale"] = json::Number(r.transform.scale);
+  json::Value R = json::Value::array();
+  for (int i = 0; i < 3; ++i) R.push_back(VectorJson(r.transform.R_G_E.row(i).transpose()));
+  tf["R_G_E"] = std::move(R);
+  tf["t_G_E"] = VectorJson(r.transform.t_G_E);
+  o["transform"] = std::move(tf);
   return o;
 }
 

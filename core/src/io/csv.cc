@@ -179,27 +179,27 @@ std::string FormatDouble(double x) {
 
 void WriteFileAtomic(const std::filesystem::path& file, const std::string& text) {
   namespace fs = std::filesystem;
+  const fs::path parent = file.has_parent_path() ? file.parent_path() : fs::path(".");
   std::error_code ec;
-  if (file.has_parent_path()) {
-    fs::create_directories(file.parent_path(), ec);
-    if (ec) throw InputError(file.string(), 0, "cannot create folder: " + ec.message());
-  }
-  const fs::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
+  if (!fs::is_directory(parent, ec))
+    throw InputError(file.string(), 0, "cannot write: folder '" + parent.string() + "' does not exist");
+  if (fs::is_directory(file, ec)) throw InputError(file.string(), 0, "cannot write: it is a folder");
+  const fs::path tmp = parent / ("." + file.filename().string() + ".tmp-" + std::to_string(::getpid()));
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(file.string(), 0, "cannot open for writing");
-    out << text;
+    if (!out) throw InputError(file.string(), 0, "cannot write: cannot create '" + tmp.string() + "'");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
     out.close();
     if (!out) {
       fs::remove(tmp, ec);
-      throw InputError(file.string(), 0, "write failed");
+      throw InputError(file.string(), 0, "cannot write: write to '" + tmp.string() + "' failed");
     }
   }
   fs::rename(tmp, file, ec);
   if (ec) {
     std::error_code ignored;
     fs::remove(tmp, ignored);
-    throw InputError(file.string(), 0, "cannot rename temporary file into place: " + ec.message());
+    throw InputError(file.string(), 0, "cannot write: rename failed: " + ec.message());
   }
 }
 

@@ -512,6 +512,13 @@ LogReadOptions LogReadOptionsFor(const Config& config) {
 
 void WriteFlightLog(const FlightLog& log, const fs::path& root) {
   const fs::path mav0 = root / "mav0";
+  // Each stream's folder is made when its file is written (`root` may be new).
+  const auto write = [](const fs::path& file, const std::string& text) {
+    std::error_code ec;
+    fs::create_directories(file.parent_path(), ec);
+    if (ec) throw InputError(file.string(), 0, "cannot create folder: " + ec.message());
+    io::WriteFileAtomic(file, text);
+  };
   std::string s = kImuHeader;
   for (const ImuSample& m : log.imu) {
     s += std::to_string(m.t_ns);
@@ -519,13 +526,13 @@ void WriteFlightLog(const FlightLog& log, const fs::path& root) {
     Append(&s, m.a_I);
     s += '\n';
   }
-  io::WriteFileAtomic(mav0 / "imu0" / "data.csv", s);
+  write(mav0 / "imu0" / "data.csv", s);
 
   // Streams that are empty in `log` have their files removed, so that the folder
   // reads back as `log` even when it held an older log.
   const auto write_or_remove = [&](const fs::path& file, bool present, const std::string& text) {
     if (present) {
-      io::WriteFileAtomic(file, text);
+      write(file, text);
     } else {
       std::error_code ec;
       fs::remove(file, ec);

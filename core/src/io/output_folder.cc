@@ -10,6 +10,8 @@
 #include <system_error>
 
 #include "vif/core/error.h"
+#include "vif/io/csv.h"
+#include "vif/io/json.h"
 
 namespace vif::io {
 namespace {
@@ -218,10 +220,11 @@ void CheckJsonOutput(const fs::path& out, const std::string& kind, const std::ve
   } catch (const InputError&) {
     throw InputError(target.string(), 0, not_own);
   }
-  const json::Value* k = old.IsObject() ? old.Find(kJsonOutputKey) : nullptr;
-  if (!k || !k->IsString()) throw InputError(target.string(), 0, not_own);
-  if (k->AsString() != kind)
-    throw InputError(target.string(), 0, "is a vif " + k->AsString() + " output, not a " + kind + " one" + kRefusal);
+  const auto k = old.is_object() ? old.find(kJsonOutputKey) : old.end();
+  if (k == old.end() || !k->is_string()) throw InputError(target.string(), 0, not_own);
+  const std::string& found = k->get_ref<const std::string&>();
+  if (found != kind)
+    throw InputError(target.string(), 0, "is a vif " + found + " output, not a " + kind + " one" + kRefusal);
 }
 
 void CheckConfigOutput(const fs::path& out, const std::string& header_line, const std::vector<fs::path>& inputs) {
@@ -237,27 +240,8 @@ void WriteJsonOutput(json::Value value, const fs::path& out, const std::string& 
                      const std::vector<fs::path>& inputs) {
   CheckJsonOutput(out, kind, inputs);
   const fs::path target = ResolveOutputPath(out);
-  value.Set(kJsonOutputKey, kind);
-  const std::string text = json::Dump(value, 2);
-
-  const fs::path tmp = SiblingName(target, "tmp");
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    f.flush();
-    if (!f) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw InputError(target.string(), 0, "cannot write: cannot create '" + tmp.string() + "'");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw InputError(target.string(), 0, "cannot write: " + ec.message());
-  }
+  value[kJsonOutputKey] = kind;
+  WriteFileAtomic(target, json::Dump(value));
 }
 
 }  // namespace vif::io

@@ -9,7 +9,6 @@
 
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
-#include "vif/io/json.h"
 
 namespace vif {
 namespace {
@@ -235,7 +234,7 @@ std::string FormatTrajectoryTum(const Trajectory& traj) {
                                   " is not after the previous one");
     for (int k = 0; k < 8; ++k) {
       if (k > 0) out.push_back(' ');
-      out += json::FormatNumber(v[k]);
+      out += io::FormatDouble(v[k]);
     }
     out.push_back('\n');
   }
@@ -243,7 +242,7 @@ std::string FormatTrajectoryTum(const Trajectory& traj) {
 }
 
 void WriteTrajectoryTum(const Trajectory& traj, const std::filesystem::path& path) {
-  WriteFileAtomically(path, FormatTrajectoryTum(traj));
+  io::WriteFileAtomic(path, FormatTrajectoryTum(traj));
 }
 
 }  // namespace vif

@@ -8,10 +8,13 @@
 #include <sstream>
 
 #include "vif/core/error.h"
+#include "vif/eval/metrics.h"
 #include "vif/io/csv.h"
+#include "vif/io/json.h"
 #include "vif/io/output_folder.h"
 #include "vif/io/trajectory_io.h"
 #include "vif/pipeline/standstill.h"
+#include "vif/sim/simulator.h"
 
 namespace vif {
 namespace {
@@ -39,34 +42,6 @@ TangentMatrix InitialCovariance(const InitConfig& c, const Eigen::Matrix3d& R_W_
   P.block<3, 3>(Tangent::kBg, Tangent::kBg) = sq(c.sigma_bg) * Eigen::Matrix3d::Identity();
   P.block<3, 3>(Tangent::kBa, Tangent::kBa) = sq(c.sigma_ba) * Eigen::Matrix3d::Identity();
   return P;
-}
-
-/// Ground truth interpolated at t (linear in p, v, biases; slerp in q). `t` inside the span.
-GroundTruthState InterpolateGroundTruth(const std::vector<GroundTruthState>& gt, int64_t t) {
-  const auto it = std::lower_bound(gt.begin(), gt.end(), t,
-                                   [](const GroundTruthState& g, int64_t s) { return g.t_ns < s; });
-  if (it == gt.begin()) return gt.front();
-  if (it == gt.end()) return gt.back();
-  const GroundTruthState& b = *it;
-  const GroundTruthState& a = *(it - 1);
-  const double s = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-  GroundTruthState g;
-  g.t_ns = t;
-  g.p_W_I = (1 - s) * a.p_W_I + s * b.p_W_I;
-  g.q_W_I = a.q_W_I.slerp(s, b.q_W_I);
-  g.v_W = (1 - s) * a.v_W + s * b.v_W;
-  g.b_g = (1 - s) * a.b_g + s * b.b_g;
-  g.b_a = (1 - s) * a.b_a + s * b.b_a;
-  return g;
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = p * static_cast<double>(v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
 /// A camera frame of the timeline: its stamp and its feature observations.
@@ -135,7 +110,7 @@ StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool f
                                  [&](const ImuSample& s) { return s.t_ns >= gt0; });
     if (it == log.imu.end() || it->t_ns > log.ground_truth.back().t_ns)
       throw EstimatorError("--init-from-gt: ground truth and IMU do not overlap in time");
-    const GroundTruthState g = InterpolateGroundTruth(log.ground_truth, it->t_ns);
+    const GroundTruthState g = *sim::InterpolateGroundTruth(log.ground_truth, it->t_ns);
     const Eigen::Quaterniond q_B_I = config.imu.q_B_I.normalized();
     e.t_ns = it->t_ns;
     e.x.p_W_B = g.p_W_I;
@@ -232,8 +207,10 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   // whose ground truth already moves at the start (faster than 5 cm/s) has none.
   int64_t rest_end = init.t_ns;
   if (config.init.standstill_zero_velocity) {
-    const bool moving = !log.ground_truth.empty() &&
-                        InterpolateGroundTruth(log.ground_truth, init.t_ns).v_W.norm() > 0.05;
+    const std::vector<GroundTruthState>& gt = log.ground_truth;  // outside its span: its nearest end
+    const bool moving =
+        !gt.empty() &&
+        sim::InterpolateGroundTruth(gt, std::clamp(init.t_ns, gt.front().t_ns, gt.back().t_ns))->v_W.norm() > 0.05;
     if (!moving) rest_end = InitialStandstillEnd(log.imu, init.t_ns, config.init);
   }
   int standstill_frames = 0;
@@ -416,13 +393,13 @@ Trajectory ToImuTrajectory(const std::vector<StateEstimate>& estimates, const Co
 }
 
 json::Value Summary(const RunResult& r, const FlightLog& log) {
-  json::Value s = json::Value::Object();
-  s.Set("estimator", r.estimator);
-  s.Set("log", log.root.string());
-  json::Value counts = json::Value::Object();
-  counts.Set("imu_samples", static_cast<int64_t>(r.imu_seconds.size()));  // used (--duration may cut the log)
-  counts.Set("imu_samples_in_log", static_cast<int64_t>(log.imu.size()));
-  counts.Set("frames", static_cast<int64_t>(r.frames.size()));
+  json::Value s = json::Value::object();
+  s["estimator"] = r.estimator;
+  s["log"] = log.root.string();
+  json::Value counts = json::Value::object();
+  counts["imu_samples"] = static_cast<int64_t>(r.imu_seconds.size());  // used (--duration may cut the log)
+  counts["imu_samples_in_log"] = static_cast<int64_t>(log.imu.size());
+  counts["frames"] = static_cast<int64_t>(r.frames.size());
   FrameReport tot;
   int vision_updates = 0;
   for (const auto& rep : r.reports) {
@@ -437,56 +414,56 @@ json::Value Summary(const RunResult& r, const FlightLog& log) {
     tot.converted += rep.converted;
     vision_updates += rep.vision_update ? 1 : 0;
   }
-  counts.Set("frames_with_vision_update", static_cast<int64_t>(vision_updates));
-  counts.Set("observations_matched", static_cast<int64_t>(tot.matched));
-  counts.Set("observations_used", static_cast<int64_t>(tot.inliers));
-  counts.Set("rejected_chi2_gate", static_cast<int64_t>(tot.rejected_gate));
-  counts.Set("rejected_ransac", static_cast<int64_t>(tot.rejected_ransac));
-  counts.Set("not_projectable", static_cast<int64_t>(tot.behind_camera));
-  counts.Set("features_initialised", static_cast<int64_t>(tot.initialised));
-  counts.Set("features_deleted", static_cast<int64_t>(tot.deleted));
-  counts.Set("features_evicted", static_cast<int64_t>(tot.evicted));
-  counts.Set("features_converted_to_euclidean", static_cast<int64_t>(tot.converted));
-  s.Set("counts", counts);
-  json::Value est_counts = json::Value::Object();
-  for (const auto& [name, value] : r.estimator_counters) est_counts.Set(name, value);
-  s.Set("estimator_counters", est_counts);
+  counts["frames_with_vision_update"] = static_cast<int64_t>(vision_updates);
+  counts["observations_matched"] = static_cast<int64_t>(tot.matched);
+  counts["observations_used"] = static_cast<int64_t>(tot.inliers);
+  counts["rejected_chi2_gate"] = static_cast<int64_t>(tot.rejected_gate);
+  counts["rejected_ransac"] = static_cast<int64_t>(tot.rejected_ransac);
+  counts["not_projectable"] = static_cast<int64_t>(tot.behind_camera);
+  counts["features_initialised"] = static_cast<int64_t>(tot.initialised);
+  counts["features_deleted"] = static_cast<int64_t>(tot.deleted);
+  counts["features_evicted"] = static_cast<int64_t>(tot.evicted);
+  counts["features_converted_to_euclidean"] = static_cast<int64_t>(tot.converted);
+  s["counts"] = counts;
+  json::Value est_counts = json::Value::object();
+  for (const auto& [name, value] : r.estimator_counters) est_counts[name] = value;
+  s["estimator_counters"] = est_counts;
 
-  json::Value events_by_kind = json::Value::Object();
+  json::Value events_by_kind = json::Value::object();
   std::map<std::string, int64_t> n_by_kind;
   for (const auto& e : r.events) ++n_by_kind[e.kind];
   for (const char* k : {"imu_gap", "dropped_image", "no_features", "all_outliers"})
-    events_by_kind.Set(k, n_by_kind.count(k) ? n_by_kind[k] : int64_t{0});
-  s.Set("degraded", events_by_kind);
-  json::Value events = json::Value::Array();
+    events_by_kind[k] = n_by_kind.count(k) ? n_by_kind[k] : int64_t{0};
+  s["degraded"] = events_by_kind;
+  json::Value events = json::Value::array();
   for (const auto& e : r.events) {
-    json::Value ev = json::Value::Object();
-    ev.Set("kind", e.kind);
-    ev.Set("t_ns", e.t_ns);
-    ev.Set("detail", e.detail);
-    events.Push(ev);
+    json::Value ev = json::Value::object();
+    ev["kind"] = e.kind;
+    ev["t_ns"] = e.t_ns;
+    ev["detail"] = e.detail;
+    events.push_back(ev);
   }
-  s.Set("events", events);
+  s["events"] = events;
 
   const auto timing = [](const std::vector<double>& v) {
-    json::Value t = json::Value::Object();
-    t.Set("count", static_cast<int64_t>(v.size()));
-    t.Set("median_ms", 1e3 * Percentile(v, 0.5));
-    t.Set("p90_ms", 1e3 * Percentile(v, 0.9));
-    t.Set("p99_ms", 1e3 * Percentile(v, 0.99));
-    t.Set("max_ms", 1e3 * Percentile(v, 1.0));
+    json::Value t = json::Value::object();
+    t["count"] = static_cast<int64_t>(v.size());
+    t["median_ms"] = 1e3 * eval::Percentile(v, 0.5);
+    t["p90_ms"] = 1e3 * eval::Percentile(v, 0.9);
+    t["p99_ms"] = 1e3 * eval::Percentile(v, 0.99);
+    t["max_ms"] = 1e3 * eval::Percentile(v, 1.0);
     return t;
   };
-  json::Value t = json::Value::Object();
-  t.Set("per_image", timing(r.frame_seconds));
-  t.Set("per_imu_sample", timing(r.imu_seconds));
-  t.Set("log_seconds", r.log_seconds);
-  t.Set("wall_seconds", r.wall_seconds);
-  t.Set("realtime_factor", r.wall_seconds > 0 ? r.log_seconds / r.wall_seconds : 0.0);
-  s.Set("timing", t);
-  json::Value w = json::Value::Array();
-  for (const auto& x : r.warnings) w.Push(x);
-  s.Set("warnings", w);
+  json::Value t = json::Value::object();
+  t["per_image"] = timing(r.frame_seconds);
+  t["per_imu_sample"] = timing(r.imu_seconds);
+  t["log_seconds"] = r.log_seconds;
+  t["wall_seconds"] = r.wall_seconds;
+  t["realtime_factor"] = r.wall_seconds > 0 ? r.log_seconds / r.wall_seconds : 0.0;
+  s["timing"] = t;
+  json::Value w = json::Value::array();
+  for (const auto& x : r.warnings) w.push_back(x);
+  s["warnings"] = w;
   return s;
 }
 
@@ -514,7 +491,7 @@ void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config&
     for (int k = 0; k < Tangent::kDim; ++k) st << "," << io::FormatDouble(e.P(k, k));
     st << "\n";
   }
-  WriteFileAtomically(dir / "states.csv", st.str());
+  io::WriteFileAtomic(dir / "states.csv", st.str());
 
   std::ostringstream tm;
   tm << "#kind,index,seconds\n";
@@ -522,10 +499,10 @@ void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config&
     tm << "image," << k << "," << io::FormatDouble(result.frame_seconds[k]) << "\n";
   for (size_t k = 0; k < result.imu_seconds.size(); ++k)
     tm << "imu," << k << "," << io::FormatDouble(result.imu_seconds[k]) << "\n";
-  WriteFileAtomically(dir / "timing.csv", tm.str());
+  io::WriteFileAtomic(dir / "timing.csv", tm.str());
   json::WriteFile(Summary(result, log), dir / "summary.json");
   WriteConfig(config, dir / "config.yaml");
-  for (const auto& [name, text] : extra_files) WriteFileAtomically(dir / name, text);
+  for (const auto& [name, text] : extra_files) io::WriteFileAtomic(dir / name, text);
   out.Commit();
 }
 

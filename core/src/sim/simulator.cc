@@ -302,6 +302,8 @@ void WriteSimulation(const Simulation& sim, const fs::path& out_dir, const std::
     io::WriteFileAtomic(imu_yaml, io::ReadTextFile(source_imu_yaml));
   else
     io::WriteFileAtomic(imu_yaml, ImuSensorYaml(sim.config.imu));
+  std::error_code ec;
+  fs::create_directories(dir / "mav0/cam0", ec);  // a log without images has no cam0 yet
   io::WriteFileAtomic(dir / "mav0/cam0/sensor.yaml", CameraSensorYaml(sim.config.camera, sim.config.imu));
   WriteConfig(sim.config, dir / "sim_config.yaml");
   if (also) also(dir);

@@ -19,6 +19,7 @@
 #include "vif/core/error.h"
 #include "vif/core/so3.h"
 #include "vif/ekf/ekf.h"
+#include "vif/io/csv.h"
 #include "vif/io/json.h"
 #include "vif/io/output_folder.h"
 #include "vif/sim/simulator.h"
@@ -149,7 +150,7 @@ void WriteSeriesData(const std::vector<SeriesRow>& rows, const std::string& titl
     s << " " << DataNumber(r.nees_p) << " " << DataNumber(r.nees_v) << " " << DataNumber(r.nees_theta)
       << "\n";
   }
-  WriteFileAtomically(file, s.str());
+  io::WriteFileAtomic(file, s.str());
 }
 
 /// The common head of every script: PNG terminal (pngcairo when this gnuplot has it).
@@ -271,14 +272,14 @@ std::vector<std::string> WritePlotFiles(const std::vector<VariantResult>& result
     plotted.push_back(r.variant.name);
     for (const Quantity& q : quantities) {
       const std::string name = r.variant.name + "_" + q.key + ".gp";
-      WriteFileAtomically(dir / name, QuantityScript(r.variant.name, kColours[v % std::size(kColours)], q, alignment,
+      io::WriteFileAtomic(dir / name, QuantityScript(r.variant.name, kColours[v % std::size(kColours)], q, alignment,
                                                          r.evaluation.nees.has_value()));
       scripts.push_back(name);
     }
   }
   if (!plotted.empty()) {
-    WriteFileAtomically(dir / "nees.gp", NeesScript(plotted));
-    WriteFileAtomically(dir / "trajectory_xy.gp", TrajectoryScript(plotted));
+    io::WriteFileAtomic(dir / "nees.gp", NeesScript(plotted));
+    io::WriteFileAtomic(dir / "trajectory_xy.gp", TrajectoryScript(plotted));
     scripts.push_back("nees.gp");
     scripts.push_back("trajectory_xy.gp");
   }
@@ -534,7 +535,7 @@ CompareResult CompareInto(const Config& config, const FlightLog& log, const Comp
                      "no ground truth (mav0/state_groundtruth_estimate0/data.csv) to compare against");
   if (options.variants.empty()) throw std::invalid_argument("Compare: no variants given");
   CompareResult result;
-  json::Value metrics = json::Value::Object();
+  json::Value metrics = json::Value::object();
   for (size_t i = 0; i < options.variants.size(); ++i) {
     const Variant& v = options.variants[i];
     if (options.on_variant) options.on_variant(i, v);
@@ -559,17 +560,17 @@ CompareResult CompareInto(const Config& config, const FlightLog& log, const Comp
       r.evaluation = eval::Evaluate(GroundTruthForEvaluation(log, stamps),
                                     EstimateTrajectory(r.run.frames, r.config), eo_eval);
       json::Value m = eval::ToJson(r.evaluation);
-      m.Set("timing", Summary(r.run, log)["timing"]);
-      metrics.Set(v.name, m);
+      m["timing"] = Summary(r.run, log).at("timing");
+      metrics[v.name] = m;
     } catch (const EstimatorError& e) {
       r.error = e.what();
     } catch (const InputError& e) {
       r.error = e.what();
     }
     if (!r.ok()) {
-      json::Value m = json::Value::Object();
-      m.Set("error", r.error);
-      metrics.Set(v.name, m);
+      json::Value m = json::Value::object();
+      m["error"] = r.error;
+      metrics[v.name] = m;
     }
     result.variants.push_back(std::move(r));
   }
@@ -579,7 +580,7 @@ CompareResult CompareInto(const Config& config, const FlightLog& log, const Comp
         WritePlotFiles(result.variants, log, eval::ToString(options.alignment), dir / "plots");
     result.plots = RenderPlots(dir / "plots", scripts, options.plots.gnuplot, shown_dir / "plots");
   }
-  WriteFileAtomically(dir / "report.md", Report(result.variants, result.plots, log, options));
+  io::WriteFileAtomic(dir / "report.md", Report(result.variants, result.plots, log, options));
   return result;
 }
 
@@ -605,13 +606,13 @@ std::string ReportTable(const std::vector<VariantResult>& results) {
       s << "| " << r.variant.name << " | failed | - | - | - | - | - | - | - | - | - |\n";
       continue;
     }
-    const json::Value t = Summary(r.run, FlightLog{})["timing"];
+    const json::Value t = Summary(r.run, FlightLog{}).at("timing");
     const auto& e = r.evaluation;
     s << "| " << r.variant.name << " | " << Fixed(e.rms_xyz_m.x(), 3) << " | " << Fixed(e.rms_xyz_m.y(), 3)
       << " | " << Fixed(e.rms_xyz_m.z(), 3) << " | " << Fixed(e.ate_m.rmse, 3) << " | "
-      << (e.sim3_scale ? Fixed(*e.sim3_scale, 4) : std::string("-")) << " | " << Fixed(e.rotation_deg.rmse, 2) << " | " << Fixed(t["per_image"]["median_ms"].AsDouble(), 3)
-      << " | " << Fixed(t["per_image"]["p99_ms"].AsDouble(), 3) << " | "
-      << Fixed(t["realtime_factor"].AsDouble(), 0) << " | " << Fixed(100 * e.coverage, 1) << " % |\n";
+      << (e.sim3_scale ? Fixed(*e.sim3_scale, 4) : std::string("-")) << " | " << Fixed(e.rotation_deg.rmse, 2) << " | " << Fixed(t.at("per_image").at("median_ms").get<double>(), 3)
+      << " | " << Fixed(t.at("per_image").at("p99_ms").get<double>(), 3) << " | "
+      << Fixed(t.at("realtime_factor").get<double>(), 0) << " | " << Fixed(100 * e.coverage, 1) << " % |\n";
   }
   return s.str();
 }

@@ -34,7 +34,7 @@
 #include <optional>
 
 #include "vif/core/config.h"
-#include "vif/io/json.h"
+#include "vif/io/json_fwd.h"
 #include "vif/io/log_types.h"
 
 namespace vif::calib {

@@ -32,7 +32,7 @@
 #include "vif/eval/alignment.h"
 #include "vif/eval/association.h"
 #include "vif/eval/metrics.h"
-#include "vif/io/json.h"
+#include "vif/io/json_fwd.h"
 #include "vif/io/log_types.h"
 
 namespace vif::eval {

@@ -1,6 +1,7 @@
 #pragma once
 /// \file
-/// Summary statistics of a set of non-negative errors (ATE, RPE, angles).
+/// Summary statistics of a set of non-negative errors (ATE, RPE, angles), and the
+/// percentile of timings and counts.
 
 #include <cstddef>
 #include <vector>
@@ -21,5 +22,9 @@ struct ErrorStats {
 
 /// Computes ErrorStats of `errors` (any order; not modified).
 ErrorStats ComputeErrorStats(const std::vector<double>& errors);
+
+/// The p-quantile of `values` (p in [0, 1]) by linear interpolation between neighbouring
+/// sorted values: p = 0.5 is the median, 1 the maximum. 0 when `values` is empty.
+double Percentile(std::vector<double> values, double p);
 
 }  // namespace vif::eval

@@ -51,8 +51,10 @@ std::string QuoteExcerpt(std::string_view s, size_t max = 60);
 /// Shortest decimal text that reads back to exactly `x` (std::to_chars).
 std::string FormatDouble(double x);
 
-/// Writes `text` to `file` atomically: a temporary file beside it, then rename.
-/// Creates the parent folder. \throws InputError when writing fails.
+/// Writes `text` to `file` so that `file` is either left untouched or holds the whole new
+/// text: a hidden temporary file beside it (`.<name>.tmp-<pid>`), then a rename over it.
+/// \throws InputError(file, 0, why) when the folder
+/// is missing, `file` is a folder, or writing fails.
 void WriteFileAtomic(const std::filesystem::path& file, const std::string& text);
 
 /// Reads a whole regular file: every reader of user input goes through it, so that a

@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "vif/io/json.h"
+#include "vif/io/json_fwd.h"
 
 namespace vif::io {
 

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "vif/core/config.h"
-#include "vif/io/json.h"
+#include "vif/io/json_fwd.h"
 #include "vif/io/log_types.h"
 #include "vif/pipeline/estimator.h"
 
