@@ -2,7 +2,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -83,27 +82,20 @@ TrajectoryPose Similarity3::Apply(const TrajectoryPose& pose_E) const {
 
 Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G,
                          bool with_scale) {
-  CheckSizes(p_E, p_G, 3, with_scale ? "sim3" : "se3");
-  const double n = static_cast<double>(p_E.cols());
-  const Eigen::Vector3d mu_E = p_E.rowwise().mean();
-  const Eigen::Vector3d mu_G = p_G.rowwise().mean();
-  const Eigen::Matrix3Xd a_E = p_E.colwise() - mu_E;
-  const Eigen::Matrix3Xd a_G = p_G.colwise() - mu_G;
   const char* what = with_scale ? "sim3" : "se3";
+  CheckSizes(p_E, p_G, 3, what);
   const char* off_axis = "off their main axis (a rotation needs two directions)";
-  CheckSpread(PrincipalSpread<3>(a_E, 1), "estimate's", what, off_axis);
-  CheckSpread(PrincipalSpread<3>(a_G, 1), "ground truth's", what, off_axis);
-  const Eigen::Matrix3d sigma = a_G * a_E.transpose() / n;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Vector3d s_diag(1, 1, 1);
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) s_diag.z() = -1;
+  CheckSpread(PrincipalSpread<3>(Eigen::Matrix3Xd(p_E.colwise() - p_E.rowwise().mean()), 1), "estimate's", what,
+              off_axis);
+  CheckSpread(PrincipalSpread<3>(Eigen::Matrix3Xd(p_G.colwise() - p_G.rowwise().mean()), 1), "ground truth's",
+              what, off_axis);
+  // Homogeneous [s R_GE, t_GE; 0, 1]: p^G = s R_GE p^E + t_GE.
+  const Eigen::Matrix4d T_G_E = Eigen::umeyama(p_E, p_G, with_scale);
+  const Eigen::Matrix3d sR_G_E = T_G_E.topLeftCorner<3, 3>();
   Similarity3 T;
-  T.R_G_E = svd.matrixU() * s_diag.asDiagonal() * svd.matrixV().transpose();
-  if (with_scale) {
-    const double var_E = a_E.squaredNorm() / n;
-    T.scale = svd.singularValues().dot(s_diag) / var_E;
-  }
-  T.t_G_E = mu_G - T.scale * T.R_G_E * mu_E;
+  if (with_scale) T.scale = sR_G_E.norm() / std::sqrt(3.0);  // |s R|_F = s sqrt(3)
+  T.R_G_E = with_scale ? Eigen::Matrix3d(sR_G_E / T.scale) : sR_G_E;
+  T.t_G_E = T_G_E.topRightCorner<3, 1>();
   return T;
 }
 

@@ -52,7 +52,7 @@ struct Similarity3 {
   TrajectoryPose Apply(const TrajectoryPose& pose_E) const;
 };
 
-/// Umeyama's closed form (IEEE PAMI 13(4), 1991): with centred points and
+/// Umeyama's closed form (IEEE PAMI 13(4), 1991), by Eigen::umeyama: with centred points and
 /// \f$ \Sigma = \frac1n \sum (p^G_i-\mu_G)(p^E_i-\mu_E)^T = U D V^T \f$,
 /// \f$ R = U S V^T \f$ (S = diag(1,1,±1) making det R = +1),
 /// \f$ s = \mathrm{tr}(DS)/\sigma_E^2 \f$ if `with_scale` else 1,
