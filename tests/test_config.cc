@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <set>
 
 #include "support/test_support.h"
 #include "vif/core/config.h"
@@ -74,7 +77,7 @@ TEST(Config, WriteAndReloadIsBitExact) {
   c.model.kind = ProcessModelKind::kStrapdown;
   c.ekf.seed = 18446744073709551615ull;
   c.features.convert_to_euclidean = false;
-  c.smoother.loss = "cauchy";
+  c.smoother.loss = RobustLoss::kCauchy;
   c.smoother.startup_frames = 37;
   c.sim.trajectory = "replay";
   c.sim.replay_file = "/tmp/some dir/with \"quotes\".csv";
@@ -90,6 +93,281 @@ TEST(Config, WriteAndReloadIsBitExact) {
   EXPECT_EQ(back.model.kind, ProcessModelKind::kStrapdown);
   EXPECT_EQ(back.sim.replay_file, c.sim.replay_file);
   EXPECT_FALSE(fs::exists(dir.path() / "effective.yaml.tmp"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Every key declared once: read, emitted and checked from the same declaration.
+
+/// A config that differs from Config{} in every key (sim.replay_file: from
+/// DefaultsWithReplayFile()), valid as a whole and key by key.
+Config EveryKeyChanged() {
+  Config c;
+  c.imu.rate_hz = 250;
+  c.imu.gyro_noise_density = 0.1 + 0.2;
+  c.imu.gyro_random_walk = 3e-5;
+  c.imu.accel_noise_density = 2.5e-3;
+  c.imu.accel_random_walk = 1.0 / 300.0;
+  c.imu.q_B_I = Eigen::Quaterniond(Eigen::AngleAxisd(1.0 / 3.0, Eigen::Vector3d(1, 2, 3).normalized()));
+  c.imu.max_gap_s = 0.03;
+  c.imu.max_bridged_gap_s = 2.0;
+  CameraIntrinsics& k = c.camera.intrinsics;
+  k.width = 330;
+  k.height = 250;
+  k.fx = 150.25;
+  k.fy = 151.5;
+  k.cx = 160.5;
+  k.cy = 120.5;
+  k.distortion = Distortion::kEquidistant;
+  k.k = {{0.01, -1.0 / 300.0, 1e-300, 1e-5}};
+  c.camera.rate_hz = 10;
+  c.camera.q_B_C = c.camera.q_B_C * Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()));
+  c.camera.p_B_C = Eigen::Vector3d(1.0 / 7.0, -2e-17, 0.3);
+  c.camera.pixel_sigma = 0.75;
+  c.model.kind = ProcessModelKind::kStrapdown;
+  c.model.k1 = 0.35;
+  c.model.gravity = 9.80665;
+  c.model.drag_accel_density = 0.002;
+  c.model.angular_accel_density = 1.5;
+  c.model.position_integration_density = 2e-4;
+  c.model.attitude_integration_density = 6e-5;
+  c.model.accel_xy_sigma = 0.03;
+  c.model.constvel_accel_density = 2.5;
+  c.features.min_tracked = 12;
+  c.features.max_in_state = 25;
+  c.features.max_failed_associations = 6;
+  c.features.mean_depth_m = 2.5;
+  c.features.min_depth_m = 0.7;
+  c.features.linearity_threshold = 0.05;
+  c.features.convert_to_euclidean = false;
+  InitConfig& in = c.init;
+  in.from_ground_truth = true;
+  in.static_window_s = 1.5;
+  in.static_max_gyro_std = 0.06;
+  in.static_max_accel_std = 0.6;
+  in.standstill_zero_velocity = true;
+  in.standstill_window_s = 0.3;
+  in.standstill_max_accel_change = 0.3;
+  in.standstill_max_gyro_change = 0.04;
+  in.standstill_sigma_v = 0.02;
+  in.sigma_p = 0.02;
+  in.sigma_v = 0.2;
+  in.sigma_roll_pitch_deg = 3;
+  in.sigma_yaw_deg = 0.2;
+  in.sigma_w = 0.06;
+  in.sigma_bg = 0.02;
+  in.sigma_ba = 0.2;
+  c.ekf.chi2_probability = 0.99;
+  c.ekf.ransac = false;
+  c.ekf.ransac_iterations = 25;
+  c.ekf.ransac_threshold_px = 2.5;
+  c.ekf.seed = 18446744073709551615ull;
+  c.ekf.output_imu_rate = true;
+  SmootherConfig& sm = c.smoother;
+  sm.window_frames = 12;
+  sm.startup_frames = 25;
+  sm.state_stride = 2;
+  sm.linear_solver = ceres::SPARSE_SCHUR;
+  sm.batch_linear_solver = ceres::DENSE_SCHUR;
+  sm.max_iterations = 21;
+  sm.function_tolerance = 2e-5;
+  sm.batch_max_iterations = 51;
+  sm.batch_function_tolerance = 2e-6;
+  sm.startup_max_iterations = 52;
+  sm.startup_function_tolerance = 3e-6;
+  sm.loss = RobustLoss::kCauchy;
+  sm.loss_scale_px = 2.5;
+  sm.imu_gate_probability = 0.99;
+  sm.vision_gate_probability = 1.0;
+  sm.keep_lost_features = false;
+  sm.min_tracked = 0;
+  sm.batch_join_tracks = false;
+  FrontendConfig& fe = c.frontend;
+  fe.matcher = FrontendMatcher::kOrb;
+  fe.patch_size = 9;
+  fe.fast_threshold = 25;
+  fe.grid_cols = 9;
+  fe.grid_rows = 7;
+  fe.search_sigma = 3.5;
+  fe.max_search_radius_px = 45;
+  fe.min_ncc = 0.75;
+  fe.warp_patch = false;
+  fe.orb_features = 600;
+  SimConfig& sim = c.sim;
+  sim.duration_s = 30;
+  sim.seed = 7;
+  sim.trajectory = "replay";
+  sim.replay_file = "/tmp/some dir/with \"quotes\".csv";
+  sim.integration_rate_hz = 2000;
+  sim.k1 = 0.25;
+  sim.room_size_m = {5, 4.5, 3.5};
+  sim.landmark_density_per_m2 = 2.5;
+  sim.pixel_noise_px = 0.6;
+  sim.outlier_fraction = 0.1;
+  sim.vibration_accel_std = 0.1;
+  sim.vibration_gyro_std = 0.01;
+  sim.initial_gyro_bias = {0.001, 0.002, 0.003};
+  sim.initial_accel_bias = {0.01, 0.02, 0.03};
+  sim.max_landmark_range_m = 9;
+  c.limits.max_accel_m_s2 = 200;
+  c.limits.max_gyro_rad_s = 40;
+  c.limits.max_position_m = 500;
+  c.limits.max_speed_m_s = 30;
+  c.limits.pixel_margin_px = 0;
+  c.limits.max_time_jump_s = 60;
+  return c;
+}
+
+/// Config{} with a replay file set (valid with the aggressive trajectory), so that
+/// sim.trajectory: replay alone is a valid change of it.
+Config DefaultsWithReplayFile() {
+  Config c;
+  c.sim.replay_file = "/tmp/base.csv";
+  return c;
+}
+
+/// The leaves of a YAML tree in document order: path -> value (a list in flow text).
+std::vector<std::pair<std::string, std::string>> Leaves(const YAML::Node& n, const std::string& path = "") {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (n.IsMap()) {
+    for (const auto& kv : n) {
+      const auto sub = Leaves(kv.second, path.empty() ? kv.first.Scalar() : path + "." + kv.first.Scalar());
+      out.insert(out.end(), sub.begin(), sub.end());
+    }
+  } else if (n.IsSequence()) {
+    std::string list;
+    for (const auto& item : n) list += (list.empty() ? "[" : ", ") + item.Scalar();
+    out.push_back({path, list + "]"});
+  } else {
+    out.push_back({path, n.Scalar()});
+  }
+  return out;
+}
+
+std::map<std::string, std::string> LeafMap(const Config& c) {
+  const auto leaves = Leaves(YAML::Load(ConfigToYaml(c)));
+  return {leaves.begin(), leaves.end()};
+}
+
+/// Sets the node at the dotted `path` under `node`.
+void SetAt(YAML::Node node, const std::string& path, const YAML::Node& value) {
+  const size_t dot = path.find('.');
+  if (dot == std::string::npos) {
+    node[path] = value;
+  } else {
+    SetAt(node[path.substr(0, dot)], path.substr(dot + 1), value);
+  }
+}
+
+YAML::Node At(const YAML::Node& node, const std::string& path) {
+  const size_t dot = path.find('.');
+  if (dot == std::string::npos) return node[path];
+  return At(node[path.substr(0, dot)], path.substr(dot + 1));
+}
+
+TEST(ConfigKeys, EveryDeclaredKeyIsWrittenOnceAndReadBackEqual) {
+  const std::vector<std::string> declared = ConfigKeyPaths();
+  EXPECT_EQ(std::set<std::string>(declared.begin(), declared.end()).size(), declared.size());
+  // What ConfigToYaml writes is every declared key but the read-only spellings.
+  std::vector<std::string> written;
+  for (const auto& p : declared) {
+    const std::string last = p.substr(p.rfind('.') + 1);
+    if (last != "sensor_yaml" && last.rfind("R_", 0) != 0) written.push_back(p);
+  }
+  const Config c = EveryKeyChanged();
+  ASSERT_TRUE(ValidateConfig(c).empty()) << ConfigError::Format(ValidateConfig(c));
+  const auto leaves = Leaves(YAML::Load(ConfigToYaml(c)));
+  std::vector<std::string> emitted;
+  for (const auto& [path, value] : leaves) emitted.push_back(path);
+  EXPECT_EQ(emitted, written);
+  // The test's config changes every key, so the round trip below covers each.
+  const auto defaults = LeafMap(DefaultsWithReplayFile());
+  for (const auto& [path, value] : leaves) EXPECT_NE(defaults.at(path), value) << path << " is not changed";
+
+  const Config back = LoadConfigFromString(ConfigToYaml(c), "effective.yaml");
+  EXPECT_EQ(ConfigToYaml(back), ConfigToYaml(c));
+  EXPECT_EQ(back.imu.gyro_noise_density, 0.1 + 0.2);
+  EXPECT_EQ(back.imu.accel_random_walk, 1.0 / 300.0);
+  EXPECT_EQ(back.imu.q_B_I.coeffs(), c.imu.q_B_I.coeffs());
+  EXPECT_EQ(back.camera.q_B_C.coeffs(), c.camera.q_B_C.coeffs());
+  EXPECT_EQ(back.camera.p_B_C, c.camera.p_B_C);
+  EXPECT_EQ(back.camera.intrinsics.k, c.camera.intrinsics.k);
+  EXPECT_EQ(back.ekf.seed, c.ekf.seed);
+  EXPECT_EQ(back.smoother.linear_solver, ceres::SPARSE_SCHUR);
+  EXPECT_EQ(back.smoother.batch_linear_solver, ceres::DENSE_SCHUR);
+  EXPECT_EQ(back.smoother.loss, RobustLoss::kCauchy);
+  EXPECT_EQ(back.frontend.matcher, FrontendMatcher::kOrb);
+  EXPECT_EQ(back.frontend.grid_rows, 7);
+  EXPECT_EQ(back.sim.replay_file, c.sim.replay_file);
+  EXPECT_EQ(back.sim.room_size_m, c.sim.room_size_m);
+}
+
+// Each key given alone changes exactly that key of the effective config: none is read
+// into another's field, and none is left unread.
+TEST(ConfigKeys, EachKeyGivenAloneChangesOnlyItself) {
+  const YAML::Node changed = YAML::Load(ConfigToYaml(EveryKeyChanged()));
+  const Config base = DefaultsWithReplayFile();
+  const auto before = LeafMap(base);
+  for (const auto& [path, value] : Leaves(changed)) {
+    YAML::Node doc = YAML::Load(ConfigToYaml(base));
+    SetAt(doc, path, YAML::Clone(At(changed, path)));
+    YAML::Emitter out;
+    out << doc;
+    Config c;
+    try {
+      c = LoadConfigFromString(out.c_str(), path + ".yaml");
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << path << ": " << e.what();
+      continue;
+    }
+    const auto after = LeafMap(c);
+    for (const auto& [p, v] : after) {
+      if (p == path) {
+        EXPECT_EQ(v, value) << p;
+      } else {
+        EXPECT_EQ(v, before.at(p)) << "giving " << path << " changed " << p;
+      }
+    }
+  }
+}
+
+TEST(Config, ThreeBadKeysAreAllReportedWithTheirLines) {
+  const auto issues = IssuesOf(
+      "smoother:\n"
+      "  window_frames: 0\n"             // 2: out of range
+      "  linear_solver: DENSE_QRR\n"     // 3: unknown solver
+      "frontend:\n"
+      "  colour: red\n");                // 5: unknown key
+  ASSERT_EQ(issues.size(), 3u) << ConfigError::Format(issues);
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"smoother.window_frames", "must be >= 1 (got 0) (line 2)"},
+      {"smoother.linear_solver", "unknown linear solver 'DENSE_QRR'"},
+      {"frontend.colour", "unknown key (valid here: matcher, patch_size"},
+  };
+  for (const auto& [key, why] : expected) {
+    const ConfigIssue* i = Find(issues, key);
+    ASSERT_NE(i, nullptr) << key << " missing in\n" << ConfigError::Format(issues);
+    EXPECT_EQ(i->file, "test.yaml");
+    EXPECT_TRUE(Contains(i->why, why)) << key << ": " << i->why;
+  }
+  EXPECT_TRUE(Contains(Find(issues, "smoother.linear_solver")->why, "(line 3)"));
+  EXPECT_TRUE(Contains(Find(issues, "frontend.colour")->why, "(line 5)"));
+}
+
+TEST(Config, LinearSolversAreCeresNames) {
+  EXPECT_EQ(LoadConfigFromString("smoother:\n  linear_solver: SPARSE_SCHUR\n", "t.yaml").smoother.linear_solver,
+            ceres::SPARSE_SCHUR);
+  try {
+    LoadConfigFromString("smoother:\n  window_frames: 10\n  batch_linear_solver: dense_schur\n", "solver.yaml");
+    FAIL() << "no ConfigError";
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.issues().size(), 1u) << e.what();
+    EXPECT_EQ(e.issues()[0].file, "solver.yaml");
+    EXPECT_EQ(e.issues()[0].key, "smoother.batch_linear_solver");
+    EXPECT_EQ(e.issues()[0].why,
+              "unknown linear solver 'dense_schur' (valid: DENSE_SCHUR, SPARSE_NORMAL_CHOLESKY, SPARSE_SCHUR) "
+              "(line 3)");
+    EXPECT_TRUE(Contains(e.what(), "solver.yaml: smoother.batch_linear_solver: unknown linear solver")) << e.what();
+  }
 }
 
 TEST(Config, ValidationCollectsEveryProblemAtOnce) {

@@ -875,25 +875,19 @@ TEST(GradientChecker, CatchesAPerturbedJacobianEntry) {
 
 TEST(RobustLoss, MakesHuberCauchyOrNone) {
   double rho[3];
-  const auto huber = MakeLoss("huber", 1.0);
+  const auto huber = MakeLoss(RobustLoss::kHuber, 1.0);
   ASSERT_NE(huber, nullptr);
   huber->Evaluate(4.0, rho);  // |r| = 2 > a = 1: 2a|r| - a²
   EXPECT_DOUBLE_EQ(rho[0], 3.0);
   huber->Evaluate(0.25, rho);
   EXPECT_DOUBLE_EQ(rho[0], 0.25);
-  const auto cauchy = MakeLoss("cauchy", 2.0);
+  const auto cauchy = MakeLoss(RobustLoss::kCauchy, 2.0);
   ASSERT_NE(cauchy, nullptr);
   cauchy->Evaluate(4.0, rho);  // a² log(1 + s/a²)
   EXPECT_NEAR(rho[0], 4.0 * std::log(2.0), 1e-14);
-  EXPECT_EQ(MakeLoss("none", 1.0), nullptr);
-  try {
-    MakeLoss("tukey", 1.0);
-    ADD_FAILURE() << "unknown loss accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("unknown robust loss 'tukey'"), std::string::npos);
-  }
-  EXPECT_THROW(MakeLoss("huber", 0.0), ConfigError);
-  EXPECT_THROW(MakeLoss("cauchy", -1.0), ConfigError);
+  EXPECT_EQ(MakeLoss(RobustLoss::kNone, 1.0), nullptr);
+  EXPECT_THROW(MakeLoss(RobustLoss::kHuber, 0.0), ConfigError);
+  EXPECT_THROW(MakeLoss(RobustLoss::kCauchy, -1.0), ConfigError);
 }
 
 // ---------------------------------------------------------------------------------------

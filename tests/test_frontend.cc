@@ -358,14 +358,14 @@ TEST(Tracker, ReadsImagesAndNamesBadOnes) {
   }
   EXPECT_THROW(fe->Observe(3, {3, "missing.png"}, {}, 0), InputError);
   Config orb = c;
-  orb.frontend.matcher = "orb";
+  orb.frontend.matcher = FrontendMatcher::kOrb;
   EXPECT_EQ(frontend::MakeFrontend(orb, dir.path())->Name(), "orb");
 }
 
 TEST(Tracker, OrbMatchesWithoutUsingThePrediction) {
   const RenderedFrames f = RenderFrames(Config{}, 1.0, 3);
   Config c = f.sim.config;
-  c.frontend.matcher = "orb";
+  c.frontend.matcher = FrontendMatcher::kOrb;
   frontend::OrbMatcher orb(c, "");
   const auto first = orb.ObserveImage(0, f.images[0], {}, 30);
   ASSERT_GE(first.size(), 20u);
@@ -535,7 +535,7 @@ TEST(Renderer, NeverReplacesImagesItDidNotRender) {
 TEST(FrontendConfig, KeysParseValidateAndRoundTrip) {
   const Config c = LoadConfigFromString(
       "frontend:\n  matcher: orb\n  patch_size: 9\n  min_ncc: 0.7\n  warp_patch: false\n", "t.yaml");
-  EXPECT_EQ(c.frontend.matcher, "orb");
+  EXPECT_EQ(c.frontend.matcher, FrontendMatcher::kOrb);
   EXPECT_EQ(c.frontend.patch_size, 9);
   EXPECT_EQ(c.frontend.min_ncc, 0.7);
   EXPECT_FALSE(c.frontend.warp_patch);
@@ -688,7 +688,7 @@ TEST(RealDataFrontend, OrbFindsShiftedFeaturesWithoutAPrior) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy/mav0/cam0");
   const EurocFrames e = LoadEuroc();
   Config c = e.config;
-  c.frontend.matcher = "orb";
+  c.frontend.matcher = FrontendMatcher::kOrb;
   frontend::OrbMatcher orb(c, "");
   cv::Mat M = cv::getRotationMatrix2D(cv::Point2f(376, 240), 12, 1.0);
   M.at<double>(0, 2) += 25;  // far beyond any small search region

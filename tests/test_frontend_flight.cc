@@ -81,7 +81,7 @@ Outcome RunFlight(const Flight& f, const std::string& matcher,
   std::unique_ptr<frontend::SurfaceTruth> truth;
   std::unique_ptr<frontend::ScoredSource> scored;
   if (!matcher.empty()) {
-    c.frontend.matcher = matcher;
+    c.frontend.matcher = matcher == "orb" ? FrontendMatcher::kOrb : FrontendMatcher::kPatch;
     fe = frontend::MakeFrontend(c, f.log.root / "mav0/cam0/data");
     truth = std::make_unique<frontend::SurfaceTruth>(f.sim.stats.room, f.log, c);
     scored = std::make_unique<frontend::ScoredSource>(*fe, *truth, c);

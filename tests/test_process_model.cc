@@ -6,10 +6,32 @@
 
 #include "model_test_util.h"
 #include "support/test_support.h"
+#include "vif/core/config.h"
 #include "vif/core/process_model.h"
 
 namespace vif {
 namespace {
+
+// A ProcessModelParams made in code is the shipped model: the one config/ardrone_sim.yaml
+// (Config{}) describes, not a second set of defaults.
+TEST(ProcessModelParams, DefaultsAreTheShippedModel) {
+  const ProcessModelParams d;
+  const ProcessModelParams shipped =
+      ProcessModelParams::FromConfig(LoadConfig(test::SourceDir() / "config" / "ardrone_sim.yaml"));
+  EXPECT_EQ(d.kind, shipped.kind);
+  EXPECT_EQ(d.k1, shipped.k1);
+  EXPECT_EQ(d.gravity, shipped.gravity);
+  EXPECT_EQ(d.drag_accel_density, shipped.drag_accel_density);
+  EXPECT_EQ(d.accel_noise_density, shipped.accel_noise_density);
+  EXPECT_EQ(d.angular_accel_density, shipped.angular_accel_density);
+  EXPECT_EQ(d.gyro_noise_density, shipped.gyro_noise_density);
+  EXPECT_EQ(d.gyro_random_walk, shipped.gyro_random_walk);
+  EXPECT_EQ(d.accel_random_walk, shipped.accel_random_walk);
+  EXPECT_EQ(d.position_integration_density, shipped.position_integration_density);
+  EXPECT_EQ(d.attitude_integration_density, shipped.attitude_integration_density);
+  EXPECT_EQ(d.constvel_accel_density, shipped.constvel_accel_density);
+  EXPECT_EQ(d.drag_accel_density, ModelConfig{}.drag_accel_density);
+}
 
 class ProcessModel : public ::testing::TestWithParam<ProcessModelKind> {
  protected:

@@ -389,7 +389,7 @@ TEST(Smoother, StatesBetweenFramesConvergeFromThePriorDraws) {
   const test::MonteCarloNees m = test::MeanNeesOverSeeds(4, 6.0, 2.0, [](const Config& c0) {
     Config c = c0;
     c.smoother.state_stride = 5;
-    c.smoother.linear_solver = "SPARSE_NORMAL_CHOLESKY";
+    c.smoother.linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
     return std::make_unique<Smoother>(c);
   });
   std::cout << m.Report("smoother, state_stride 5");
@@ -403,11 +403,11 @@ TEST(Smoother, WarnsOfTheDenseSolverAtImuRateStates) {
   Config c;
   EXPECT_TRUE(Smoother(c).ConfigWarnings().empty());
   c.smoother.state_stride = 1;
-  c.smoother.linear_solver = "DENSE_SCHUR";
+  c.smoother.linear_solver = ceres::DENSE_SCHUR;
   const std::vector<std::string> w = Smoother(c).ConfigWarnings();
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("smoother.linear_solver DENSE_SCHUR with state_stride 1"), std::string::npos) << w[0];
-  c.smoother.linear_solver = "SPARSE_NORMAL_CHOLESKY";
+  c.smoother.linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
   EXPECT_TRUE(Smoother(c).ConfigWarnings().empty());
   const sim::Simulation s = SimulateFlight(2.5, 1);
   Config slow = s.config;

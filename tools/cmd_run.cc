@@ -82,8 +82,13 @@ Command RunCommand() {
     // Track the cam0 images when there is no features0, or with --track.
     if (a.Has("matcher")) {
       const std::string m = a.Get("matcher");
-      if (m != "patch" && m != "orb") throw UsageError("--matcher must be patch or orb, got '" + m + "'");
-      config.frontend.matcher = m;
+      if (m == ToString(FrontendMatcher::kPatch)) {
+        config.frontend.matcher = FrontendMatcher::kPatch;
+      } else if (m == ToString(FrontendMatcher::kOrb)) {
+        config.frontend.matcher = FrontendMatcher::kOrb;
+      } else {
+        throw UsageError("--matcher must be patch or orb, got '" + m + "'");
+      }
     }
     if (a.Has("track") && log.images.empty())
       throw UsageError("--track: the log has no cam0 images (mav0/cam0/data.csv) to track");

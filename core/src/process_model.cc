@@ -1,23 +1,24 @@
 #include "vif/core/process_model.h"
 
+#include "vif/core/config.h"
+
 namespace vif {
 
-ProcessModelParams ProcessModelParams::FromConfig(const Config& c) {
-  ProcessModelParams m;
-  m.kind = c.model.kind;
-  m.k1 = c.model.k1;
-  m.gravity = c.model.gravity;
-  m.drag_accel_density = c.model.drag_accel_density;
-  m.accel_noise_density = c.imu.accel_noise_density;
-  m.angular_accel_density = c.model.angular_accel_density;
-  m.gyro_noise_density = c.imu.gyro_noise_density;
-  m.gyro_random_walk = c.imu.gyro_random_walk;
-  m.accel_random_walk = c.imu.accel_random_walk;
-  m.position_integration_density = c.model.position_integration_density;
-  m.attitude_integration_density = c.model.attitude_integration_density;
-  m.constvel_accel_density = c.model.constvel_accel_density;
-  return m;
-}
+ProcessModelParams::ProcessModelParams(const ModelConfig& model, const ImuConfig& imu)
+    : kind(model.kind),
+      k1(model.k1),
+      gravity(model.gravity),
+      drag_accel_density(model.drag_accel_density),
+      accel_noise_density(imu.accel_noise_density),
+      angular_accel_density(model.angular_accel_density),
+      gyro_noise_density(imu.gyro_noise_density),
+      gyro_random_walk(imu.gyro_random_walk),
+      accel_random_walk(imu.accel_random_walk),
+      position_integration_density(model.position_integration_density),
+      attitude_integration_density(model.attitude_integration_density),
+      constvel_accel_density(model.constvel_accel_density) {}
+
+ProcessModelParams ProcessModelParams::FromConfig(const Config& c) { return ProcessModelParams(c.model, c.imu); }
 
 Eigen::Matrix<double, 18, 1> ProcessNoiseVariances(const ProcessModelParams& m, double dt) {
   using N = ProcessNoiseIndex;

@@ -6,17 +6,14 @@
 
 namespace vif {
 
-std::unique_ptr<ceres::LossFunction> MakeLoss(const std::string& name, double scale) {
-  if (name == "none") return nullptr;
-  if (name != "huber" && name != "cauchy") {
-    throw ConfigError({{"", "loss", "unknown robust loss '" + name + "' (huber, cauchy or none)"}});
-  }
+std::unique_ptr<ceres::LossFunction> MakeLoss(RobustLoss loss, double scale) {
+  if (loss == RobustLoss::kNone) return nullptr;
   if (!(scale > 0) || !std::isfinite(scale)) {
     throw ConfigError(
         {{"", "loss",
-          "the scale of the " + name + " loss must be > 0, got " + std::to_string(scale)}});
+          "the scale of the " + ToString(loss) + " loss must be > 0, got " + std::to_string(scale)}});
   }
-  if (name == "huber") return std::make_unique<ceres::HuberLoss>(scale);
+  if (loss == RobustLoss::kHuber) return std::make_unique<ceres::HuberLoss>(scale);
   return std::make_unique<ceres::CauchyLoss>(scale);
 }
 

@@ -427,7 +427,7 @@ std::vector<FeatureObservation> OrbMatcher::Process(const cv::Mat& image,
 }
 
 std::unique_ptr<ImageFrontend> MakeFrontend(const Config& config, const std::filesystem::path& image_dir) {
-  if (config.frontend.matcher == "orb") return std::make_unique<OrbMatcher>(config, image_dir);
+  if (config.frontend.matcher == FrontendMatcher::kOrb) return std::make_unique<OrbMatcher>(config, image_dir);
   return std::make_unique<PatchTracker>(config, image_dir);
 }
 

@@ -506,10 +506,7 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
   o.minimizer_progress_to_stdout = false;
-  const std::string& ls = options_.batch ? config_.smoother.batch_linear_solver : config_.smoother.linear_solver;
-  o.linear_solver_type = ls == "SPARSE_SCHUR"  ? ceres::SPARSE_SCHUR
-                         : ls == "DENSE_SCHUR" ? ceres::DENSE_SCHUR
-                                               : ceres::SPARSE_NORMAL_CHOLESKY;
+  o.linear_solver_type = options_.batch ? config_.smoother.batch_linear_solver : config_.smoother.linear_solver;
   if (options_.filter_equivalent) {
     // One plain Gauss-Newton step: an LM damping of 1e-16 is none at all.
     o.linear_solver_type = ceres::DENSE_QR;
@@ -697,8 +694,9 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
 
 std::vector<std::string> Smoother::ConfigWarnings() const {
   std::vector<std::string> w;
-  const std::string& solver = options_.batch ? config_.smoother.batch_linear_solver : config_.smoother.linear_solver;
-  if (config_.smoother.state_stride > 0 && solver == "DENSE_SCHUR")
+  const ceres::LinearSolverType solver =
+      options_.batch ? config_.smoother.batch_linear_solver : config_.smoother.linear_solver;
+  if (config_.smoother.state_stride > 0 && solver == ceres::DENSE_SCHUR)
     w.push_back(std::string("smoother.") + (options_.batch ? "batch_linear_solver" : "linear_solver") +
                 " DENSE_SCHUR with state_stride " + std::to_string(config_.smoother.state_stride) +
                 ": the states' reduced system is dense and grows with the IMU-rate states (stride 1: 2.6 s per "

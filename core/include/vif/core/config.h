@@ -5,7 +5,9 @@
 ///
 /// `Config{}` is the simulated AR.Drone rig (config/ardrone_sim.yaml says the same
 /// in YAML): 320x240 front camera with a ~93° lens at 7 Hz, 200 Hz ADIS16448-like IMU
-/// with I = B. Every key missing from a file takes the default written here.
+/// with I = B. Every key missing from a file takes the default written here (the
+/// field's initialiser); config.cc declares each key once, in a table per section that
+/// the reader, the validator and ConfigToYaml share.
 ///
 /// YAML layout: one map per struct (`imu`, `camera`, `model`, `features`, `init`,
 /// `ekf`, `smoother`, `frontend`, `sim`, `limits`), keys named like the fields.
@@ -28,34 +30,14 @@
 #include <string>
 #include <vector>
 
+#include <ceres/types.h>
+
 #include "vif/core/camera.h"
 #include "vif/core/error.h"
+#include "vif/core/model_config.h"
 #include "vif/io/input_limits.h"
 
 namespace vif {
-
-/// Which process model the estimators use. YAML: `drag` | `strapdown` | `constvel`.
-enum class ProcessModelKind {
-  kDrag,       ///< the paper's rotor-drag model (eq. 1); accel x/y are measurements
-  kStrapdown,  ///< classic IMU strapdown: the full accelerometer is an input
-  kConstVel,   ///< vision-only constant-velocity model (the paper's failing baseline)
-};
-
-/// The IMU (defaults: ADIS16448 as in the EuRoC VI-Sensor, 200 Hz).
-struct ImuConfig {
-  double rate_hz = 200.0;                ///< nominal sample rate (Hz)
-  double gyro_noise_density = 2.0e-4;    ///< gyro white noise (rad/s/√Hz)
-  double gyro_random_walk = 2.0e-5;      ///< gyro bias random walk (rad/s²/√Hz)
-  double accel_noise_density = 2.0e-3;   ///< accelerometer white noise (m/s²/√Hz)
-  double accel_random_walk = 3.0e-3;     ///< accelerometer bias random walk (m/s³/√Hz)
-  /// Rotation from the IMU frame I to the thrust-aligned body frame B,
-  /// \f$ x_B = R(q_{BI})\, x_I \f$. YAML: `R_B_I` (row-major) or `q_B_I` (wxyz).
-  Eigen::Quaterniond q_B_I = Eigen::Quaterniond::Identity();
-  double max_gap_s = 0.02;  ///< a larger gap between consecutive samples is an IMU gap (s)
-  /// A gap up to this long is bridged by interpolating the samples either side; a longer
-  /// one ends the run there, reported as an IMU gap (s, >= max_gap_s).
-  double max_bridged_gap_s = 1.0;
-};
 
 /// The camera: intrinsics and extrinsics relative to the body frame B.
 struct CameraConfig {
@@ -88,19 +70,6 @@ struct CameraConfig {
     R_B_C << 0, 0, 1, -1, 0, 0, 0, -1, 0;
     return Eigen::Quaterniond(R_B_C);
   }
-};
-
-/// Process and inertial measurement models (models.md, eq. 1, 5, 6).
-struct ModelConfig {
-  ProcessModelKind kind = ProcessModelKind::kDrag;
-  double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
-  double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
-  double drag_accel_density = 0.0015;         ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
-  double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
-  double position_integration_density = 1e-4;  ///< process noise on ṗ (m/√s)
-  double attitude_integration_density = 5e-5;  ///< process noise on q̇ (rad/√s)
-  double accel_xy_sigma = 0.028;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
-  double constvel_accel_density = 2.0;  ///< acceleration noise of the const-velocity model (m/s²/√Hz)
 };
 
 /// Feature management (paper §4) and inverse-depth initialisation.
@@ -148,6 +117,25 @@ struct EkfConfig {
   bool output_imu_rate = false;      ///< write a pose per IMU sample, not per image
 };
 
+/// The robust loss on the vision residuals. YAML: `huber` | `cauchy` | `none`.
+enum class RobustLoss {
+  kHuber,   ///< quadratic inside the scale, linear outside
+  kCauchy,  ///< logarithmic outside the scale
+  kNone,    ///< plain least squares
+};
+
+/// `huber`, `cauchy` or `none`.
+std::string ToString(RobustLoss loss);
+
+/// How the image front end associates features. YAML: `patch` | `orb`.
+enum class FrontendMatcher {
+  kPatch,  ///< patch descriptors found by active search inside the predicted ellipse
+  kOrb,    ///< ORB descriptors matched without a motion prior
+};
+
+/// `patch` or `orb`.
+std::string ToString(FrontendMatcher matcher);
+
 /// Sliding-window smoother options.
 struct SmootherConfig {
   int window_frames = 10;  ///< camera frames in the window (>= 1)
@@ -156,8 +144,10 @@ struct SmootherConfig {
   /// linearisation point is frozen into a prior (>= 0).
   int startup_frames = 20;
   int state_stride = 0;    ///< also keep every n-th IMU state between frames; 0: states at frames only
-  std::string linear_solver = "DENSE_SCHUR";  ///< window: | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
-  std::string batch_linear_solver = "SPARSE_NORMAL_CHOLESKY";  ///< full batch: | SPARSE_SCHUR | DENSE_SCHUR
+  /// The window's linear solver, YAML in Ceres' spelling: `DENSE_SCHUR` | `SPARSE_NORMAL_CHOLESKY` | `SPARSE_SCHUR`.
+  ceres::LinearSolverType linear_solver = ceres::DENSE_SCHUR;
+  /// The full batch's linear solver, one of the same three.
+  ceres::LinearSolverType batch_linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
   int max_iterations = 20;
   /// Stop when an iteration lowers the cost by less than this fraction (Ceres'
   /// function_tolerance); the iteration cap still applies. No wall-time cap.
@@ -169,7 +159,7 @@ struct SmootherConfig {
   /// half-converged estimate becomes the first prior's linearisation point.
   int startup_max_iterations = 50;
   double startup_function_tolerance = 1e-6;
-  std::string loss = "huber";   ///< | cauchy | none
+  RobustLoss loss = RobustLoss::kHuber;  ///< robust loss on the vision residuals
   double loss_scale_px = 2.0;   ///< robust loss scale (px)
   /// χ² gate on each IMU reading (gyro + accel-drag, 5 dof) against its prediction,
   /// as the EKF gates it; 1 would accept every reading. In (0, 1].
@@ -202,7 +192,7 @@ struct SmootherConfig {
 /// `search_sigma` ellipse of the predicted innovation covariance S; or, as the
 /// paper's "SbID" comparison, ORB descriptors matched without a motion prior.
 struct FrontendConfig {
-  std::string matcher = "patch";      ///< patch (active search) | orb (no motion prior)
+  FrontendMatcher matcher = FrontendMatcher::kPatch;  ///< patch (active search) | orb (no motion prior)
   int patch_size = 11;                ///< side of the square patch descriptor (px, odd, >= 5)
   int fast_threshold = 20;            ///< FAST intensity threshold (gray levels)
   int grid_cols = 8;                  ///< detection buckets across the image
@@ -259,6 +249,12 @@ Config LoadConfig(const std::filesystem::path& file,
 Config LoadConfigFromString(const std::string& yaml, const std::string& name_for_errors,
                             const std::optional<std::filesystem::path>& log_dir = std::nullopt);
 
+/// Every key a config file may give, as paths from the top level (`imu.rate_hz`,
+/// `camera.intrinsics.fx`), in the order ConfigToYaml writes them, with the spellings
+/// ConfigToYaml never writes: a section's `sensor_yaml` import first in it, a rotation's
+/// matrix form (`imu.R_B_I`) after its quaternion (`imu.q_B_I`).
+std::vector<std::string> ConfigKeyPaths();
+
 /// Validates a config built in code; returns every problem (empty when valid).
 /// `file` names the source in the issues.
 std::vector<ConfigIssue> ValidateConfig(const Config& config, const std::string& file = "<config>");
@@ -268,18 +264,13 @@ std::vector<ConfigIssue> ValidateConfig(const Config& config, const std::string&
 inline constexpr const char* kConfigHeaderLine =
     "# vif effective configuration (every key; reload with LoadConfig)";
 
-/// The effective config as YAML text (every key, full precision, no sensor_yaml
-/// indirection); LoadConfigFromString of it gives back the same numbers bit-exactly.
+/// The effective config as YAML text (every key, numbers in their shortest round-trip
+/// form, no sensor_yaml indirection; `sim.replay_file` only when set);
+/// LoadConfigFromString of it gives back the same numbers bit-exactly.
 std::string ConfigToYaml(const Config& config);
 
 /// Writes ConfigToYaml atomically (temp file + rename).
 /// \throws InputError when the file cannot be written.
 void WriteConfig(const Config& config, const std::filesystem::path& file);
-
-/// `drag`, `strapdown` or `constvel`.
-std::string ToString(ProcessModelKind kind);
-
-/// Inverse of ToString. \throws InputError (no file) naming the valid values.
-ProcessModelKind ParseProcessModelKind(const std::string& name);
 
 }  // namespace vif

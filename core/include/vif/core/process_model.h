@@ -54,27 +54,35 @@
 
 #include <Eigen/Core>
 
-#include "vif/core/config.h"
+#include "vif/core/model_config.h"
 #include "vif/core/state.h"
 
 namespace vif {
 
-/// Parameters of the discrete process model (everything f and Q depend on).
-struct ProcessModelParams {
-  ProcessModelKind kind = ProcessModelKind::kDrag;
-  double k1 = 0.3;       ///< rotor drag (1/s)
-  double gravity = 9.81;  ///< m/s²
-  double drag_accel_density = 0.3;       ///< m/s²/√Hz on v̇_x, v̇_y (drag model)
-  double accel_noise_density = 2e-3;     ///< m/s²/√Hz on the accelerometer inputs
-  double angular_accel_density = 1.0;    ///< rad/s²/√Hz, ω random walk (drag, constvel)
-  double gyro_noise_density = 2e-4;      ///< rad/s/√Hz (strapdown gyro input)
-  double gyro_random_walk = 2e-5;        ///< rad/s²/√Hz
-  double accel_random_walk = 3e-3;       ///< m/s³/√Hz
-  double position_integration_density = 1e-3;  ///< m/√s
-  double attitude_integration_density = 1e-4;  ///< rad/√s
-  double constvel_accel_density = 2.0;   ///< m/s²/√Hz (constvel)
+struct Config;
 
+/// Parameters of the discrete process model (everything f and Q depend on), taken from
+/// the `model` and `imu` sections of the run configuration.
+struct ProcessModelParams {
+  /// The shipped model: the defaults of ModelConfig and ImuConfig.
+  ProcessModelParams() : ProcessModelParams(ModelConfig{}, ImuConfig{}) {}
+  /// The model that `model` and `imu` describe.
+  ProcessModelParams(const ModelConfig& model, const ImuConfig& imu);
+  /// The model of a run's config (its `model` and `imu` sections).
   static ProcessModelParams FromConfig(const Config& c);
+
+  ProcessModelKind kind;                ///< which model
+  double k1;                            ///< rotor drag (1/s)
+  double gravity;                       ///< m/s²
+  double drag_accel_density;            ///< m/s²/√Hz on v̇_x, v̇_y (drag model)
+  double accel_noise_density;           ///< m/s²/√Hz on the accelerometer inputs
+  double angular_accel_density;         ///< rad/s²/√Hz, ω random walk (drag, constvel)
+  double gyro_noise_density;            ///< rad/s/√Hz (strapdown gyro input)
+  double gyro_random_walk;              ///< rad/s²/√Hz
+  double accel_random_walk;             ///< m/s³/√Hz
+  double position_integration_density;  ///< m/√s
+  double attitude_integration_density;  ///< rad/√s
+  double constvel_accel_density;        ///< m/s²/√Hz (constvel)
 };
 
 /// One IMU sample rotated into the body frame B.
