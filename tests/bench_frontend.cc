@@ -140,7 +140,7 @@ void BM_PatchTrackDetect(benchmark::State& state, bool large) {
 void BM_OrbMatch(benchmark::State& state, bool large) {
   const Scene& s = SceneOf(large);
   vif::Config c = s.config;
-  c.frontend.matcher = FrontendMatcher::kOrb;
+  c.frontend.matcher = vif::FrontendMatcher::kOrb;
   if (large) c.frontend.orb_features = 2000;  // as config/euroc.yaml
   vif::frontend::OrbMatcher orb(c, "");
   std::vector<vif::FeaturePrediction> ids;

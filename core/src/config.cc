@@ -369,6 +369,10 @@ class Validator {
     Check(ok, full,
           "every entry must " + rule.what + " (got [" + Num(v[0]) + ", " + Num(v[1]) + ", " + Num(v[2]) + "])");
   }
+  void Apply(const Rule&, const Eigen::Quaterniond& q, const std::string& full) {
+    Check(std::abs(q.norm() - 1.0) <= kQuaternionNormTolerance, full,
+          "must be a unit quaternion (|q| = " + Num(q.norm()) + ")");
+  }
   void Apply(const Rule&, const std::array<double, 4>& v, const std::string& full) {
     bool finite = true;
     for (double x : v) finite = finite && std::isfinite(x);
@@ -440,15 +444,7 @@ class Key {
     read = [=](Reader& r, const YAML::Node& map, const std::string& path, S* s) {
       r.Rotation(map, path, r_name, name, &(s->*field));
     };
-    emit = [=](const S& s, YAML::Emitter& out) {
-      out << YAML::Key << name << YAML::Value;
-      Put(out, s.*field);
-    };
-    check = [=](const S& s, const std::string& path, Validator& v) {
-      const double norm = (s.*field).norm();
-      v.Check(std::abs(norm - 1.0) <= kQuaternionNormTolerance, Full(path, name),
-              "must be a unit quaternion (|q| = " + Num(norm) + ")");
-    };
+    WriteAndCheck(name, field, {});
   }
 
   /// A file; written only when set.
@@ -567,6 +563,11 @@ class Key {
   void Value(const std::string& name, T S::*field, Rule rule) {
     Name({name});
     read = Reading(name, field);
+    WriteAndCheck(name, field, std::move(rule));
+  }
+
+  template <typename T>
+  void WriteAndCheck(const std::string& name, T S::*field, Rule rule) {
     emit = [=](const S& s, YAML::Emitter& out) {
       out << YAML::Key << name << YAML::Value;
       Put(out, s.*field);
