@@ -4,17 +4,13 @@
 // kit's fixtures).
 #include <gtest/gtest.h>
 
-#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
-#include <functional>
-#include <memory>
-#include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "support/test_support.h"
-#include "vif/core/chi2.h"
 #include "vif/core/config.h"
 #include "vif/ekf/ekf.h"
 #include "vif/pipeline/runner.h"

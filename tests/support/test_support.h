@@ -4,9 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include <Eigen/Core>
 #include <filesystem>
-#include <functional>
 #include <string>
 
 namespace vif::test {

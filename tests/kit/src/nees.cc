@@ -26,9 +26,37 @@ std::string MonteCarloNees::Report(const std::string& who) const {
   return s.str();
 }
 
+namespace {
+
+/// The indices first … first + n − 1.
+std::vector<int> Range(int first, int n) {
+  std::vector<int> idx(n);
+  for (int k = 0; k < n; ++k) idx[k] = first + k;
+  return idx;
+}
+
+/// NEES of the error's entries `idx` with their block of P.
+double NeesOf(const TangentVector<double>& e, const TangentMatrix& P, const std::vector<int>& idx) {
+  const int d = static_cast<int>(idx.size());
+  Eigen::VectorXd e_sub(d);
+  Eigen::MatrixXd P_sub(d, d);
+  for (int a = 0; a < d; ++a) {
+    e_sub[a] = e[idx[a]];
+    for (int b = 0; b < d; ++b) P_sub(a, b) = P(idx[a], idx[b]);
+  }
+  return Nees(e_sub, P_sub);
+}
+
+}  // namespace
+
 MonteCarloNees MeanNeesOverSeeds(int runs, const FlightFixture& flight, double skip_s,
                                  const std::function<std::unique_ptr<Estimator>(const Config&)>& make,
                                  NeesOutput output) {
+  const std::vector<int> position_idx = Range(Tangent::kP, 3), attitude_idx = Range(Tangent::kTheta, 3);
+  std::vector<int> pose_idx = position_idx, vehicle_idx;  // vehicle: every entry but ω (not in the truth)
+  pose_idx.insert(pose_idx.end(), attitude_idx.begin(), attitude_idx.end());
+  for (int k = 0; k < Tangent::kDim; ++k)
+    if (k < Tangent::kW || k >= Tangent::kW + 3) vehicle_idx.push_back(k);
   MonteCarloNees m;
   m.runs = runs;
   int n = 0;
@@ -58,27 +86,13 @@ MonteCarloNees MeanNeesOverSeeds(int runs, const FlightFixture& flight, double s
       if ((est.t_ns - t0) * 1e-9 < skip_s) continue;
       const State x = TrueState(s.log, s.config, est.t_ns);
       const TangentVector<double> e = x.Minus(est.x);
-      std::vector<int> idx;
-      for (int k = 0; k < Tangent::kDim; ++k)
-        if (k < Tangent::kW || k >= Tangent::kW + 3) idx.push_back(k);
-      Eigen::VectorXd e15(15);
-      Eigen::MatrixXd P15(15, 15);
-      for (int a = 0; a < 15; ++a) {
-        e15[a] = e[idx[a]];
-        for (int b = 0; b < 15; ++b) P15(a, b) = est.P(idx[a], idx[b]);
-      }
-      m.position += Nees(e.segment<3>(Tangent::kP), est.P.block<3, 3>(Tangent::kP, Tangent::kP));
-      m.attitude += Nees(e.segment<3>(Tangent::kTheta), est.P.block<3, 3>(Tangent::kTheta, Tangent::kTheta));
-      m.vehicle += Nees(e15, P15);
-      Eigen::Matrix<double, 6, 1> e6;
-      e6 << e.segment<3>(Tangent::kP), e.segment<3>(Tangent::kTheta);
-      Eigen::Matrix<double, 6, 6> P6;
-      P6 << est.P.block<3, 3>(Tangent::kP, Tangent::kP), est.P.block<3, 3>(Tangent::kP, Tangent::kTheta),
-          est.P.block<3, 3>(Tangent::kTheta, Tangent::kP), est.P.block<3, 3>(Tangent::kTheta, Tangent::kTheta);
-      m.pose += Nees(e6, P6);
+      m.position += NeesOf(e, est.P, position_idx);
+      m.attitude += NeesOf(e, est.P, attitude_idx);
+      m.vehicle += NeesOf(e, est.P, vehicle_idx);
+      m.pose += NeesOf(e, est.P, pose_idx);
       for (int b = 0; b < 6; ++b) {
         if (b == 3) continue;
-        m.block[b] += Nees(e.segment<3>(3 * b), est.P.block<3, 3>(3 * b, 3 * b));
+        m.block[b] += NeesOf(e, est.P, Range(3 * b, 3));
       }
       ++n;
     }

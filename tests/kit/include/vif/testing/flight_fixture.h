@@ -16,7 +16,8 @@
 namespace vif::testing {
 
 /// Where vif's rig configs are: $VIF_CONFIG_DIR when set, else the folder the build or the
-/// installed package defines (VIF_SHIPPED_CONFIG_DIR, a compile definition of vif::testing).
+/// installed package defines (VIF_SHIPPED_CONFIG_DIR, a compile definition of vif::testing),
+/// else `config` under the working folder.
 inline std::filesystem::path ShippedConfigDir() {
   if (const char* dir = std::getenv("VIF_CONFIG_DIR"); dir && *dir) return dir;
 #ifdef VIF_SHIPPED_CONFIG_DIR
