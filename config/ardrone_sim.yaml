@@ -86,6 +86,10 @@ ekf:
 
 smoother:
   window_frames: 10
+  keyframes: false                # true: before the recent frames, keyframes only; other frames are dropped (vision gone, IMU joined)
+  recent_frames: 3                # newest frames kept whether keyframes or not (keyframes)
+  keyframe_parallax_px: 10.0      # a keyframe when the matched features moved this far on average since the last one
+  keyframe_max_interval_s: 1.0    # and at least this often
   startup_frames: 20              # the first marginalisation waits for this many frames (the start's errors corrected first)
   state_stride: 0                 # 0: states at camera frames only (IMU readings in between are folded into the interval factors); n: also every n-th IMU sample
   linear_solver: DENSE_SCHUR      # window | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR

@@ -164,6 +164,10 @@ Config EveryKeyChanged() {
   c.ekf.output_imu_rate = true;
   SmootherConfig& sm = c.smoother;
   sm.window_frames = 12;
+  sm.keyframes = true;
+  sm.recent_frames = 4;
+  sm.keyframe_parallax_px = 12.5;
+  sm.keyframe_max_interval_s = 0.75;
   sm.startup_frames = 25;
   sm.state_stride = 2;
   sm.linear_solver = ceres::SPARSE_SCHUR;

@@ -272,6 +272,44 @@ TEST(Smoother, BatchJoinsTheFeaturesOfReturningTracks) {
   EXPECT_LT(rms_joined, rms_apart);
 }
 
+// Keyframes (smoother.keyframes): a frame that is neither a keyframe nor recent is dropped,
+// its vision residuals with it and its IMU intervals joined. Every image still has its
+// fixed-lag estimate, in time order, and the full batch keeps the dropped frames' original
+// factors. On this 30 s flight at 7 Hz (seed 1) the frames move fast, so only the start's
+// hover frames are dropped, and the window loses by it. Measured: RMS position 3.7 mm with
+// keyframes against 2.4 mm consecutive, 16 of 206 frames dropped; the batches 2.3 and 2.0 mm
+// (the window kept other features with keyframes, and its gate refused others).
+TEST(Smoother, KeyframeWindowDropsFramesAndKeepsEveryOutput) {
+  const sim::Simulation s = SimulateFlight(30.0, 1);
+  Config kf = s.config;
+  kf.smoother.keyframes = true;
+  const auto [r_kf, n_kf] = RunFromTruth(s, kf);
+  const auto [r_all, n_all] = RunFromTruth(s, s.config);
+  ASSERT_EQ(r_kf.frames.size(), r_all.frames.size());
+  for (size_t i = 1; i < r_kf.frames.size(); ++i) ASSERT_LT(r_kf.frames[i - 1].t_ns, r_kf.frames[i].t_ns);
+  const test::Errors e_kf = test::ComputeErrors(r_kf, s.log, s.config);
+  const test::Errors e_all = test::ComputeErrors(r_all, s.log, s.config);
+  ASSERT_TRUE(e_kf.finite);
+  std::cout << "[ measured ] keyframes: RMS position " << e_kf.rms_p.norm() << " m, " << n_kf.frames_dropped
+            << " of " << r_kf.frames.size() << " frames dropped (" << n_kf.observations_dropped
+            << " observations); consecutive: " << e_all.rms_p.norm() << " m\n";
+  EXPECT_EQ(n_all.frames_dropped, 0);
+  EXPECT_GE(n_kf.frames_dropped, 10);
+  EXPECT_GT(n_kf.observations_dropped, 10 * n_kf.frames_dropped);
+  EXPECT_LT(e_kf.rms_p.norm(), 2.0 * e_all.rms_p.norm());
+  SmootherOptions bo;
+  bo.batch = true;
+  const auto [b_kf, bn_kf] = RunFromTruth(s, kf, bo);
+  const auto [b_all, bn_all] = RunFromTruth(s, s.config, bo);
+  const test::Errors eb_kf = test::ComputeErrors(b_kf, s.log, s.config);
+  const test::Errors eb_all = test::ComputeErrors(b_all, s.log, s.config);
+  std::cout << "[ measured ] batch with keyframes: RMS position " << eb_kf.rms_p.norm() << " m, without "
+            << eb_all.rms_p.norm() << " m\n";
+  EXPECT_GT(bn_kf.frames_dropped, 0);
+  EXPECT_EQ(b_kf.frames.size(), b_all.frames.size());
+  EXPECT_LT(eb_kf.rms_p.norm(), 1.25 * eb_all.rms_p.norm());
+}
+
 // A settled inverse-depth feature becomes a Euclidean point by a change of variables at
 // the current values, y -> (x0, X_W), with the free anchor x0 marginalised: the window's
 // estimates and covariances stay those of the run that keeps inverse depth, up to the

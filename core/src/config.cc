@@ -711,6 +711,10 @@ std::vector<Key<SmootherConfig>> SmootherKeys() {
       {ceres::DENSE_SCHUR, ceres::SPARSE_NORMAL_CHOLESKY, ceres::SPARSE_SCHUR}, "linear solver"};
   return {
       {"window_frames", &C::window_frames, AtLeast(1)},
+      {"keyframes", &C::keyframes},
+      {"recent_frames", &C::recent_frames, AtLeast(1)},
+      {"keyframe_parallax_px", &C::keyframe_parallax_px, Positive()},
+      {"keyframe_max_interval_s", &C::keyframe_max_interval_s, Positive()},
       {"startup_frames", &C::startup_frames, AtLeast(0)},
       {"state_stride", &C::state_stride, AtLeast(0)},
       {"linear_solver", &C::linear_solver, solvers},

@@ -204,6 +204,8 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
 }
 
 void Smoother::AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B) {
+  for (auto& n : nodes_)
+    if (n->serial == serial) n->reading = IntervalReading{0, w_B, a_xy_B};
   AddResidual(std::make_unique<GyroFactor>(w_B, gyro_sigma_), nullptr, {{BlockKind::kNode, serial}});
   AddResidual(std::make_unique<AccelDragFactor>(a_xy_B, model_.k1, config_.model.accel_xy_sigma), nullptr,
               {{BlockKind::kNode, serial}});
@@ -277,6 +279,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     return MakeLoss(config_.smoother.loss, config_.smoother.loss_scale_px / sigma_px);
   };
 
+  node.keyframe = !config_.smoother.keyframes || options_.filter_equivalent || !options_.vision;
   std::vector<bool> tracked(obs.size(), false);
   std::vector<int64_t> initialised_now;
   if (options_.vision) {
@@ -360,8 +363,17 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       consistency_->EndImage();
       counters_.vision_distrust_episodes = consistency_->episodes();
     }
+    int shared_with_keyframe = 0;  // matched in the last keyframe too
+    double parallax_sum_px = 0;
+    std::vector<std::pair<Feature*, Eigen::Vector2d>> matched_now;
     for (Accepted& a : accepted) {
       Feature& f = *a.feature;
+      const Eigen::Vector2d& uv = obs[a.obs_index].uv;
+      if (f.keyframe_serial >= 0 && f.keyframe_serial == last_keyframe_serial_) {
+        ++shared_with_keyframe;
+        parallax_sum_px += (uv - f.keyframe_uv).norm();
+      }
+      matched_now.emplace_back(&f, uv);
       AddVisionResidual(std::move(a.cost), loss(), {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, f.key}});
       if (f.observed_by.empty() && KeepsWhenLost(f)) ++counters_.lost_features_rematched;
       f.observed_by.insert(node.serial);
@@ -391,6 +403,16 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     const int min_tracked = options_.filter_equivalent || config_.smoother.min_tracked == 0
                                 ? config_.features.min_tracked
                                 : config_.smoother.min_tracked;
+    node.keyframe = IsKeyframe(node, n_tracked < min_tracked && !report.all_outliers, shared_with_keyframe,
+                               shared_with_keyframe > 0 ? parallax_sum_px / shared_with_keyframe : 0.0);
+    if (node.keyframe) {
+      last_keyframe_serial_ = node.serial;
+      last_keyframe_ns_ = t_ns;
+      for (auto& [f, uv] : matched_now) {
+        f->keyframe_serial = node.serial;
+        f->keyframe_uv = uv;
+      }
+    }
     for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
       if (n_tracked >= min_tracked || report.all_outliers) break;
       if (n_active >= config_.features.max_in_state) {
@@ -409,6 +431,8 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       const int64_t key = f->key;
       f->observed_by.insert(node.serial);
       f->last_seen_ns = t_ns;
+      f->keyframe_serial = node.serial;
+      f->keyframe_uv = obs[pick].uv;
       live_keys_[f->id] = key;
       features_[key] = std::move(f);
       AddVisionResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
@@ -575,6 +599,8 @@ void Smoother::Finish() {
   // summarised the folded factors and are left out.
   std::move(nodes_.begin(), nodes_.end(), std::back_inserter(archived_nodes_));
   nodes_ = std::move(archived_nodes_);
+  // Dropped frames were archived before older keyframes left: time order again.
+  std::sort(nodes_.begin(), nodes_.end(), [](const auto& a, const auto& b) { return a->serial < b->serial; });
   for (auto& [key, f] : archived_features_) features_[key] = std::move(f);
   archived_features_.clear();
   for (auto& r : residuals_)
@@ -689,7 +715,9 @@ std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
           {"lost_features_rematched", counters_.lost_features_rematched},
           {"features_joined", counters_.features_joined},
           {"vision_distrust_episodes", counters_.vision_distrust_episodes},
-          {"images_without_consensus", counters_.images_without_consensus}};
+          {"images_without_consensus", counters_.images_without_consensus},
+          {"frames_dropped", counters_.frames_dropped},
+          {"observations_dropped", counters_.observations_dropped}};
 }
 
 std::vector<std::string> Smoother::ConfigWarnings() const {

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -21,6 +22,10 @@ struct Smoother::Node {
   int64_t t_ns = 0;
   AmbientVector<double> x;
   bool is_frame = false;
+  bool keyframe = false;  ///< smoother.keyframes: stays when no longer recent
+  /// The gyro and accel-drag reading at the node's own stamp, when its factors are in
+  /// the window (a dropped frame's reading moves into the joined interval).
+  std::optional<IntervalReading> reading;
 };
 
 struct Smoother::Feature {
@@ -33,6 +38,9 @@ struct Smoother::Feature {
   /// smoother.keep_lost_features, those where it was predicted in view (reset by a match).
   int failed = 0;
   int64_t last_seen_ns = 0;  ///< stamp of its last matched observation
+  /// Its pixel in the last keyframe that matched it (smoother.keyframes: the parallax).
+  int64_t keyframe_serial = -1;
+  Eigen::Vector2d keyframe_uv = Eigen::Vector2d::Zero();
   bool landmark = false;          ///< a known landmark (AddEuclideanLandmark): never leaves the window
   /// Seeded while the window distrusted its S (VisionConsistency) and not used in an image
   /// since: its one pixel may be anything, so the batch does not join it to its track.

@@ -9,6 +9,10 @@
 
 #include "smoother_internal.h"
 #include "vif/core/feature_models.h"
+#include "vif/factors/accel_drag_factor.h"
+#include "vif/factors/gyro_factor.h"
+#include "vif/factors/reprojection_euclidean_factor.h"
+#include "vif/factors/reprojection_inverse_depth_factor.h"
 #include "vif/smoother/marginal_covariance.h"
 
 namespace vif {
@@ -34,6 +38,9 @@ void Smoother::MarginalizeOldNodes() {
     return std::count_if(nodes_.begin(), nodes_.end(), [](const auto& n) { return n->is_frame; });
   };
   const bool started = counters_.nodes_marginalized > 0;
+  // Frames are dropped once the start's errors are corrected, as nodes are marginalised:
+  // a joined interval is linearised at the values its first node has then.
+  if (config_.smoother.keyframes && (started || frames() >= config_.smoother.startup_frames)) DropOldNonKeyframes();
   if (frames() < window || (!started && frames() < config_.smoother.startup_frames)) return;
   while (frames() > window) MarginalizeNodesBefore(frame_index(2));
   MarginalizeNodesBefore(frame_index(1));
@@ -66,6 +73,131 @@ void Smoother::MarginalizeNodesBefore(size_t keep_from) {
   JointCovariance kept = std::move(joint_);
   Marginalize(serials, feature_keys);
   joint_ = std::move(kept);
+}
+
+bool Smoother::IsKeyframe(const Node& node, bool needs_features, int shared, double mean_parallax_px) const {
+  const SmootherConfig& c = config_.smoother;
+  if (!c.keyframes || options_.filter_equivalent || last_keyframe_serial_ < 0 || needs_features) return true;
+  if (node.t_ns - last_keyframe_ns_ >= std::llround(c.keyframe_max_interval_s * 1e9)) return true;
+  return shared > 0 && mean_parallax_px >= c.keyframe_parallax_px;
+}
+
+void Smoother::DropOldNonKeyframes() {
+  int recent = 0;
+  for (size_t i = nodes_.size(); i-- > 0;) {
+    Node& n = *nodes_[i];
+    if (!n.is_frame || ++recent <= config_.smoother.recent_frames || n.keyframe) continue;
+    if (!DropFrame(i)) n.keyframe = true;
+  }
+}
+
+namespace {
+
+/// The IMU steps and readings of an interval residual; false for any other residual.
+bool IntervalOf(const ceres::CostFunction& cost, std::vector<ImuStep>* steps, std::vector<IntervalReading>* readings) {
+  if (const auto* p = dynamic_cast<const ProcessFactor*>(&cost)) {
+    *steps = p->steps();
+    readings->clear();
+    return true;
+  }
+  if (const auto* q = dynamic_cast<const InertialIntervalFactor*>(&cost)) {
+    *steps = q->steps();
+    *readings = q->readings();
+    return true;
+  }
+  return false;
+}
+
+bool IsVisionResidual(const ceres::CostFunction& cost) {
+  return dynamic_cast<const ReprojectionInverseDepthFactor*>(&cost) ||
+         dynamic_cast<const ReprojectionEuclideanFactor*>(&cost);
+}
+
+bool IsReadingResidual(const ceres::CostFunction& cost) {
+  return dynamic_cast<const GyroFactor*>(&cost) || dynamic_cast<const AccelDragFactor*>(&cost);
+}
+
+}  // namespace
+
+bool Smoother::DropFrame(size_t i) {
+  if (i == 0 || i + 1 >= nodes_.size()) return false;
+  Node& node = *nodes_[i];
+  const int64_t prev = nodes_[i - 1]->serial, next = nodes_[i + 1]->serial;
+  std::vector<size_t> res_idx;
+  std::vector<ImuStep> steps_in, steps_out;
+  std::vector<IntervalReading> readings_in, readings_out;
+  int n_in = 0, n_out = 0, n_reading = 0, n_vision = 0;
+  for (size_t j = 0; j < residuals_.size(); ++j) {
+    const Residual& r = *residuals_[j];
+    const auto on = [&](size_t k, int64_t serial) {
+      return r.blocks.size() > k && r.blocks[k].kind == BlockKind::kNode && r.blocks[k].key == serial;
+    };
+    if (std::none_of(r.blocks.begin(), r.blocks.end(),
+                     [&](const BlockRef& b) { return b.kind == BlockKind::kNode && b.key == node.serial; }))
+      continue;
+    const bool pair = r.blocks.size() == 2;
+    if (pair && on(0, prev) && on(1, node.serial) && IntervalOf(*r.cost, &steps_in, &readings_in)) {
+      ++n_in;
+    } else if (pair && on(0, node.serial) && on(1, next) && IntervalOf(*r.cost, &steps_out, &readings_out)) {
+      ++n_out;
+    } else if (r.blocks.size() == 1 && IsReadingResidual(*r.cost)) {
+      ++n_reading;
+    } else if (pair && on(0, node.serial) && r.blocks[1].kind == BlockKind::kFeature && IsVisionResidual(*r.cost)) {
+      ++n_vision;
+    } else {
+      return false;
+    }
+    res_idx.push_back(j);
+  }
+  if (n_in != 1 || n_out != 1 || n_reading != (node.reading ? 2 : 0)) return false;
+  // The fixed-lag output: the frame as the images after it left it.
+  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), {node.x.data()});
+  if (!P) ++counters_.covariance_failures;
+  StateEstimate e;
+  e.t_ns = node.t_ns;
+  e.x = State::FromAmbient(node.x.data());
+  if (P) e.P = *P;
+  RecordSmoothed(e);
+  // One interval over both, with the frame's reading inside it.
+  const int k_in = static_cast<int>(steps_in.size());
+  std::vector<ImuStep> steps = steps_in;
+  steps.insert(steps.end(), steps_out.begin(), steps_out.end());
+  std::vector<IntervalReading> readings = readings_in;
+  if (node.reading) {
+    readings.push_back({k_in - 1, node.reading->w_B, node.reading->a_xy_B});
+    ++counters_.imu_readings_in_intervals;
+  }
+  for (IntervalReading z : readings_out) {
+    z.after_step += k_in;
+    readings.push_back(z);
+  }
+  const State x_prev = State::FromAmbient(nodes_[i - 1]->x.data());
+  std::unique_ptr<ceres::CostFunction> joined;
+  if (readings.empty()) {
+    joined = std::make_unique<ProcessFactor>(model_, steps, x_prev);
+  } else {
+    const IntervalReadingNoise noise{gyro_sigma_, config_.model.accel_xy_sigma, model_.k1};
+    joined = std::make_unique<InertialIntervalFactor>(model_, steps, readings, noise, x_prev);
+  }
+  RemoveResiduals(res_idx);
+  AddResidual(std::move(joined), nullptr, {{BlockKind::kNode, prev}, {BlockKind::kNode, next}});
+  // The batch's final solve has the original intervals and readings.
+  residuals_.back()->summary = true;
+  for (auto& [key, f] : features_) f->observed_by.erase(node.serial);
+  problem_->RemoveParameterBlock(node.x.data());
+  if (options_.batch) archived_nodes_.push_back(std::move(nodes_[i]));
+  nodes_.erase(nodes_.begin() + static_cast<std::ptrdiff_t>(i));
+  prediction_.valid = false;
+  covariance_stale_ = true;
+  ++counters_.frames_dropped;
+  counters_.observations_dropped += n_vision;
+  return true;
+}
+
+void Smoother::RecordSmoothed(StateEstimate e) {
+  const auto at = std::upper_bound(history_.begin(), history_.end(), e.t_ns,
+                                   [](int64_t t, const StateEstimate& h) { return t < h.t_ns; });
+  history_.insert(at, std::move(e));
 }
 
 bool Smoother::KeepsWhenLost(const Feature& f) const {
@@ -279,7 +411,7 @@ void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
     e.t_ns = frames[i]->t_ns;
     e.x = State::FromAmbient(frames[i]->x.data());
     if (P) e.P = P->block<Tangent::kDim, Tangent::kDim>(Tangent::kDim * i, Tangent::kDim * i);
-    history_.push_back(e);
+    RecordSmoothed(e);
   }
   if (with_newest && P) {
     const Eigen::Index k0 = Tangent::kDim * static_cast<Eigen::Index>(frames.size());

@@ -139,6 +139,17 @@ std::string ToString(FrontendMatcher matcher);
 /// Sliding-window smoother options.
 struct SmootherConfig {
   int window_frames = 10;  ///< camera frames in the window (>= 1)
+  /// Keyframes: the window holds the `recent_frames` newest frames and, before them,
+  /// keyframes only. A frame is a keyframe when it must start new features (fewer than
+  /// `min_tracked` matched), when its features moved `keyframe_parallax_px` on average
+  /// since the last keyframe, or `keyframe_max_interval_s` after it. Any other frame is
+  /// dropped once it is no longer recent: its vision residuals go, and its IMU intervals
+  /// and readings are joined into one interval between its neighbours (nothing of the
+  /// IMU is lost). false: the window holds consecutive frames.
+  bool keyframes = false;
+  int recent_frames = 3;               ///< newest frames kept whether keyframes or not (>= 1)
+  double keyframe_parallax_px = 10.0;  ///< mean pixel motion since the last keyframe that makes one
+  double keyframe_max_interval_s = 1.0;  ///< a keyframe at least this often (s)
   /// The window first marginalises once it holds max(window_frames, startup_frames) image
   /// nodes, so the initial estimate's errors are corrected over that many frames before any
   /// linearisation point is frozen into a prior (>= 0).

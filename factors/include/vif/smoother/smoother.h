@@ -115,6 +115,8 @@ struct SmootherCounters {
   /// that the window distrusted its S (VisionConsistency).
   int64_t vision_distrust_episodes = 0;
   int64_t images_without_consensus = 0;  ///< images refused, while distrusting S, for want of a consensus
+  int64_t frames_dropped = 0;        ///< smoother.keyframes: frames dropped once no longer recent
+  int64_t observations_dropped = 0;  ///< ... and the vision residuals that went with them
 };
 
 class VisionConsistency;
@@ -188,6 +190,20 @@ class Smoother : public Estimator {
                    std::vector<BlockRef> blocks);
   void Solve(int max_iterations, double function_tolerance);
   void MarginalizeOldNodes();
+  /// smoother.keyframes: whether the image on `node` is a keyframe: it must start new
+  /// features, or its matched features (`shared` of them seen in the last keyframe) moved
+  /// `mean_parallax_px` since, or the last keyframe is too long ago.
+  bool IsKeyframe(const Node& node, bool needs_features, int shared, double mean_parallax_px) const;
+  /// smoother.keyframes: drops every image node that is neither a keyframe nor among the
+  /// `recent_frames` newest (DropFrame); one that cannot be dropped becomes a keyframe.
+  void DropOldNonKeyframes();
+  /// Removes nodes_[i] with its vision residuals, and joins its two intervals and its
+  /// reading into one interval between nodes_[i-1] and nodes_[i+1], linearised at the
+  /// values of nodes_[i-1]; records it first (fixed-lag output). False, with nothing
+  /// changed, when another residual holds it (a prior, a feature's anchor, a zero velocity).
+  bool DropFrame(size_t i);
+  /// Adds `e` to history_ in time order.
+  void RecordSmoothed(StateEstimate e);
   /// Marginalises nodes_[0, keep_from) and the features left without an observation
   /// (recording the image nodes among them in history_ first).
   void MarginalizeNodesBefore(size_t keep_from);
@@ -271,6 +287,8 @@ class Smoother : public Estimator {
   std::map<int64_t, std::unique_ptr<Feature>> archived_features_;
   std::vector<std::unique_ptr<Residual>> archived_residuals_;  ///< filter-equivalent: failed too often, marginalised after the update
   int imu_since_node_ = 0;
+  int64_t last_keyframe_serial_ = -1;  ///< smoother.keyframes
+  int64_t last_keyframe_ns_ = 0;
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
   double imu_gate_ = 0;  ///< χ² (5 dof) bound of smoother.imu_gate_probability
