@@ -592,6 +592,7 @@ void Smoother::Finish() {
     for (const auto& n : nodes_) serials.push_back(n->serial);
     covariance_stale_ = false;
     RecordLeavingFrames(serials, {});
+    for (const auto& n : nodes_) RecordDroppedFramesOf(*n);
     return;
   }
   // The full batch: a fresh problem with every original factor (the folded ones and the

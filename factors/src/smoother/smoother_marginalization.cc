@@ -68,6 +68,7 @@ void Smoother::MarginalizeNodesBefore(size_t keep_from) {
     return;
   }
   RecordLeavingFrames(serials, feature_keys);
+  for (size_t i = 0; i < keep_from; ++i) RecordDroppedFramesOf(*nodes_[i]);
   // Marginalising leaves the marginals of what stays as they were: the joint covariance
   // just computed holds until the window next changes.
   JointCovariance kept = std::move(joint_);
@@ -83,11 +84,38 @@ bool Smoother::IsKeyframe(const Node& node, bool needs_features, int shared, dou
 }
 
 void Smoother::DropOldNonKeyframes() {
+  // Oldest first, so that each dropped frame's older neighbour is one that stays.
+  size_t first_recent = nodes_.size();
   int recent = 0;
-  for (size_t i = nodes_.size(); i-- > 0;) {
+  for (size_t i = nodes_.size(); i-- > 0 && recent < config_.smoother.recent_frames;)
+    if (nodes_[i]->is_frame && ++recent == config_.smoother.recent_frames) first_recent = i;
+  for (size_t i = 0; i < first_recent;) {
     Node& n = *nodes_[i];
-    if (!n.is_frame || ++recent <= config_.smoother.recent_frames || n.keyframe) continue;
-    if (!DropFrame(i)) n.keyframe = true;
+    if (!n.is_frame || n.keyframe) {
+      ++i;
+    } else if (DropFrame(i)) {
+      --first_recent;
+    } else {
+      n.keyframe = true;
+      ++i;
+    }
+  }
+}
+
+void Smoother::RecordDroppedFramesOf(const Node& anchor) {
+  const State a = State::FromAmbient(anchor.x.data());
+  for (auto it = dropped_.begin(); it != dropped_.end();) {
+    if (it->anchor_serial != anchor.serial) {
+      ++it;
+      continue;
+    }
+    // T_W_F = T_W_A (T_W_A⁰)⁻¹ T_W_F⁰: the frame's pose relative to the anchor as at the drop.
+    StateEstimate e = it->at_drop;
+    const Eigen::Quaterniond q_rel = a.q_W_B * it->anchor_at_drop.q_W_B.conjugate();
+    e.x.p_W_B = a.p_W_B + q_rel * (e.x.p_W_B - it->anchor_at_drop.p_W_B);
+    e.x.q_W_B = (q_rel * e.x.q_W_B).normalized();
+    RecordSmoothed(std::move(e));
+    it = dropped_.erase(it);
   }
 }
 
@@ -150,14 +178,16 @@ bool Smoother::DropFrame(size_t i) {
     res_idx.push_back(j);
   }
   if (n_in != 1 || n_out != 1 || n_reading != (node.reading ? 2 : 0)) return false;
-  // The fixed-lag output: the frame as the images after it left it.
+  // The fixed-lag output, made when its older neighbour leaves (RecordDroppedFramesOf).
   const auto P = MarginalCovariance(*problem_, BlocksInOrder(), {node.x.data()});
   if (!P) ++counters_.covariance_failures;
-  StateEstimate e;
-  e.t_ns = node.t_ns;
-  e.x = State::FromAmbient(node.x.data());
-  if (P) e.P = *P;
-  RecordSmoothed(e);
+  DroppedFrame d;
+  d.anchor_serial = prev;
+  d.anchor_at_drop = State::FromAmbient(nodes_[i - 1]->x.data());
+  d.at_drop.t_ns = node.t_ns;
+  d.at_drop.x = State::FromAmbient(node.x.data());
+  if (P) d.at_drop.P = *P;
+  dropped_.push_back(d);
   // One interval over both, with the frame's reading inside it.
   const int k_in = static_cast<int>(steps_in.size());
   std::vector<ImuStep> steps = steps_in;

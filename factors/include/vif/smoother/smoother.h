@@ -199,11 +199,15 @@ class Smoother : public Estimator {
   void DropOldNonKeyframes();
   /// Removes nodes_[i] with its vision residuals, and joins its two intervals and its
   /// reading into one interval between nodes_[i-1] and nodes_[i+1], linearised at the
-  /// values of nodes_[i-1]; records it first (fixed-lag output). False, with nothing
+  /// values of nodes_[i-1], the frame's anchor for its fixed-lag output. False, with nothing
   /// changed, when another residual holds it (a prior, a feature's anchor, a zero velocity).
   bool DropFrame(size_t i);
   /// Adds `e` to history_ in time order.
   void RecordSmoothed(StateEstimate e);
+  /// Records the frames dropped next to `anchor` (about to leave the window): each at its
+  /// pose relative to the anchor as at its drop, moved with the anchor since, its velocity,
+  /// rates, biases and covariance as at the drop.
+  void RecordDroppedFramesOf(const Node& anchor);
   /// Marginalises nodes_[0, keep_from) and the features left without an observation
   /// (recording the image nodes among them in history_ first).
   void MarginalizeNodesBefore(size_t keep_from);
@@ -287,6 +291,13 @@ class Smoother : public Estimator {
   std::map<int64_t, std::unique_ptr<Feature>> archived_features_;
   std::vector<std::unique_ptr<Residual>> archived_residuals_;  ///< filter-equivalent: failed too often, marginalised after the update
   int imu_since_node_ = 0;
+  /// A dropped frame waiting for its older neighbour (the anchor) to leave the window.
+  struct DroppedFrame {
+    int64_t anchor_serial = -1;
+    State anchor_at_drop;
+    StateEstimate at_drop;
+  };
+  std::vector<DroppedFrame> dropped_;
   int64_t last_keyframe_serial_ = -1;  ///< smoother.keyframes
   int64_t last_keyframe_ns_ = 0;
   int64_t t_ns_ = 0;
