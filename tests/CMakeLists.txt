@@ -119,6 +119,9 @@ vif_test(test_tools_progress LIBS vif_core)
 target_sources(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools/progress.cc ${PROJECT_SOURCE_DIR}/tools/cli.cc)
 target_include_directories(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 vif_test(test_tools_cli LIBS vif_core)
+vif_test(test_tools_dispatch LIBS vif_core)
+target_sources(test_tools_dispatch PRIVATE ${PROJECT_SOURCE_DIR}/tools/cli.cc)
+target_include_directories(test_tools_dispatch PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 vif_test(test_output_folder LIBS vif_core)
 
 # --- image front end: tracker, renderer, real-frame tracking (RealData* split off) ---

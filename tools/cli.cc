@@ -119,6 +119,10 @@ int Dispatch(const Command& cmd, const std::vector<std::string>& argv) {
   } catch (const EstimatorError& e) {
     std::cerr << "vif " << cmd.name << ": error: " << e.what() << "\n";
     return kExitBadInput;
+  } catch (const InternalError& e) {
+    std::cerr << "vif " << cmd.name << ": internal error: " << e.what()
+              << "\n(a bug in vif, not in the input: please report it with the command line)\n";
+    return kExitInternal;
   } catch (const std::exception& e) {
     std::cerr << "vif " << cmd.name << ": error: " << e.what() << "\n";
     return kExitBadInput;

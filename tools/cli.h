@@ -1,7 +1,7 @@
 #pragma once
 // Command-line plumbing shared by the vif subcommands: flag parsing, usage
 // errors and the mapping of library errors to exit statuses.
-//   0 ok, 1 bad input (files, config, data), 2 usage (flags).
+//   0 ok, 1 bad input (files, config, data), 2 usage (flags), 3 internal error (a bug).
 
 #include <functional>
 #include <map>
@@ -15,6 +15,7 @@ namespace vif::cli {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitBadInput = 1;
 inline constexpr int kExitUsage = 2;
+inline constexpr int kExitInternal = 3;
 
 /// Wrong flags or arguments: reported with the subcommand's usage, exit 2.
 class UsageError : public std::runtime_error {

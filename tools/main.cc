@@ -26,7 +26,7 @@ void PrintTopHelp(const std::vector<vif::cli::Command>& cmds) {
     n.resize(18, ' ');
     std::cout << n << c.summary << "\n";
   }
-  std::cout << "\nExit status: 0 ok, 1 bad input, 2 usage.\n";
+  std::cout << "\nExit status: 0 ok, 1 bad input, 2 usage, 3 internal error.\n";
 }
 
 }  // namespace

@@ -570,7 +570,7 @@ std::vector<double*> Smoother::BlocksInOrder() const {
 const Smoother::Node& Smoother::NodeBySerial(int64_t serial) const {
   for (const auto& n : nodes_)
     if (n->serial == serial) return *n;
-  throw EstimatorError("smoother: internal error, node " + std::to_string(serial) + " is not in the window");
+  throw InternalError("smoother: node " + std::to_string(serial) + " is not in the window");
 }
 
 StateEstimate Smoother::Current() const {

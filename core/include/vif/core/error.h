@@ -1,7 +1,8 @@
 #pragma once
 /// \file
 /// Typed errors. The library never exits or aborts on user input: it throws one
-/// of these, and the tool reports it (exit status 1 for bad input).
+/// of these, and the tool reports it (exit status 1 for bad input, 3 for an
+/// InternalError).
 
 #include <stdexcept>
 #include <string>
@@ -51,6 +52,13 @@ class ConfigError : public std::runtime_error {
 
  private:
   std::vector<ConfigIssue> issues_;
+};
+
+/// A broken invariant inside vif: a bug, not the input. The tool reports it as such and
+/// exits with its own status (3), so that a script can tell the two apart.
+class InternalError : public std::logic_error {
+ public:
+  using std::logic_error::logic_error;
 };
 
 /// An estimator could not go on (e.g. initialisation impossible); the message says why.
