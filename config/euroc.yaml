@@ -49,3 +49,11 @@ init:
   # ground they stay within 0.14 / 0.01). Without them the smoother explains the drag
   # model's ground-contact readings as slow motion and puts every feature at infinity.
   standstill_zero_velocity: true
+
+smoother:
+  # 20 Hz: consecutive frames hold little parallax. Before the 3 newest frames the window
+  # keeps keyframes only (10 px of mean feature motion since the last, a feature to start,
+  # or 1 s); the others are dropped, their IMU joined into one interval. Semi-real V1_01
+  # seeds 1-5, posyaw: 0.047 / 0.054 / 0.050 / 0.046 / 0.041 m, consecutive frames
+  # 0.053 / 0.058 / 0.055 / 0.054 / 0.055 m.
+  keyframes: true

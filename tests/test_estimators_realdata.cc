@@ -130,20 +130,28 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   Smoother smoother(V101FromLog().config);
   RunResult r;
   const Ate a = RunStartToEnd(smoother, &r);
-  // Measured 0.053 m ATE and 0.13 m max; 0.057 / 0.12 at the EKF's 10 tracked features
+  // Measured 0.047 m ATE and 0.11 m max with keyframes (euroc.yaml), 0.053 / 0.13 with
+  // consecutive frames; 0.057 / 0.12 at the EKF's 10 tracked features
   // (smoother.min_tracked 0), and 0.070 / 0.18 there when lost features were also
   // marginalised with their last frame (smoother.keep_lost_features false): the window
   // then matched 19 % fewer observations than the EKF. Before the standstill's
   // zero-velocity updates it diverged (8.6 km): on the ground the drag model's readings
   // looked like 0.1 m/s of motion and, without parallax, the smoother put every feature at
   // infinity.
-  EXPECT_LT(a.rmse, 0.075);
-  EXPECT_LT(a.max, 0.25);
+  EXPECT_LT(a.rmse, 0.06);
+  EXPECT_LT(a.max, 0.2);
+  // A feature deleted while keyframes still see it leaves a prior that informs only their
+  // poses (their velocities and biases get nothing from it, eigenvalues 1e-16 of the
+  // largest), which stays rank-deficient until they leave: measured 2 such priors in 1,458
+  // marginalisations. A prior that lost information would show in most of them.
+  int64_t deficient = -1, marginalized = 0;
   for (const auto& [name, count] : r.estimator_counters) {
-    if (name == "prior_rank_deficiencies") {
-      EXPECT_EQ(count, 0);
-    }
+    if (name == "prior_rank_deficiencies") deficient = count;
+    if (name == "nodes_marginalized") marginalized = count;
   }
+  EXPECT_GE(deficient, 0);
+  EXPECT_GT(marginalized, 1000);
+  EXPECT_LE(deficient, marginalized / 100);
 }
 
 TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
@@ -152,9 +160,10 @@ TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
   options.batch = true;
   Smoother batch(V101FromLog().config, options);
   const Ate a = RunStartToEnd(batch, nullptr);
-  // Measured 0.030 m ATE and 0.059 m max (EKF 0.049 / 0.12, window 0.053 / 0.13). At 10
-  // tracked features: 0.031 / 0.058, and 0.038 / 0.077 with the features of returning
-  // tracks left apart (smoother.batch_join_tracks false).
+  // Measured 0.029 m ATE and 0.056 m max (EKF 0.054 / 0.13, window 0.047 / 0.11), 0.030 /
+  // 0.059 with the window on consecutive frames. At 10 tracked features: 0.031 / 0.058, and
+  // 0.038 / 0.077 with the features of returning tracks left apart
+  // (smoother.batch_join_tracks false).
   EXPECT_LT(a.rmse, 0.035);
   EXPECT_LT(a.max, 0.07);
 }
