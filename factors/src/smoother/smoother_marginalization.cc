@@ -178,15 +178,33 @@ bool Smoother::DropFrame(size_t i) {
     res_idx.push_back(j);
   }
   if (n_in != 1 || n_out != 1 || n_reading != (node.reading ? 2 : 0)) return false;
-  // The fixed-lag output, made when its older neighbour leaves (RecordDroppedFramesOf).
-  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), {node.x.data()});
+  // Its vision goes first; the marginals are then those the window keeps.
+  std::vector<size_t> vision_idx;
+  std::set<const Residual*> inertial;
+  for (size_t j : res_idx) {
+    if (IsVisionResidual(*residuals_[j]->cost)) vision_idx.push_back(j);
+    else inertial.insert(residuals_[j].get());
+  }
+  RemoveResiduals(vision_idx);
+  for (auto& [key, f] : features_) f->observed_by.erase(node.serial);
+  // One factorisation for the frame's fixed-lag covariance and for the newest node's and
+  // the features' joint marginal (the next image's prediction): joining the intervals
+  // below is the frame's marginalisation, which leaves the others' marginals as they are.
+  std::vector<double*> targets = {node.x.data(), nodes_.back()->x.data()};
+  std::vector<int64_t> keys;
+  for (const auto& [key, f] : features_) {
+    keys.push_back(key);
+    targets.push_back(f->y.data());
+  }
+  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
   if (!P) ++counters_.covariance_failures;
+  // The fixed-lag output, made when its older neighbour leaves (RecordDroppedFramesOf).
   DroppedFrame d;
   d.anchor_serial = prev;
   d.anchor_at_drop = State::FromAmbient(nodes_[i - 1]->x.data());
   d.at_drop.t_ns = node.t_ns;
   d.at_drop.x = State::FromAmbient(node.x.data());
-  if (P) d.at_drop.P = *P;
+  if (P) d.at_drop.P = P->topLeftCorner<Tangent::kDim, Tangent::kDim>();
   dropped_.push_back(d);
   // One interval over both, with the frame's reading inside it.
   const int k_in = static_cast<int>(steps_in.size());
@@ -209,16 +227,27 @@ bool Smoother::DropFrame(size_t i) {
     const IntervalReadingNoise noise{gyro_sigma_, config_.model.accel_xy_sigma, model_.k1};
     joined = std::make_unique<InertialIntervalFactor>(model_, steps, readings, noise, x_prev);
   }
-  RemoveResiduals(res_idx);
+  std::vector<size_t> inertial_idx;
+  for (size_t j = 0; j < residuals_.size(); ++j)
+    if (inertial.count(residuals_[j].get())) inertial_idx.push_back(j);
+  RemoveResiduals(inertial_idx);
   AddResidual(std::move(joined), nullptr, {{BlockKind::kNode, prev}, {BlockKind::kNode, next}});
   // The batch's final solve has the original intervals and readings.
   residuals_.back()->summary = true;
-  for (auto& [key, f] : features_) f->observed_by.erase(node.serial);
   problem_->RemoveParameterBlock(node.x.data());
   if (options_.batch) archived_nodes_.push_back(std::move(nodes_[i]));
   nodes_.erase(nodes_.begin() + static_cast<std::ptrdiff_t>(i));
   prediction_.valid = false;
   covariance_stale_ = true;
+  if (P) {
+    const Eigen::Index k = Tangent::kDim;
+    newest_covariance_ = P->block<Tangent::kDim, Tangent::kDim>(k, k);
+    covariance_stale_ = false;
+    joint_.valid = true;
+    joint_.newest_serial = nodes_.back()->serial;
+    joint_.feature_keys = std::move(keys);
+    joint_.P = P->bottomRightCorner(P->rows() - k, P->cols() - k);
+  }
   ++counters_.frames_dropped;
   counters_.observations_dropped += n_vision;
   return true;
