@@ -41,7 +41,12 @@
 /// the EKF keeps its features out of view. It leaves (is marginalised) when it makes room
 /// for a new feature under `features.max_in_state` (the one seen longest ago) or after
 /// `features.max_failed_associations` images predicted in view without a match, the EKF's
-/// rules. The prior keeps its linearisation point (first-estimate Jacobians). At the start the
+/// rules. With `smoother.keyframes`, the image nodes before the `recent_frames` newest are
+/// keyframes only (IsKeyframe): any other frame is dropped, its vision residuals with it,
+/// and its two intervals and its reading joined into one interval between its neighbours
+/// (DropFrame), its marginalisation once its vision is gone (exact for a linear model);
+/// its fixed-lag output follows its older neighbour. The prior keeps its linearisation point
+/// (first-estimate Jacobians). At the start the
 /// window grows to `startup_frames` image nodes before it first marginalises (down to
 /// `window_frames`), so the initial estimate's errors are corrected before a poor
 /// linearisation point is frozen into the prior; the solves until then run to the
