@@ -52,6 +52,22 @@ function(vif_warnings target)
                                            -Wnon-virtual-dtor -Wno-deprecated-declarations)
 endfunction()
 
+# One of vif's installed libraries: vif_<name> (vif::<name>) from the sources under src/,
+# headers under include/ (installed as they are), warnings on.
+function(vif_library name)
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+  add_library(vif_${name} ${sources})
+  add_library(vif::${name} ALIAS vif_${name})
+  set_target_properties(vif_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(vif_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  vif_warnings(vif_${name})
+  install(TARGETS vif_${name} EXPORT vifTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endfunction()
+
 set(VIF_VERSION_STRING "${PROJECT_VERSION}")
 add_subdirectory(core)
 add_subdirectory(factors)

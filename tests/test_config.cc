@@ -565,11 +565,13 @@ TEST(Config, YamlSyntaxErrorNamesFileAndLine) {
   }
 }
 
-TEST(Config, ProcessModelNames) {
+TEST(Config, ProcessModelAndMatcherNamesRoundTrip) {
   for (const auto k : {ProcessModelKind::kDrag, ProcessModelKind::kStrapdown, ProcessModelKind::kConstVel}) {
     EXPECT_EQ(ParseProcessModelKind(ToString(k)), k);
   }
   EXPECT_THROW(ParseProcessModelKind("Drag"), InputError);
+  for (const auto m : kFrontendMatchers) EXPECT_EQ(ParseFrontendMatcher(ToString(m)), m);
+  EXPECT_THROW(ParseFrontendMatcher("sift"), InputError);
 }
 
 TEST(Config, LogVariableWithoutLogFolderIsAnError) {

@@ -83,11 +83,9 @@ Command RunCommand() {
     // Track the cam0 images when there is no features0, or with --track.
     if (a.Has("matcher")) {
       const std::string m = a.Get("matcher");
-      if (m == ToString(FrontendMatcher::kPatch)) {
-        config.frontend.matcher = FrontendMatcher::kPatch;
-      } else if (m == ToString(FrontendMatcher::kOrb)) {
-        config.frontend.matcher = FrontendMatcher::kOrb;
-      } else {
+      try {
+        config.frontend.matcher = ParseFrontendMatcher(m);
+      } catch (const InputError&) {
         throw UsageError("--matcher must be patch or orb, got '" + m + "'");
       }
     }

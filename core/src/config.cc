@@ -738,7 +738,7 @@ std::vector<Key<SmootherConfig>> SmootherKeys() {
 std::vector<Key<FrontendConfig>> FrontendKeys() {
   using C = FrontendConfig;
   return {
-      {"matcher", &C::matcher, Choices<FrontendMatcher>{{FrontendMatcher::kPatch, FrontendMatcher::kOrb}}},
+      {"matcher", &C::matcher, Choices<FrontendMatcher>{{std::begin(kFrontendMatchers), std::end(kFrontendMatchers)}}},
       {"patch_size", &C::patch_size, OddAtLeast(5)},
       {"fast_threshold", &C::fast_threshold, AtLeast(1)},
       {"grid_cols", &C::grid_cols, AtLeast(1)},
@@ -953,6 +953,15 @@ std::string ToString(RobustLoss loss) {
 }
 
 std::string ToString(FrontendMatcher matcher) { return matcher == FrontendMatcher::kOrb ? "orb" : "patch"; }
+
+FrontendMatcher ParseFrontendMatcher(const std::string& name) {
+  std::vector<std::string> valid;
+  for (const auto m : kFrontendMatchers) {
+    if (name == ToString(m)) return m;
+    valid.push_back(ToString(m));
+  }
+  throw InputError("", 0, "unknown front-end matcher '" + name + "' (valid: " + Join(valid) + ")");
+}
 
 std::vector<std::string> ConfigKeyPaths() {
   std::vector<std::string> paths;

@@ -167,19 +167,9 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
     at_end = pending_readings_.back();
     pending_readings_.pop_back();
   }
-  std::unique_ptr<ceres::CostFunction> interval;
   State x_pred;
-  if (pending_readings_.empty()) {
-    auto process = std::make_unique<ProcessFactor>(model_, pending_, x_prev);
-    x_pred = process->Predict(x_prev);
-    interval = std::move(process);
-  } else {
-    const IntervalReadingNoise noise{gyro_sigma_, config_.model.accel_xy_sigma, model_.k1};
-    counters_.imu_readings_in_intervals += static_cast<int64_t>(pending_readings_.size());
-    auto factor = std::make_unique<InertialIntervalFactor>(model_, pending_, pending_readings_, noise, x_prev);
-    x_pred = factor->Predict(x_prev);
-    interval = std::move(factor);
-  }
+  std::unique_ptr<ceres::CostFunction> interval = MakeInterval(pending_, pending_readings_, x_prev, &x_pred);
+  counters_.imu_readings_in_intervals += static_cast<int64_t>(pending_readings_.size());
   const int64_t prev_serial = prev.serial;
   // Between solves the running prediction has already taken in the readings it accepted:
   // a better first value for the node than the bare prediction, and it goes on from here.
@@ -201,6 +191,20 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
   // as the EKF does), then update, so no old node is ever smoothed.
   if (options_.filter_equivalent) MarginalizeOldNodes();
   return *nodes_.back();
+}
+
+std::unique_ptr<ceres::CostFunction> Smoother::MakeInterval(const std::vector<ImuStep>& steps,
+                                                           const std::vector<IntervalReading>& readings,
+                                                           const State& x_lin, State* x_end) const {
+  if (readings.empty()) {
+    auto process = std::make_unique<ProcessFactor>(model_, steps, x_lin);
+    if (x_end) *x_end = process->Predict(x_lin);
+    return process;
+  }
+  const IntervalReadingNoise noise{gyro_sigma_, config_.model.accel_xy_sigma, model_.k1};
+  auto interval = std::make_unique<InertialIntervalFactor>(model_, steps, readings, noise, x_lin);
+  if (x_end) *x_end = interval->Predict(x_lin);
+  return interval;
 }
 
 void Smoother::AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B) {
@@ -279,7 +283,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     return MakeLoss(config_.smoother.loss, config_.smoother.loss_scale_px / sigma_px);
   };
 
-  node.keyframe = !config_.smoother.keyframes || options_.filter_equivalent || !options_.vision;
+  node.keyframe = !options_.vision;  // without vision every frame stays (IsKeyframe below otherwise)
   std::vector<bool> tracked(obs.size(), false);
   std::vector<int64_t> initialised_now;
   if (options_.vision) {

@@ -151,18 +151,20 @@ bool Smoother::DropFrame(size_t i) {
   if (i == 0 || i + 1 >= nodes_.size()) return false;
   Node& node = *nodes_[i];
   const int64_t prev = nodes_[i - 1]->serial, next = nodes_[i + 1]->serial;
-  std::vector<size_t> res_idx;
+  const auto touches_node = [&](const Residual& r) {
+    return std::any_of(r.blocks.begin(), r.blocks.end(),
+                       [&](const BlockRef& b) { return b.kind == BlockKind::kNode && b.key == node.serial; });
+  };
+  std::vector<size_t> vision_idx;
   std::vector<ImuStep> steps_in, steps_out;
   std::vector<IntervalReading> readings_in, readings_out;
-  int n_in = 0, n_out = 0, n_reading = 0, n_vision = 0;
+  int n_in = 0, n_out = 0, n_reading = 0;
   for (size_t j = 0; j < residuals_.size(); ++j) {
     const Residual& r = *residuals_[j];
     const auto on = [&](size_t k, int64_t serial) {
       return r.blocks.size() > k && r.blocks[k].kind == BlockKind::kNode && r.blocks[k].key == serial;
     };
-    if (std::none_of(r.blocks.begin(), r.blocks.end(),
-                     [&](const BlockRef& b) { return b.kind == BlockKind::kNode && b.key == node.serial; }))
-      continue;
+    if (!touches_node(r)) continue;
     const bool pair = r.blocks.size() == 2;
     if (pair && on(0, prev) && on(1, node.serial) && IntervalOf(*r.cost, &steps_in, &readings_in)) {
       ++n_in;
@@ -171,20 +173,13 @@ bool Smoother::DropFrame(size_t i) {
     } else if (r.blocks.size() == 1 && IsReadingResidual(*r.cost)) {
       ++n_reading;
     } else if (pair && on(0, node.serial) && r.blocks[1].kind == BlockKind::kFeature && IsVisionResidual(*r.cost)) {
-      ++n_vision;
+      vision_idx.push_back(j);
     } else {
       return false;
     }
-    res_idx.push_back(j);
   }
   if (n_in != 1 || n_out != 1 || n_reading != (node.reading ? 2 : 0)) return false;
   // Its vision goes first; the marginals are then those the window keeps.
-  std::vector<size_t> vision_idx;
-  std::set<const Residual*> inertial;
-  for (size_t j : res_idx) {
-    if (IsVisionResidual(*residuals_[j]->cost)) vision_idx.push_back(j);
-    else inertial.insert(residuals_[j].get());
-  }
   RemoveResiduals(vision_idx);
   for (auto& [key, f] : features_) f->observed_by.erase(node.serial);
   // One factorisation for the frame's fixed-lag covariance and for the newest node's and
@@ -219,17 +214,10 @@ bool Smoother::DropFrame(size_t i) {
     z.after_step += k_in;
     readings.push_back(z);
   }
-  const State x_prev = State::FromAmbient(nodes_[i - 1]->x.data());
-  std::unique_ptr<ceres::CostFunction> joined;
-  if (readings.empty()) {
-    joined = std::make_unique<ProcessFactor>(model_, steps, x_prev);
-  } else {
-    const IntervalReadingNoise noise{gyro_sigma_, config_.model.accel_xy_sigma, model_.k1};
-    joined = std::make_unique<InertialIntervalFactor>(model_, steps, readings, noise, x_prev);
-  }
-  std::vector<size_t> inertial_idx;
+  std::unique_ptr<ceres::CostFunction> joined = MakeInterval(steps, readings, d.anchor_at_drop);
+  std::vector<size_t> inertial_idx;  // all that touches the frame now
   for (size_t j = 0; j < residuals_.size(); ++j)
-    if (inertial.count(residuals_[j].get())) inertial_idx.push_back(j);
+    if (touches_node(*residuals_[j])) inertial_idx.push_back(j);
   RemoveResiduals(inertial_idx);
   AddResidual(std::move(joined), nullptr, {{BlockKind::kNode, prev}, {BlockKind::kNode, next}});
   // The batch's final solve has the original intervals and readings.
@@ -239,17 +227,9 @@ bool Smoother::DropFrame(size_t i) {
   nodes_.erase(nodes_.begin() + static_cast<std::ptrdiff_t>(i));
   prediction_.valid = false;
   covariance_stale_ = true;
-  if (P) {
-    const Eigen::Index k = Tangent::kDim;
-    newest_covariance_ = P->block<Tangent::kDim, Tangent::kDim>(k, k);
-    covariance_stale_ = false;
-    joint_.valid = true;
-    joint_.newest_serial = nodes_.back()->serial;
-    joint_.feature_keys = std::move(keys);
-    joint_.P = P->bottomRightCorner(P->rows() - k, P->cols() - k);
-  }
+  if (P) KeepJointCovariance(*P, Tangent::kDim, std::move(keys));
   ++counters_.frames_dropped;
-  counters_.observations_dropped += n_vision;
+  counters_.observations_dropped += static_cast<int64_t>(vision_idx.size());
   return true;
 }
 
@@ -472,15 +452,17 @@ void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
     if (P) e.P = P->block<Tangent::kDim, Tangent::kDim>(Tangent::kDim * i, Tangent::kDim * i);
     RecordSmoothed(e);
   }
-  if (with_newest && P) {
-    const Eigen::Index k0 = Tangent::kDim * static_cast<Eigen::Index>(frames.size());
-    newest_covariance_ = P->block<Tangent::kDim, Tangent::kDim>(k0, k0);
-    covariance_stale_ = false;
-    joint_.valid = true;
-    joint_.newest_serial = nodes_.back()->serial;
-    joint_.feature_keys = std::move(kept_keys);
-    joint_.P = P->bottomRightCorner(P->rows() - k0, P->cols() - k0);
-  }
+  if (with_newest && P)
+    KeepJointCovariance(*P, Tangent::kDim * static_cast<Eigen::Index>(frames.size()), std::move(kept_keys));
+}
+
+void Smoother::KeepJointCovariance(const Eigen::MatrixXd& P, Eigen::Index k0, std::vector<int64_t> feature_keys) {
+  newest_covariance_ = P.block<Tangent::kDim, Tangent::kDim>(k0, k0);
+  covariance_stale_ = false;
+  joint_.valid = true;
+  joint_.newest_serial = nodes_.back()->serial;
+  joint_.feature_keys = std::move(feature_keys);
+  joint_.P = P.bottomRightCorner(P.rows() - k0, P.cols() - k0);
 }
 
 WindowInformation Smoother::Information() {

@@ -133,8 +133,14 @@ enum class FrontendMatcher {
   kOrb,    ///< ORB descriptors matched without a motion prior
 };
 
+/// Every FrontendMatcher, in the order the valid names are listed in messages.
+inline constexpr FrontendMatcher kFrontendMatchers[] = {FrontendMatcher::kPatch, FrontendMatcher::kOrb};
+
 /// `patch` or `orb`.
 std::string ToString(FrontendMatcher matcher);
+
+/// Inverse of ToString. \throws InputError (no file) naming the valid values.
+FrontendMatcher ParseFrontendMatcher(const std::string& name);
 
 /// Sliding-window smoother options.
 struct SmootherConfig {

@@ -182,6 +182,11 @@ class Smoother : public Estimator {
   /// the current (predicted) values, as the EKF linearises it once.
   void AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
                          std::vector<BlockRef> blocks);
+  /// The interval factor over `steps` (InertialIntervalFactor with `readings` inside it,
+  /// ProcessFactor without), linearised at x_lin; `x_end`: its prediction from x_lin.
+  std::unique_ptr<ceres::CostFunction> MakeInterval(const std::vector<ImuStep>& steps,
+                                                    const std::vector<IntervalReading>& readings,
+                                                    const State& x_lin, State* x_end = nullptr) const;
   /// GyroFactor and AccelDragFactor on one node (drag model).
   void AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B);
   double* BlockData(const BlockRef& b);
@@ -252,6 +257,9 @@ class Smoother : public Estimator {
   /// y -> (x0, X_W) and the marginalisation of the anchor x0 (exact at the current values).
   void ConvertToEuclidean(int64_t key);
   void UpdateCovariance() const;
+  /// Keeps, from a marginal covariance P whose rows from k0 on are the newest node and then
+  /// `feature_keys`' features, the newest node's covariance and joint_ (the next prediction).
+  void KeepJointCovariance(const Eigen::MatrixXd& P, Eigen::Index k0, std::vector<int64_t> feature_keys);
   /// Removes residuals_[i] for the given indices from the problem and the list; in batch
   /// mode `archive` keeps the original factors among them for the final solve.
   void RemoveResiduals(const std::vector<size_t>& indices, bool archive = true);
