@@ -357,6 +357,22 @@ TEST(Config, ThreeBadKeysAreAllReportedWithTheirLines) {
   EXPECT_TRUE(Contains(Find(issues, "frontend.colour")->why, "(line 5)"));
 }
 
+TEST(Config, ConfigErrorsAreInputErrorsNamingTheFirstFile) {
+  // One type for every bad input: a caller that catches InputError also gets a config's
+  // problems, all of them, with the file of the first.
+  try {
+    LoadConfigFromString("smoother:\n  window_frames: 0\ncamera:\n  pixel_sigma: -1\n", "rig.yaml");
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "rig.yaml");
+    EXPECT_EQ(e.line(), 0);
+    const auto* config = dynamic_cast<const ConfigError*>(&e);
+    ASSERT_NE(config, nullptr) << e.what();
+    EXPECT_EQ(config->issues().size(), 2u) << e.what();
+    EXPECT_EQ(std::string(e.what()), ConfigError::Format(config->issues()));
+  }
+}
+
 TEST(Config, LinearSolversAreCeresNames) {
   EXPECT_EQ(LoadConfigFromString("smoother:\n  linear_solver: SPARSE_SCHUR\n", "t.yaml").smoother.linear_solver,
             ceres::SPARSE_SCHUR);

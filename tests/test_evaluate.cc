@@ -129,8 +129,8 @@ TEST(Association, NearestFollowsEvoRules) {
   EXPECT_TRUE(AssociateStamps({0, 1}, {3, 4}, o).empty());
   EXPECT_TRUE(AssociateStamps({}, {3, 4}, o).empty());
   EXPECT_TRUE(AssociateStamps({0, 1}, {}, o).empty());
-  EXPECT_THROW(AssociateStamps({0}, {0}, {AssociationMethod::kNearest, 0.0}), std::invalid_argument);
-  EXPECT_THROW(AssociateStamps({0}, {0}, {AssociationMethod::kNearest, -1}), std::invalid_argument);
+  EXPECT_THROW(AssociateStamps({0}, {0}, {AssociationMethod::kNearest, 0.0}), InputError);
+  EXPECT_THROW(AssociateStamps({0}, {0}, {AssociationMethod::kNearest, -1}), InputError);
 }
 
 TEST(Association, GreedyIsOneToOneClosestFirstAndStrict) {
@@ -369,9 +369,9 @@ TEST(Metrics, BadRpeLengthsAreRejected) {
   const Trajectory gt = MakeTrajectory(20, 0.1, 8);
   EvaluationOptions o;
   o.rpe_lengths_m = {1, 1.0};
-  EXPECT_THROW(Evaluate(gt, gt, o), std::invalid_argument);
+  EXPECT_THROW(Evaluate(gt, gt, o), InputError);
   o.rpe_lengths_m = {-1};
-  EXPECT_THROW(Evaluate(gt, gt, o), std::invalid_argument);
+  EXPECT_THROW(Evaluate(gt, gt, o), InputError);
 }
 
 TEST(Metrics, CoverageCountsOnlyCoveredTime) {
@@ -447,7 +447,7 @@ TEST(Metrics, NeesOfACorrectCovarianceAveragesItsDimension) {
   est.covariances[3].setZero();
   EXPECT_EQ(Evaluate(gt, est, o).nees->skipped, 1u);
   est.covariances.pop_back();
-  EXPECT_THROW(Evaluate(gt, est, o), std::invalid_argument);
+  EXPECT_THROW(Evaluate(gt, est, o), InputError);
   est.covariances.clear();
   EXPECT_FALSE(Evaluate(gt, est, o).nees.has_value());
 }

@@ -40,8 +40,15 @@ TEST(Dispatch, BadInputExitsOneWithTheFileAndLine) {
 }
 
 TEST(Dispatch, ConfigAndEstimatorErrorsAreBadInput) {
-  EXPECT_EQ(RunThrowing([] { throw ConfigError({{"c.yaml", "smoother.window_frames", "must be >= 1"}}); }).status,
-            kExitBadInput);
+  const Outcome config = RunThrowing([] {
+    throw ConfigError({{"c.yaml", "smoother.window_frames", "must be >= 1"},
+                       {"c.yaml", "camera.pixel_sigma", "must be > 0"}});
+  });
+  EXPECT_EQ(config.status, kExitBadInput);
+  EXPECT_EQ(config.err,
+            "vif probe: error: invalid configuration (2 problems):\n"
+            "  c.yaml: smoother.window_frames: must be >= 1\n"
+            "  c.yaml: camera.pixel_sigma: must be > 0\n");
   EXPECT_EQ(RunThrowing([] { throw EstimatorError("no static window to start from"); }).status, kExitBadInput);
   EXPECT_EQ(RunThrowing([] {
               throw std::filesystem::filesystem_error("cannot write", std::filesystem::path("/x"),
@@ -60,9 +67,6 @@ TEST(Dispatch, InternalErrorsExitThreeAndSaySo) {
   EXPECT_NE(o.err.find("vif probe: internal error: smoother: node 7 is not in the window"), std::string::npos)
       << o.err;
   EXPECT_NE(o.err.find("a bug in vif"), std::string::npos) << o.err;
-  // The evaluation's std::invalid_argument (too few poses to align) is the input's.
-  EXPECT_EQ(RunThrowing([] { throw std::invalid_argument("se3 alignment needs at least 3 poses"); }).status,
-            kExitBadInput);
 }
 
 }  // namespace

@@ -220,10 +220,10 @@ TEST(TrajectoryIo, WriteNeverLeavesHalfAFile) {
   bad.poses.resize(2);
   bad.poses[1].t_s = 1;
   bad.poses[1].p.x() = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_THROW(WriteTrajectoryTum(bad, path), std::invalid_argument);
+  EXPECT_THROW(WriteTrajectoryTum(bad, path), InputError);
   bad.poses[1].p.x() = 0;
   bad.poses[1].t_s = 0;
-  EXPECT_THROW(WriteTrajectoryTum(bad, path), std::invalid_argument);
+  EXPECT_THROW(WriteTrajectoryTum(bad, path), InputError);
   EXPECT_EQ(test::ReadFile(path), "keep me\n");
   Trajectory ok;
   ok.poses.resize(1);

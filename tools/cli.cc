@@ -113,9 +113,6 @@ int Dispatch(const Command& cmd, const std::vector<std::string>& argv) {
   } catch (const InputError& e) {
     std::cerr << "vif " << cmd.name << ": error: " << e.what() << "\n";
     return kExitBadInput;
-  } catch (const ConfigError& e) {
-    std::cerr << "vif " << cmd.name << ": error: " << e.what() << "\n";
-    return kExitBadInput;
   } catch (const EstimatorError& e) {
     std::cerr << "vif " << cmd.name << ": error: " << e.what() << "\n";
     return kExitBadInput;

@@ -1,6 +1,6 @@
 // Fuzzes the config loader. $LOG is a scratch log folder holding the EuRoC IMU and camera
 // sensor.yaml of the sensor_yaml seed corpus, so configs that refer to them load in full.
-// A config that fails validation throws ConfigError, the loader's typed refusal.
+// A config that fails validation throws ConfigError (an InputError), the loader's typed refusal.
 #include <filesystem>
 
 #include "fuzz_input.h"
@@ -31,7 +31,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     vif::LoadConfigFromString(vif::fuzz::AsText(data, size), "fuzz.yaml", LogDir());
   } catch (const vif::InputError&) {
-  } catch (const vif::ConfigError&) {
+    // A config that fails validation (ConfigError) or a file it names that is bad.
   }
   return 0;
 }

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
 #include <vector>
 
 #include "vif/core/error.h"
@@ -116,10 +115,10 @@ json::Value Array(const Eigen::VectorXd& v) {
 
 DragFit FitDrag(const FlightLog& log, const DragFitOptions& options) {
   if (!(options.lowpass_cutoff_hz > 0) || !std::isfinite(options.lowpass_cutoff_hz))
-    throw std::invalid_argument("DragFitOptions: lowpass_cutoff_hz must be positive");
+    throw InputError("DragFitOptions: lowpass_cutoff_hz must be positive");
   if (!(options.edge_time_constants >= 0))
-    throw std::invalid_argument("DragFitOptions: edge_time_constants must be >= 0");
-  if (options.max_iterations < 1) throw std::invalid_argument("DragFitOptions: max_iterations must be >= 1");
+    throw InputError("DragFitOptions: edge_time_constants must be >= 0");
+  if (options.max_iterations < 1) throw InputError("DragFitOptions: max_iterations must be >= 1");
   const std::string source = log.root.string();
   if (log.ground_truth.size() < 2)
     throw InputError(source, 0,

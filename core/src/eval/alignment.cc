@@ -4,7 +4,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
+#include "vif/core/error.h"
 
 namespace vif::eval {
 namespace {
@@ -12,11 +12,11 @@ namespace {
 void CheckSizes(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G, size_t minimum,
                 const char* what) {
   if (p_E.cols() != p_G.cols())
-    throw std::invalid_argument(std::string(what) + ": estimate and ground truth have " +
+    throw InputError(std::string(what) + ": estimate and ground truth have " +
                                 std::to_string(p_E.cols()) + " and " +
                                 std::to_string(p_G.cols()) + " points");
   if (static_cast<size_t>(p_E.cols()) < minimum)
-    throw std::invalid_argument(std::string(what) + " alignment needs at least " +
+    throw InputError(std::string(what) + " alignment needs at least " +
                                 std::to_string(minimum) + " associated positions, got " +
                                 std::to_string(p_E.cols()));
 }
@@ -41,7 +41,7 @@ void CheckSpread(double spread_m, const char* which, const char* what, const cha
   os << what << " alignment is degenerate: the " << which << " positions spread only " << spread_m
      << " m (RMS) " << directions << ", and at least " << kMinAlignmentSpreadM
      << " m is needed to fix the alignment; use --align none, or a longer stretch of motion";
-  throw std::invalid_argument(os.str());
+  throw InputError(os.str());
 }
 
 }  // namespace

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
+#include "vif/core/error.h"
 #include <tuple>
 
 namespace vif::eval {
@@ -71,7 +71,7 @@ std::vector<PosePair> AssociateStamps(const std::vector<double>& t_gt_s,
                                       const std::vector<double>& t_est_s,
                                       const AssociationOptions& options) {
   if (!(options.max_dt_s > 0) || !std::isfinite(options.max_dt_s))
-    throw std::invalid_argument("association max_dt must be positive and finite");
+    throw InputError("association max_dt must be positive and finite");
   if (t_gt_s.empty() || t_est_s.empty()) return {};
   if (options.method == AssociationMethod::kGreedyUnique)
     return AssociateGreedy(t_gt_s, t_est_s, options.max_dt_s);

@@ -9,7 +9,6 @@
 #include <set>
 #include <utility>
 #include <sstream>
-#include <stdexcept>
 
 #include "vif/core/error.h"
 #include "vif/core/so3.h"
@@ -30,15 +29,15 @@ void CheckOptions(const EvaluationOptions& o, const Trajectory& est) {
   std::set<std::string> keys;
   for (double d : o.rpe_lengths_m) {
     if (!(d > 0) || !std::isfinite(d))
-      throw std::invalid_argument("RPE lengths must be positive and finite, got " +
+      throw InputError("RPE lengths must be positive and finite, got " +
                                   io::FormatDouble(d));
     if (!keys.insert(RpeLengthKey(d)).second)
-      throw std::invalid_argument("RPE length " + RpeLengthKey(d) + " is given twice");
+      throw InputError("RPE length " + RpeLengthKey(d) + " is given twice");
   }
   if (!(o.coverage_max_gap_s > 0))
-    throw std::invalid_argument("coverage_max_gap_s must be positive");
+    throw InputError("coverage_max_gap_s must be positive");
   if (!est.covariances.empty() && est.covariances.size() != est.poses.size())
-    throw std::invalid_argument("estimate has " + std::to_string(est.covariances.size()) +
+    throw InputError("estimate has " + std::to_string(est.covariances.size()) +
                                 " covariances for " + std::to_string(est.poses.size()) + " poses");
 }
 
@@ -229,14 +228,14 @@ EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
   CheckEvaluable(gt, options.gt_name);
   try {
     r.transform = Align(p_E, p_G, options.alignment);
-  } catch (const std::invalid_argument& e) {
+  } catch (const InputError& e) {
     throw InputError(options.est_name, 0, e.what());
   }
   r.scale = r.transform.scale;
   if (n >= MinimumPoints(AlignmentMode::kSim3)) {
     try {
       r.sim3_scale = options.alignment == AlignmentMode::kSim3 ? r.scale : AlignUmeyama(p_E, p_G, true).scale;
-    } catch (const std::invalid_argument&) {
+    } catch (const InputError&) {
       // Too little spread to fix a scale: sim3_scale stays unset.
     }
   }

@@ -3,7 +3,6 @@
 #include <charconv>
 #include <cmath>
 #include <sstream>
-#include <stdexcept>
 #include <string_view>
 #include <vector>
 
@@ -227,10 +226,10 @@ std::string FormatTrajectoryTum(const Trajectory& traj) {
                          pose.q.x(), pose.q.y(), pose.q.z(), pose.q.w()};
     for (double x : v)
       if (!std::isfinite(x))
-        throw std::invalid_argument("trajectory pose " + std::to_string(i) +
+        throw InputError("trajectory pose " + std::to_string(i) +
                                     " has a non-finite value");
     if (i > 0 && !(pose.t_s > traj.poses[i - 1].t_s))
-      throw std::invalid_argument("trajectory pose " + std::to_string(i) +
+      throw InputError("trajectory pose " + std::to_string(i) +
                                   " is not after the previous one");
     for (int k = 0; k < 8; ++k) {
       if (k > 0) out.push_back(' ');

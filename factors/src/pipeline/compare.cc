@@ -533,7 +533,7 @@ CompareResult CompareInto(const Config& config, const FlightLog& log, const Comp
   if (log.ground_truth.empty())
     throw InputError(log.root.string(), 0,
                      "no ground truth (mav0/state_groundtruth_estimate0/data.csv) to compare against");
-  if (options.variants.empty()) throw std::invalid_argument("Compare: no variants given");
+  if (options.variants.empty()) throw InputError("Compare: no variants given");
   CompareResult result;
   json::Value metrics = json::Value::object();
   for (size_t i = 0; i < options.variants.size(); ++i) {

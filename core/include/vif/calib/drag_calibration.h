@@ -72,7 +72,7 @@ struct DragFit {
 /// Fits the drag model to `log` (IMU + ground truth with velocity).
 /// \throws InputError(log.root, 0, why) when the log has no ground truth, too few IMU
 /// samples overlap it, or the motion does not make k1 observable (no horizontal speed),
-/// and std::invalid_argument on bad options.
+/// and InputError on bad options.
 DragFit FitDrag(const FlightLog& log, const DragFitOptions& options = {});
 
 /// JSON form. Keys, in order: k1, bias_xy [2], r2_xy [2], residual_std_xy [2],

@@ -1,8 +1,9 @@
 #pragma once
 /// \file
-/// Typed errors. The library never exits or aborts on user input: it throws one
-/// of these, and the tool reports it (exit status 1 for bad input, 3 for an
-/// InternalError).
+/// Typed errors. The library never exits or aborts on user input: every bad input
+/// (a file, a config, an option out of range) throws an InputError, and the tool
+/// reports it with exit status 1; a broken invariant inside vif throws an
+/// InternalError (exit status 3).
 
 #include <stdexcept>
 #include <string>
@@ -11,10 +12,13 @@
 namespace vif {
 
 /// Bad user input: a file, the line in it (0 when not line-specific) and what is wrong.
+/// The file is empty for a value passed through the API (an option out of range).
 class InputError : public std::runtime_error {
  public:
   InputError(std::string file, int line, const std::string& what)
       : std::runtime_error(Format(file, line, what)), file_(std::move(file)), line_(line) {}
+  /// A bad option or argument passed through the API: no file, no line.
+  explicit InputError(const std::string& what) : InputError(std::string(), 0, what) {}
   const std::string& file() const { return file_; }
   int line() const { return line_; }
 
@@ -23,6 +27,12 @@ class InputError : public std::runtime_error {
     if (line > 0) s += ":" + std::to_string(line);
     return s.empty() ? what : s + ": " + what;
   }
+
+ protected:
+  /// For a subclass that formats its own message.
+  struct Preformatted {};
+  InputError(std::string file, std::string message, Preformatted)
+      : std::runtime_error(message), file_(std::move(file)), line_(0) {}
 
  private:
   std::string file_;
@@ -36,11 +46,13 @@ struct ConfigIssue {
   std::string why;
 };
 
-/// A config that failed validation; carries every problem found, not just the first.
-class ConfigError : public std::runtime_error {
+/// A config that failed validation: an InputError that carries every problem found, not
+/// just the first (file() is the first problem's file).
+class ConfigError : public InputError {
  public:
   explicit ConfigError(std::vector<ConfigIssue> issues)
-      : std::runtime_error(Format(issues)), issues_(std::move(issues)) {}
+      : InputError(issues.empty() ? std::string() : issues.front().file, Format(issues), Preformatted{}),
+        issues_(std::move(issues)) {}
   const std::vector<ConfigIssue>& issues() const { return issues_; }
 
   static std::string Format(const std::vector<ConfigIssue>& issues) {

@@ -57,7 +57,7 @@ struct Similarity3 {
 /// \f$ R = U S V^T \f$ (S = diag(1,1,±1) making det R = +1),
 /// \f$ s = \mathrm{tr}(DS)/\sigma_E^2 \f$ if `with_scale` else 1,
 /// \f$ t = \mu_G - s R \mu_E \f$. Columns of `p_E` and `p_G` are paired.
-/// Throws std::invalid_argument on size mismatch, fewer than 3 points, or either
+/// Throws InputError on size mismatch, fewer than 3 points, or either
 /// point set spreading less than kMinAlignmentSpreadM off its main axis.
 Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G,
                          bool with_scale);
@@ -66,7 +66,7 @@ Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_
 /// centred points a, b (a from G, b from E),
 /// \f$ \psi = \mathrm{atan2}(\sum a_y b_x - a_x b_y,\ \sum a_x b_x + a_y b_y) \f$,
 /// \f$ t = \mu_G - R_z(\psi)\mu_E \f$. Needs gravity-aligned worlds (z up in both).
-/// Throws std::invalid_argument on size mismatch, fewer than 2 points, or either
+/// Throws InputError on size mismatch, fewer than 2 points, or either
 /// point set spreading less than kMinAlignmentSpreadM horizontally.
 Similarity3 AlignPositionYaw(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G);
 

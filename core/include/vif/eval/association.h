@@ -42,7 +42,7 @@ struct PosePair {
 
 /// Pairs stamps `t_gt_s` with `t_est_s` (both strictly increasing, seconds).
 /// Returns the pairs sorted by ground-truth index, then estimate index.
-/// Throws std::invalid_argument if max_dt_s is not positive and finite.
+/// Throws InputError if max_dt_s is not positive and finite.
 std::vector<PosePair> AssociateStamps(const std::vector<double>& t_gt_s,
                                       const std::vector<double>& t_est_s,
                                       const AssociationOptions& options);

@@ -88,7 +88,7 @@ struct EvaluationResult {
 
 /// Associates, aligns and computes all metrics of `est` against `gt`.
 /// Throws vif::InputError(options.est_name, 0, why) when no pair is found or
-/// there are too few pairs for the alignment, and std::invalid_argument on bad
+/// there are too few pairs for the alignment, and InputError on bad
 /// options or covariances whose count differs from the poses'.
 EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
                           const EvaluationOptions& options);

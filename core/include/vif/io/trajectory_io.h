@@ -58,7 +58,7 @@ Trajectory ParseTrajectory(const std::string& text, const std::string& source_na
 
 /// The TUM text of `traj`: a '#' header line, then one line per pose with every
 /// number in its shortest exactly-round-tripping form. Throws
-/// std::invalid_argument on a non-finite value or non-increasing time.
+/// InputError on a non-finite value or non-increasing time.
 std::string FormatTrajectoryTum(const Trajectory& traj);
 
 /// Writes FormatTrajectoryTum(traj) to `path` atomically (temp file + rename),
