@@ -94,7 +94,7 @@ smoother:
   state_stride: 0                 # 0: states at camera frames only (IMU readings in between are folded into the interval factors); n: also every n-th IMU sample
   linear_solver: DENSE_SCHUR      # window | SPARSE_NORMAL_CHOLESKY | SPARSE_SCHUR
   batch_linear_solver: SPARSE_NORMAL_CHOLESKY   # full batch | SPARSE_SCHUR | DENSE_SCHUR
-  max_iterations: 20
+  max_iterations: 50              # a safety cap: the stopping rule below ends the window's solves
   function_tolerance: 1.0e-5      # stop when an iteration lowers the cost by less than this fraction
   batch_max_iterations: 50        # the full batch's final solve over the whole log
   batch_function_tolerance: 1.0e-6

@@ -154,6 +154,47 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   EXPECT_LE(deficient, marginalized / 100);
 }
 
+// Take-off in a window of 20 frames (semi-real V1_01 seed 3, the first 12 s). When each
+// solve stopped at 20 iterations, nine of them in the standstill ended unconverged, every
+// next image went on from where the last had stopped, and the gyro bias walked 0.01 rad/s
+// in 0.6 s (its random walk allows 2e-5): the attitude was off at take-off, and the window
+// was 10 m away at 12 s (13 m ATE over the whole log). Run to the stopping rule (the
+// default cap, 50, is reached once here), it stays within 0.11 m.
+TEST(RealDataSmoother, FromLogV101TakeOffInALongerWindowConverges) {
+  VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
+  const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
+  Config c = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
+  c.sim.seed = 3;
+  sim::SimulationRequest request;
+  request.from_log = log_dir;
+  const sim::Simulation s = sim::Simulate(c, request);
+  Config window = s.config;
+  window.smoother.window_frames = 20;
+  Smoother smoother(window);
+  RunOptions ro;
+  ro.init_from_ground_truth = true;
+  ro.duration_s = 12.0;
+  const RunResult r = RunEstimator(smoother, s.log, window, ro);
+  ASSERT_GT(r.frames.size(), 200u);
+  const Trajectory est = ToImuTrajectory(r.frames, window);
+  double worst = 0;
+  for (size_t i = 0; i < est.poses.size(); ++i) {
+    const auto g = sim::InterpolateGroundTruth(s.log.ground_truth, r.frames[i].t_ns);
+    ASSERT_TRUE(g.has_value());
+    worst = std::max(worst, (est.poses[i].p - g->p_W_I).norm());
+  }
+  int64_t at_cap = -1, solves = 0;
+  for (const auto& [name, count] : r.estimator_counters) {
+    if (name == "solves_at_iteration_cap") at_cap = count;
+    if (name == "solves") solves = count;
+  }
+  std::cout << "V1_01_easy from-log seed 3, window 20, 12 s: worst unaligned error " << worst << " m, "
+            << at_cap << " of " << solves << " solves at the iteration cap\n";
+  EXPECT_LT(worst, 0.25);
+  EXPECT_GE(at_cap, 0);
+  EXPECT_LE(at_cap, 3);
+}
+
 TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
   SmootherOptions options;

@@ -554,6 +554,7 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
   prediction_.valid = false;
   ++counters_.solves;
   counters_.iterations += static_cast<int64_t>(s.iterations.size()) - 1;
+  if (s.termination_type == ceres::NO_CONVERGENCE && !options_.filter_equivalent) ++counters_.solves_at_iteration_cap;
 }
 
 void Smoother::UpdateCovariance() const {
@@ -708,6 +709,7 @@ bool Smoother::AcceptReading(const BodyImu<double>& u) {
 std::vector<std::pair<std::string, int64_t>> Smoother::Counters() const {
   return {{"solves", counters_.solves},
           {"iterations", counters_.iterations},
+          {"solves_at_iteration_cap", counters_.solves_at_iteration_cap},
           {"nodes_marginalized", counters_.nodes_marginalized},
           {"features_marginalized", counters_.features_marginalized},
           {"features_converted", counters_.features_converted},

@@ -165,7 +165,11 @@ struct SmootherConfig {
   ceres::LinearSolverType linear_solver = ceres::DENSE_SCHUR;
   /// The full batch's linear solver, one of the same three.
   ceres::LinearSolverType batch_linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
-  int max_iterations = 20;
+  /// A safety cap on each window solve's iterations; the stopping rule below ends them.
+  /// A solve cut off before it converged is not caught up by the next image's: each goes on
+  /// from where the last stopped, and the drift is frozen into the prior (summary.json
+  /// counts `solves_at_iteration_cap`).
+  int max_iterations = 50;
   /// Stop when an iteration lowers the cost by less than this fraction (Ceres'
   /// function_tolerance); the iteration cap still applies. No wall-time cap.
   double function_tolerance = 1e-5;

@@ -105,6 +105,9 @@ struct SmootherOptions {
 struct SmootherCounters {
   int64_t solves = 0;
   int64_t iterations = 0;
+  /// Solves that ended at their iteration cap (smoother.max_iterations, or the startup or
+  /// batch cap) before the stopping rule held: their estimate is not converged.
+  int64_t solves_at_iteration_cap = 0;
   int64_t nodes_marginalized = 0;
   int64_t features_marginalized = 0;
   int64_t features_converted = 0;  ///< inverse-depth features turned Euclidean (depth settled)
