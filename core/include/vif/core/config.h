@@ -35,6 +35,7 @@
 #include "vif/core/camera.h"
 #include "vif/core/error.h"
 #include "vif/core/model_config.h"
+#include "vif/core/robust_loss_kind.h"
 #include "vif/io/input_limits.h"
 
 namespace vif {
@@ -116,16 +117,6 @@ struct EkfConfig {
   uint64_t seed = 1;                 ///< RANSAC random seed
   bool output_imu_rate = false;      ///< write a pose per IMU sample, not per image
 };
-
-/// The robust loss on the vision residuals. YAML: `huber` | `cauchy` | `none`.
-enum class RobustLoss {
-  kHuber,   ///< quadratic inside the scale, linear outside
-  kCauchy,  ///< logarithmic outside the scale
-  kNone,    ///< plain least squares
-};
-
-/// `huber`, `cauchy` or `none`.
-std::string ToString(RobustLoss loss);
 
 /// How the image front end associates features. YAML: `patch` | `orb`.
 enum class FrontendMatcher {

@@ -6,7 +6,7 @@
 
 #include <memory>
 
-#include "vif/core/config.h"
+#include "vif/core/robust_loss_kind.h"
 
 namespace vif {
 
