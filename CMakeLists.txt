@@ -54,8 +54,21 @@ endfunction()
 
 # One of vif's installed libraries: vif_<name> (vif::<name>) from the sources under src/,
 # headers under include/ (installed as they are), warnings on.
+# vif_library(name [SOURCE_DIRS dir...]): the library vif_<name> (alias and export name
+# vif::<name>) from src/**/*.cc of the current folder, or from the *.cc directly in each
+# src/<dir> ("." for src itself) when SOURCE_DIRS are given. The folder's include/ is
+# installed once.
 function(vif_library name)
-  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+  cmake_parse_arguments(arg "" "" "SOURCE_DIRS" ${ARGN})
+  if(arg_SOURCE_DIRS)
+    set(sources "")
+    foreach(dir ${arg_SOURCE_DIRS})
+      file(GLOB dir_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${dir}/*.cc)
+      list(APPEND sources ${dir_sources})
+    endforeach()
+  else()
+    file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+  endif()
   add_library(vif_${name} ${sources})
   add_library(vif::${name} ALIAS vif_${name})
   set_target_properties(vif_${name} PROPERTIES EXPORT_NAME ${name})
@@ -65,7 +78,11 @@ function(vif_library name)
   vif_warnings(vif_${name})
   install(TARGETS vif_${name} EXPORT vifTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  get_directory_property(headers_installed VIF_HEADERS_INSTALLED)
+  if(NOT headers_installed)
+    install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+    set_directory_properties(PROPERTIES VIF_HEADERS_INSTALLED ON)
+  endif()
 endfunction()
 
 set(VIF_VERSION_STRING "${PROJECT_VERSION}")

@@ -91,6 +91,14 @@ set_tests_properties(test_layering test_layering_names_a_violation PROPERTIES LA
 set_tests_properties(test_layering_names_a_violation PROPERTIES
   PASS_REGULAR_EXPRESSION "core/src/bad_include.cc:2: includes a higher layer: vif/smoother/smoother.h \\(smoother\\) from base")
 
+# --- layering at link time: each library's every object, linked with only the libraries
+# it declares; a call into a higher (undeclared) layer is an undefined symbol, and the
+# build fails ---
+foreach(lib base sim eval calib estimation ekf factors frontend)
+  add_executable(layer_link_${lib} layering/link_main.cc)
+  target_link_libraries(layer_link_${lib} PRIVATE -Wl,--whole-archive vif_${lib} -Wl,--no-whole-archive)
+endforeach()
+
 # --- install + consume: installs this build into a temporary prefix, then configures,
 # builds (-j2) and runs tests/downstream, a stand-alone project using find_package(vif) ---
 add_test(NAME test_downstream_consumer

@@ -17,6 +17,11 @@ target_compile_options(vif_downstream_test PRIVATE -Wall -Wextra -Wpedantic)
 # vifConfig.cmake says where the installed rig configs are.
 target_compile_definitions(vif_downstream_test PRIVATE VIF_INSTALLED_CONFIG_DIR="${vif_CONFIG_DIR}")
 
+# One layer alone: evaluation, without the estimators.
+add_executable(vif_downstream_eval_test eval_test.cc)
+target_link_libraries(vif_downstream_eval_test PRIVATE vif::eval GTest::gtest_main)
+target_compile_options(vif_downstream_eval_test PRIVATE -Wall -Wextra -Wpedantic)
+
 # A suite on the installed testing kit.
 add_executable(vif_downstream_kit_test kit_test.cc)
 target_link_libraries(vif_downstream_kit_test PRIVATE vif::testing GTest::gtest_main)
@@ -25,3 +30,4 @@ target_compile_options(vif_downstream_kit_test PRIVATE -Wall -Wextra -Wpedantic)
 enable_testing()
 add_test(NAME vif_downstream_test COMMAND vif_downstream_test)
 add_test(NAME vif_downstream_kit_test COMMAND vif_downstream_kit_test)
+add_test(NAME vif_downstream_eval_test COMMAND vif_downstream_eval_test)

@@ -3,7 +3,8 @@
 #      the installed `vif --version` runs
 #   2. configure tests/downstream with CMAKE_PREFIX_PATH=WORK_DIR/prefix into WORK_DIR/build
 #   3. build it (-j2)
-#   4. run its gtest binaries (one on the libraries, one on the testing kit)
+#   4. run its gtest binaries (one on the libraries, one on the testing kit, one on a
+#      single layer's library)
 # Any failing step fails the script (FATAL_ERROR, non-zero exit). WORK_DIR is wiped
 # first, and removed again after a success (kept after a failure, to look into).
 # Required -D variables: VIF_BUILD_DIR, DOWNSTREAM_SOURCE_DIR, WORK_DIR.
@@ -61,5 +62,7 @@ run_step(build ${CMAKE_COMMAND} --build "${build}" -j2)
 run_step(test "${build}/vif_downstream_test")
 message(STATUS "downstream: ${step_output}")
 run_step("test with the kit" "${build}/vif_downstream_kit_test")
+message(STATUS "downstream: ${step_output}")
+run_step("test of one layer (vif::eval)" "${build}/vif_downstream_eval_test")
 message(STATUS "downstream: ${step_output}")
 file(REMOVE_RECURSE "${WORK_DIR}")
