@@ -77,8 +77,8 @@ vif_test(test_standstill LIBS vif_core)
 vif_test(test_ekf LIBS vif_core)
 vif_test(test_runner LIBS vif_core)
 # --- smoother factors (Ceres) ---
-vif_test(test_factors LIBS vif_factors)
-vif_test(test_estimators_realdata LIBS vif_factors LABELS realdata)
+vif_test(test_factors LIBS vif_smoother)
+vif_test(test_estimators_realdata LIBS vif_smoother LABELS realdata)
 
 # --- layering: no source includes a header of a higher layer (tests/layering); the
 # fixture tree `violation` holds one such include, which the check must name ---
@@ -94,7 +94,7 @@ set_tests_properties(test_layering_names_a_violation PROPERTIES
 # --- layering at link time: each library's every object, linked with only the libraries
 # it declares; a call into a higher (undeclared) layer is an undefined symbol, and the
 # build fails ---
-foreach(lib base sim eval calib estimation ekf factors frontend)
+foreach(lib base sim eval calib estimation ekf factors smoother frontend app)
   add_executable(layer_link_${lib} layering/link_main.cc)
   target_link_libraries(layer_link_${lib} PRIVATE -Wl,--whole-archive vif_${lib} -Wl,--no-whole-archive)
 endforeach()
@@ -112,7 +112,7 @@ set_tests_properties(test_downstream_consumer PROPERTIES LABELS install PROCESSO
 
 # --- EKF image-cycle benchmark (Google Benchmark); ctest only smoke-runs it ---
 add_executable(bench_ekf bench_ekf.cc)
-target_link_libraries(bench_ekf PRIVATE vif_factors benchmark::benchmark)
+target_link_libraries(bench_ekf PRIVATE vif_app benchmark::benchmark)
 target_compile_definitions(bench_ekf PRIVATE VIF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 vif_warnings(bench_ekf)
 add_test(NAME bench_ekf_smoke COMMAND bench_ekf --benchmark_min_time=0.01 --benchmark_repetitions=1)
@@ -120,9 +120,9 @@ set_tests_properties(bench_ekf_smoke PROPERTIES LABELS bench)
 vif_test(test_cli_run LIBS vif_core)
 # --- tools: drag calibration, comparison library, progress bar, CLI ---
 vif_test(test_tools_calibrate_drag LIBS vif_core)
-vif_test(test_tools_compare LIBS vif_factors LABELS slow)
-vif_test(test_smoother LIBS vif_factors LABELS slow)
-vif_test(test_degraded LIBS vif_factors LABELS slow)
+vif_test(test_tools_compare LIBS vif_app LABELS slow)
+vif_test(test_smoother LIBS vif_smoother LABELS slow)
+vif_test(test_degraded LIBS vif_app LABELS slow)
 vif_test(test_tools_progress LIBS vif_core)
 target_sources(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools/progress.cc ${PROJECT_SOURCE_DIR}/tools/cli.cc)
 target_include_directories(test_tools_progress PRIVATE ${PROJECT_SOURCE_DIR}/tools)
@@ -134,10 +134,10 @@ vif_test(test_output_folder LIBS vif_core)
 
 # --- image front end: tracker, renderer, real-frame tracking (RealData* split off) ---
 vif_test(test_frontend LIBS vif_frontend)
-vif_test(test_frontend_flight LIBS vif_frontend vif_factors LABELS slow)
+vif_test(test_frontend_flight LIBS vif_frontend vif_smoother LABELS slow)
 vif_test(test_frontend_cli LIBS vif_core)
 add_executable(bench_frontend bench_frontend.cc)
-target_link_libraries(bench_frontend PRIVATE vif_frontend benchmark::benchmark)
+target_link_libraries(bench_frontend PRIVATE vif_frontend vif_ekf benchmark::benchmark)
 target_compile_definitions(bench_frontend PRIVATE VIF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 vif_warnings(bench_frontend)
 add_test(NAME bench_frontend_smoke COMMAND bench_frontend --benchmark_min_time=0.01 --benchmark_repetitions=1)

@@ -24,7 +24,7 @@ target_compile_options(vif_downstream_eval_test PRIVATE -Wall -Wextra -Wpedantic
 
 # A suite on the installed testing kit.
 add_executable(vif_downstream_kit_test kit_test.cc)
-target_link_libraries(vif_downstream_kit_test PRIVATE vif::testing GTest::gtest_main)
+target_link_libraries(vif_downstream_kit_test PRIVATE vif::testing vif::ekf GTest::gtest_main)
 target_compile_options(vif_downstream_kit_test PRIVATE -Wall -Wextra -Wpedantic)
 
 enable_testing()

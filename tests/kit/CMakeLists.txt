@@ -3,7 +3,7 @@
 # through ⊞/⊟, random states, simulated-flight fixtures with the true state, and NEES
 # with its χ² bands over seeded Monte-Carlo runs.
 vif_library(testing)
-target_link_libraries(vif_testing PUBLIC vif_factors Ceres::ceres GTest::gtest)
+target_link_libraries(vif_testing PUBLIC vif_factors vif_estimation vif_sim Ceres::ceres GTest::gtest)
 # Where FlightFixture finds the rig configs: the source tree here; the installed package
 # sets its own (vifConfig.cmake).
 target_compile_definitions(vif_testing PUBLIC
