@@ -25,7 +25,7 @@
 #include "vif/factors/state_prior_factor.h"
 #include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
-#include "smoother_internal.h"
+#include "window_graph.h"
 #include "vision_consistency.h"
 
 namespace vif {
@@ -41,21 +41,15 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
   imu_gate_ = config.smoother.imu_gate_probability < 1
                   ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
                   : std::numeric_limits<double>::infinity();
-  problem_ = MakeProblem();
+  graph_ = std::make_unique<window::Graph>(options.batch);
   consistency_ = std::make_unique<VisionConsistency>(
       vision_gate_, static_cast<double>(config.camera.intrinsics.width) * config.camera.intrinsics.height);
 }
 
-std::unique_ptr<ceres::Problem> Smoother::MakeProblem() {
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.enable_fast_removal = true;
-  return std::make_unique<ceres::Problem>(po);
-}
 
 Smoother::~Smoother() = default;
+
+int Smoother::window_nodes() const { return static_cast<int>(graph_->nodes.size()); }
 
 std::string Smoother::Name() const {
   if (options_.batch) return "batch";
@@ -67,30 +61,19 @@ Smoother::Node& Smoother::AddNode(int64_t t_ns, bool is_frame) {
   n->serial = next_serial_++;
   n->t_ns = t_ns;
   n->is_frame = is_frame;
-  nodes_.push_back(std::move(n));
+  graph_->nodes.push_back(std::move(n));
   prediction_.valid = false;
   covariance_stale_ = true;
-  Node& node = *nodes_.back();
-  problem_->AddParameterBlock(node.x.data(), Ambient::kDim, &manifold_);
+  Node& node = *graph_->nodes.back();
+  graph_->problem->AddParameterBlock(node.x.data(), Ambient::kDim, &manifold_);
   return node;
 }
 
-double* Smoother::BlockData(const BlockRef& b) {
-  if (b.kind == BlockKind::kFeature) return features_.at(b.key)->y.data();
-  return const_cast<double*>(NodeBySerial(b.key).x.data());
-}
 
 void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost,
                            std::unique_ptr<ceres::LossFunction> loss, std::vector<BlockRef> blocks) {
   joint_.valid = false;
-  auto r = std::make_unique<Residual>();
-  std::vector<double*> ptrs;
-  for (const auto& b : blocks) ptrs.push_back(BlockData(b));
-  r->id = problem_->AddResidualBlock(cost.get(), loss.get(), ptrs);
-  r->cost = std::move(cost);
-  r->loss = std::move(loss);
-  r->blocks = std::move(blocks);
-  residuals_.push_back(std::move(r));
+  graph_->AddResidual(std::move(cost), std::move(loss), std::move(blocks));
 }
 
 void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
@@ -103,7 +86,7 @@ void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
   // Jacobian in its covariance: the residual becomes its linearisation here.
   Eigen::VectorXd r;
   std::vector<Eigen::MatrixXd> J_t;
-  if (!LinearizeAtCurrent(*cost, blocks, &r, &J_t))
+  if (!graph_->LinearizeAtCurrent(*cost, blocks, &r, &J_t))
     throw EstimatorError("smoother: a vision residual is not defined at the predicted state");
   std::vector<PriorBlock> prior_blocks;
   int cols = 0;
@@ -116,31 +99,11 @@ void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
   AddResidual(std::make_unique<MarginalizationPriorFactor>(prior_blocks, J, r), nullptr, std::move(blocks));
 }
 
-bool Smoother::LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks,
-                                  Eigen::VectorXd* r, std::vector<Eigen::MatrixXd>* J_t) {
-  const int rows = cost.num_residuals();
-  std::vector<double*> params;
-  std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J_amb;
-  std::vector<double*> jac;
-  for (size_t k = 0; k < blocks.size(); ++k) {
-    params.push_back(BlockData(blocks[k]));
-    J_amb.emplace_back(rows, cost.parameter_block_sizes()[k]);
-  }
-  for (auto& J : J_amb) jac.push_back(J.data());
-  r->resize(rows);
-  if (!cost.Evaluate(params.data(), r->data(), jac.data())) return false;
-  J_t->clear();
-  for (size_t k = 0; k < blocks.size(); ++k) {
-    if (blocks[k].kind == BlockKind::kNode) J_t->push_back(J_amb[k] * PlusJacobian(State::FromAmbient(params[k])));
-    else J_t->push_back(J_amb[k]);
-  }
-  return true;
-}
 
 PriorBlock Smoother::PriorBlockAt(const BlockRef& b) {
-  const double* d = BlockData(b);
+  const double* d = graph_->BlockData(b);
   if (b.kind == BlockKind::kNode) return PriorBlock::StateBlock(Eigen::Map<const AmbientVector<double>>(d));
-  return PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(d, features_.at(b.key)->dim));
+  return PriorBlock::VectorBlock(Eigen::Map<const Eigen::VectorXd>(d, graph_->features.at(b.key)->dim));
 }
 
 void Smoother::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
@@ -158,7 +121,7 @@ void Smoother::Propagate(const BodyImu<double>& u, double dt) {
 }
 
 Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
-  const Node& prev = *nodes_.back();
+  const Node& prev = *graph_->nodes.back();
   const State x_prev = State::FromAmbient(prev.x.data());
   // A reading at the interval's end belongs to the new node itself.
   std::optional<IntervalReading> at_end;
@@ -190,7 +153,7 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
   // Filter-equivalent: predict first (marginalise the old node at its filtered value,
   // as the EKF does), then update, so no old node is ever smoothed.
   if (options_.filter_equivalent) MarginalizeOldNodes();
-  return *nodes_.back();
+  return *graph_->nodes.back();
 }
 
 std::unique_ptr<ceres::CostFunction> Smoother::MakeInterval(const std::vector<ImuStep>& steps,
@@ -208,7 +171,7 @@ std::unique_ptr<ceres::CostFunction> Smoother::MakeInterval(const std::vector<Im
 }
 
 void Smoother::AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B) {
-  for (auto& n : nodes_)
+  for (auto& n : graph_->nodes)
     if (n->serial == serial) n->reading = IntervalReading{0, w_B, a_xy_B};
   AddResidual(std::make_unique<GyroFactor>(w_B, gyro_sigma_), nullptr, {{BlockKind::kNode, serial}});
   AddResidual(std::make_unique<AccelDragFactor>(a_xy_B, model_.k1, config_.model.accel_xy_sigma), nullptr,
@@ -224,7 +187,7 @@ void Smoother::UpdateImu(const BodyImu<double>& u) {
   if (!new_node || pending_.empty()) {
     if (!use) return;
     if (pending_.empty()) {
-      AddReadingFactors(nodes_.back()->serial, u.w_B, u.a_B.head<2>());
+      AddReadingFactors(graph_->nodes.back()->serial, u.w_B, u.a_B.head<2>());
     } else {
       pending_readings_.push_back({static_cast<int>(pending_.size()) - 1, u.w_B, u.a_B.head<2>()});
     }
@@ -247,7 +210,7 @@ void Smoother::UpdateStandstill(double sigma_v_m_s) {
   } else if (options_.filter_equivalent) {
     RelinearizeNewestNode();  // its second update: from the updated values, as the EKF's
   }
-  AddResidual(std::make_unique<ZeroVelocityFactor>(sigma_v_m_s), nullptr, {{BlockKind::kNode, nodes_.back()->serial}});
+  AddResidual(std::make_unique<ZeroVelocityFactor>(sigma_v_m_s), nullptr, {{BlockKind::kNode, graph_->nodes.back()->serial}});
   ++counters_.standstill_updates;
   if (options_.filter_equivalent) {
     // The EKF applies it as its own update.
@@ -273,9 +236,9 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     AddNodeFromPending(t_ns, true);
     imu_since_node_ = 0;
   } else {
-    nodes_.back()->is_frame = true;
+    graph_->nodes.back()->is_frame = true;
   }
-  Node& node = *nodes_.back();
+  Node& node = *graph_->nodes.back();
   const CameraIntrinsics& cam = config_.camera.intrinsics;
   const double sigma_px = config_.camera.pixel_sigma;
   const auto loss = [&]() -> std::unique_ptr<ceres::LossFunction> {
@@ -295,9 +258,9 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     };
     std::vector<Accepted> accepted;
     for (size_t i = 0; i < obs.size(); ++i) {
-      const auto it = live_keys_.find(obs[i].id);
-      if (it == live_keys_.end()) continue;
-      Feature& f = *features_.at(it->second);
+      const auto it = graph_->live_keys.find(obs[i].id);
+      if (it == graph_->live_keys.end()) continue;
+      Feature& f = *graph_->features.at(it->second);
       ++report.matched;
       bool refused_by_gate = false;
       if (gate) {
@@ -400,10 +363,10 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     // New inverse-depth features when fewer than the minimum are tracked.
     int n_tracked = static_cast<int>(std::count(tracked.begin(), tracked.end(), true));
     std::vector<bool> candidate(obs.size());
-    for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !live_keys_.count(obs[i].id);
+    for (size_t i = 0; i < obs.size(); ++i) candidate[i] = !graph_->live_keys.count(obs[i].id);
     const double rho0 = 1.0 / config_.features.mean_depth_m;
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
-    int n_active = static_cast<int>(features_.size());
+    int n_active = static_cast<int>(graph_->features.size());
     const int min_tracked = options_.filter_equivalent || config_.smoother.min_tracked == 0
                                 ? config_.features.min_tracked
                                 : config_.smoother.min_tracked;
@@ -427,18 +390,18 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       const auto init = InitInverseDepth(x, extrinsics_, cam, obs[pick].uv, rho0);
       if (!init) continue;
       auto f = std::make_unique<Feature>();
-      f->key = next_feature_key_++;
+      f->key = graph_->next_feature_key++;
       f->id = obs[pick].id;
       f->y = init->y;
       f->unconfirmed = distrusting;
-      problem_->AddParameterBlock(f->y.data(), 6);
+      graph_->problem->AddParameterBlock(f->y.data(), 6);
       const int64_t key = f->key;
       f->observed_by.insert(node.serial);
       f->last_seen_ns = t_ns;
       f->keyframe_serial = node.serial;
       f->keyframe_uv = obs[pick].uv;
-      live_keys_[f->id] = key;
-      features_[key] = std::move(f);
+      graph_->live_keys[f->id] = key;
+      graph_->features[key] = std::move(f);
       AddVisionResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
                                                                    options_.sigma_anchor_m),
                         nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, key}});
@@ -456,7 +419,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     std::set<int64_t> seen(initialised_now.begin(), initialised_now.end());
     for (size_t i = 0; i < obs.size(); ++i)
       if (tracked[i]) seen.insert(obs[i].id);
-    for (auto& [key, f] : features_) {
+    for (auto& [key, f] : graph_->features) {
       if (f->dim != 6) continue;
       f->failed = seen.count(f->id) ? 0 : f->failed + 1;
       if (f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(key);
@@ -474,7 +437,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     std::set<int64_t> matched;
     for (size_t i = 0; i < obs.size(); ++i)
       if (tracked[i]) matched.insert(obs[i].id);
-    for (auto& [key, f] : features_) {
+    for (auto& [key, f] : graph_->features) {
       if (f->landmark || matched.count(f->id) || !predicted_.by_id.count(f->id)) continue;
       if (report.all_outliers && f->dim != 6) continue;
       if (++f->failed >= config_.features.max_failed_associations) leaving_features_.push_back(key);
@@ -497,7 +460,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
   }
   // Those the window's slide marginalised already have gone.
   leaving_features_.erase(std::remove_if(leaving_features_.begin(), leaving_features_.end(),
-                                         [&](int64_t key) { return !features_.count(key); }),
+                                         [&](int64_t key) { return !graph_->features.count(key); }),
                           leaving_features_.end());
   if (!leaving_features_.empty()) {
     report.deleted += static_cast<int>(leaving_features_.size());
@@ -505,21 +468,21 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     leaving_features_.clear();
     covariance_stale_ = true;
   }
-  report.in_state = static_cast<int>(features_.size());
+  report.in_state = static_cast<int>(graph_->features.size());
   return report;
 }
 
 void Smoother::AddEuclideanLandmark(int64_t id, const Eigen::Vector3d& X_W, const Eigen::Matrix3d& P_X) {
   auto f = std::make_unique<Feature>();
-  f->key = next_feature_key_++;
+  f->key = graph_->next_feature_key++;
   f->id = id;
   f->dim = 3;
   f->landmark = true;
   f->y.head<3>() = X_W;
-  problem_->AddParameterBlock(f->y.data(), 3);
+  graph_->problem->AddParameterBlock(f->y.data(), 3);
   const int64_t key = f->key;
-  live_keys_[id] = key;
-  features_[key] = std::move(f);
+  graph_->live_keys[id] = key;
+  graph_->features[key] = std::move(f);
   const Eigen::Matrix3d L = P_X.llt().matrixL();
   const Eigen::Matrix3d S = L.inverse();
   std::vector<PriorBlock> blocks = {PriorBlock::VectorBlock(X_W)};
@@ -550,7 +513,7 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
   }
   ceres::Solver::Summary s;
   joint_.valid = false;
-  ceres::Solve(o, problem_.get(), &s);
+  ceres::Solve(o, graph_->problem.get(), &s);
   prediction_.valid = false;
   ++counters_.solves;
   counters_.iterations += static_cast<int64_t>(s.iterations.size()) - 1;
@@ -560,29 +523,18 @@ void Smoother::Solve(int max_iterations, double function_tolerance) {
 void Smoother::UpdateCovariance() const {
   if (!covariance_stale_) return;
   covariance_stale_ = false;
-  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), {nodes_.back()->x.data()});
+  const auto P = MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), {graph_->nodes.back()->x.data()});
   if (P) newest_covariance_ = *P;
   else ++counters_.covariance_failures;  // keeps the last good covariance
 }
 
-std::vector<double*> Smoother::BlocksInOrder() const {
-  std::vector<double*> blocks;
-  for (const auto& n : nodes_) blocks.push_back(const_cast<double*>(n->x.data()));
-  for (const auto& [key, f] : features_) blocks.push_back(const_cast<double*>(f->y.data()));
-  return blocks;
-}
 
-const Smoother::Node& Smoother::NodeBySerial(int64_t serial) const {
-  for (const auto& n : nodes_)
-    if (n->serial == serial) return *n;
-  throw InternalError("smoother: node " + std::to_string(serial) + " is not in the window");
-}
 
 StateEstimate Smoother::Current() const {
   UpdateCovariance();
   StateEstimate e;
-  e.t_ns = nodes_.back()->t_ns;
-  e.x = State::FromAmbient(nodes_.back()->x.data());
+  e.t_ns = graph_->nodes.back()->t_ns;
+  e.x = State::FromAmbient(graph_->nodes.back()->x.data());
   e.P = newest_covariance_;
   return e;
 }
@@ -594,24 +546,24 @@ void Smoother::Finish() {
     // the batch's stopping rule (the online solves stop early to keep up).
     Solve(config_.smoother.batch_max_iterations, config_.smoother.batch_function_tolerance);
     std::vector<int64_t> serials;
-    for (const auto& n : nodes_) serials.push_back(n->serial);
+    for (const auto& n : graph_->nodes) serials.push_back(n->serial);
     covariance_stale_ = false;
     RecordLeavingFrames(serials, {});
-    for (const auto& n : nodes_) RecordDroppedFramesOf(*n);
+    for (const auto& n : graph_->nodes) RecordDroppedFramesOf(*n);
     return;
   }
   // The full batch: a fresh problem with every original factor (the folded ones and the
   // window's) from the sliding window's estimates; the marginalisation priors only
   // summarised the folded factors and are left out.
-  std::move(nodes_.begin(), nodes_.end(), std::back_inserter(archived_nodes_));
-  nodes_ = std::move(archived_nodes_);
+  std::move(graph_->nodes.begin(), graph_->nodes.end(), std::back_inserter(graph_->archived_nodes));
+  graph_->nodes = std::move(graph_->archived_nodes);
   // Dropped frames were archived before older keyframes left: time order again.
-  std::sort(nodes_.begin(), nodes_.end(), [](const auto& a, const auto& b) { return a->serial < b->serial; });
-  for (auto& [key, f] : archived_features_) features_[key] = std::move(f);
-  archived_features_.clear();
-  for (auto& r : residuals_)
-    if (!r->summary) archived_residuals_.push_back(std::move(r));
-  residuals_.clear();
+  std::sort(graph_->nodes.begin(), graph_->nodes.end(), [](const auto& a, const auto& b) { return a->serial < b->serial; });
+  for (auto& [key, f] : graph_->archived_features) graph_->features[key] = std::move(f);
+  graph_->archived_features.clear();
+  for (auto& r : graph_->residuals)
+    if (!r->summary) graph_->archived_residuals.push_back(std::move(r));
+  graph_->residuals.clear();
   // A track that comes back after its feature left the window is a new feature there; the
   // batch joins them again, since the track id says it is the same point: every feature
   // of a track with a Euclidean one becomes the first Euclidean one (its observations
@@ -620,31 +572,31 @@ void Smoother::Finish() {
   // pixel may be anything, and joined it would be an outlier of the point.
   std::map<int64_t, std::vector<int64_t>> keys_of_track;
   if (config_.smoother.batch_join_tracks)
-    for (const auto& [key, f] : features_)
+    for (const auto& [key, f] : graph_->features)
       if (!f->landmark && !f->unconfirmed) keys_of_track[f->id].push_back(key);
   std::map<int64_t, int64_t> joined;  // feature key -> the key it becomes
   for (const auto& [id, keys] : keys_of_track) {
     const auto point =
-        std::find_if(keys.begin(), keys.end(), [&](int64_t k) { return features_.at(k)->dim == 3; });
+        std::find_if(keys.begin(), keys.end(), [&](int64_t k) { return graph_->features.at(k)->dim == 3; });
     if (keys.size() < 2 || point == keys.end()) continue;
     for (int64_t k : keys)
       if (k != *point) joined[k] = *point;
   }
-  for (auto& r : archived_residuals_)
+  for (auto& r : graph_->archived_residuals)
     for (BlockRef& b : r->blocks)
       if (const auto it = joined.find(b.key); b.kind == BlockKind::kFeature && it != joined.end()) b.key = it->second;
-  for (const auto& [key, point] : joined) features_.erase(key);
+  for (const auto& [key, point] : joined) graph_->features.erase(key);
   counters_.features_joined = static_cast<int64_t>(joined.size());
   // A feature the window converted to Euclidean keeps that parametrisation: its
   // observations folded before the conversion become Euclidean reprojections, and its
   // anchor residual, which only fixed the free anchor, goes.
   const auto on_converted_feature = [&](const Residual& r) {
     if (r.blocks.size() != 2 || r.blocks[1].kind != BlockKind::kFeature) return false;
-    const Feature& f = *features_.at(r.blocks[1].key);
+    const Feature& f = *graph_->features.at(r.blocks[1].key);
     return f.dim == 3 && !f.landmark;
   };
   std::vector<std::unique_ptr<Residual>> all;
-  for (auto& r : archived_residuals_) {
+  for (auto& r : graph_->archived_residuals) {
     const bool on_converted = on_converted_feature(*r);
     if (on_converted && dynamic_cast<const InverseDepthAnchorFactor*>(r->cost.get())) continue;
     if (const auto* rep = dynamic_cast<const ReprojectionInverseDepthFactor*>(r->cost.get()); on_converted && rep)
@@ -652,20 +604,20 @@ void Smoother::Finish() {
                                                               config_.camera.pixel_sigma);
     all.push_back(std::move(r));
   }
-  archived_residuals_.clear();
-  problem_ = MakeProblem();
-  for (const auto& n : nodes_) problem_->AddParameterBlock(n->x.data(), Ambient::kDim, &manifold_);
-  for (const auto& [key, f] : features_) problem_->AddParameterBlock(f->y.data(), f->dim);
+  graph_->archived_residuals.clear();
+  graph_->problem = window::Graph::MakeProblem();
+  for (const auto& n : graph_->nodes) graph_->problem->AddParameterBlock(n->x.data(), Ambient::kDim, &manifold_);
+  for (const auto& [key, f] : graph_->features) graph_->problem->AddParameterBlock(f->y.data(), f->dim);
   // Each inverse-depth feature starts anchored exactly at its first camera: the window
   // estimated node and feature at different moments, and the anchor residual is stiff.
   for (const auto& r : all)
     if (dynamic_cast<const InverseDepthAnchorFactor*>(r->cost.get()))
-      features_.at(r->blocks[1].key)->y.head<3>() =
-          CameraCentre(State::FromAmbient(NodeBySerial(r->blocks[0].key).x.data()), extrinsics_);
+      graph_->features.at(r->blocks[1].key)->y.head<3>() =
+          CameraCentre(State::FromAmbient(graph_->NodeBySerial(r->blocks[0].key).x.data()), extrinsics_);
   for (auto& r : all) AddResidual(std::move(r->cost), std::move(r->loss), std::move(r->blocks));
   Solve(config_.smoother.batch_max_iterations, config_.smoother.batch_function_tolerance);
   history_.clear();
-  for (const auto& n : nodes_) {
+  for (const auto& n : graph_->nodes) {
     if (!n->is_frame) continue;
     StateEstimate e;
     e.t_ns = n->t_ns;
@@ -679,7 +631,7 @@ std::vector<StateEstimate> Smoother::Smoothed() const { return history_; }
 void Smoother::UpdatePrediction() {
   if (!prediction_.valid) {
     UpdateCovariance();
-    prediction_.x = State::FromAmbient(nodes_.back()->x.data());
+    prediction_.x = State::FromAmbient(graph_->nodes.back()->x.data());
     prediction_.P = newest_covariance_;
     prediction_.steps = 0;
     prediction_.valid = true;

@@ -7,7 +7,8 @@
 #include <cmath>
 #include <set>
 
-#include "smoother_internal.h"
+#include "vif/smoother/smoother.h"
+#include "window_graph.h"
 #include "vision_consistency.h"
 #include "vif/core/imu_models.h"
 #include "vif/core/one_point_ransac.h"
@@ -24,12 +25,12 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   std::vector<FeaturePrediction> out;
   predicted_.t_ns = t_ns_;
   predicted_.by_id.clear();
-  const Node& newest = *nodes_.back();
+  const Node& newest = *graph_->nodes.back();
   State x = State::FromAmbient(newest.x.data());
   std::vector<double*> targets = {const_cast<double*>(newest.x.data())};
   std::vector<const Feature*> feats;
   std::vector<int64_t> keys;
-  for (const auto& [key, f] : features_) {
+  for (const auto& [key, f] : graph_->features) {
     feats.push_back(f.get());
     keys.push_back(key);
     targets.push_back(f->y.data());
@@ -37,7 +38,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   if (feats.empty()) return out;
   const bool reuse = joint_.valid && joint_.newest_serial == newest.serial && joint_.feature_keys == keys;
   const auto P =
-      reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*problem_, BlocksInOrder(), targets);
+      reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), targets);
   if (!P) {
     ++counters_.covariance_failures;
     return out;
@@ -149,14 +150,14 @@ void Smoother::ConvertSettledFeatures(FrameReport* report) {
   // feature and the newest camera centre give its linearity index. A feature whose
   // anchor node is still in the window waits: its live anchor residual alone, folded,
   // would be a prior of one row on that node and X_W.
-  const Eigen::Vector3d p_W_C = CameraCentre(State::FromAmbient(nodes_.back()->x.data()), extrinsics_);
+  const Eigen::Vector3d p_W_C = CameraCentre(State::FromAmbient(graph_->nodes.back()->x.data()), extrinsics_);
   std::set<int64_t> anchored;
-  for (const auto& r : residuals_)
+  for (const auto& r : graph_->residuals)
     if (dynamic_cast<const InverseDepthAnchorFactor*>(r->cost.get())) anchored.insert(r->blocks[1].key);
   std::vector<int64_t> settled;
   Eigen::Index offset = Tangent::kDim;
   for (int64_t key : joint_.feature_keys) {
-    const Feature& f = *features_.at(key);
+    const Feature& f = *graph_->features.at(key);
     if (f.dim == 6 && f.y[5] > 0 && !anchored.count(key)) {
       const double sigma_rho = std::sqrt(joint_.P(offset + 5, offset + 5));
       if (LinearityIndex(f.y, sigma_rho, p_W_C) < config_.features.linearity_threshold) settled.push_back(key);
@@ -169,9 +170,9 @@ void Smoother::ConvertSettledFeatures(FrameReport* report) {
   JointCovariance joint = std::move(joint_);
   for (int64_t key : settled) {
     Eigen::Index at = Tangent::kDim;
-    for (size_t i = 0; joint.feature_keys[i] != key; ++i) at += features_.at(joint.feature_keys[i])->dim;
+    for (size_t i = 0; joint.feature_keys[i] != key; ++i) at += graph_->features.at(joint.feature_keys[i])->dim;
     Eigen::Matrix<double, 3, 6> d_X_d_y;
-    InverseDepthToEuclidean(features_.at(key)->y, &d_X_d_y);
+    InverseDepthToEuclidean(graph_->features.at(key)->y, &d_X_d_y);
     joint.P = ConvertFeatureCovariance(joint.P, static_cast<int>(at), d_X_d_y);
     ConvertToEuclidean(key);
     ++report->converted;
@@ -181,7 +182,7 @@ void Smoother::ConvertSettledFeatures(FrameReport* report) {
 }
 
 void Smoother::ConvertToEuclidean(int64_t key) {
-  Feature& f = *features_.at(key);
+  Feature& f = *graph_->features.at(key);
   const Eigen::Matrix<double, 6, 1> y = f.y;
   const Eigen::Vector3d X_W = InverseDepthToEuclidean(y);
   Eigen::Matrix<double, 6, 3> d_y_d_X, d_y_d_x0;
@@ -200,8 +201,8 @@ void Smoother::ConvertToEuclidean(int64_t key) {
   std::vector<Observation> observations;
   std::vector<size_t> touching, folded;
   std::vector<BlockRef> prior_blocks = {feature};
-  for (size_t i = 0; i < residuals_.size(); ++i) {
-    Residual& r = *residuals_[i];
+  for (size_t i = 0; i < graph_->residuals.size(); ++i) {
+    Residual& r = *graph_->residuals[i];
     if (std::none_of(r.blocks.begin(), r.blocks.end(),
                      [&](const BlockRef& b) { return b.kind == BlockKind::kFeature && b.key == key; }))
       continue;
@@ -212,22 +213,22 @@ void Smoother::ConvertToEuclidean(int64_t key) {
     }
     folded.push_back(i);
     for (const auto& b : r.blocks)
-      if (!(b.kind == BlockKind::kFeature && b.key == key)) AddUniqueBlock(&prior_blocks, b);
+      if (!(b.kind == BlockKind::kFeature && b.key == key)) window::Graph::AddUniqueBlock(&prior_blocks, b);
   }
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  LinearizeRows(folded, prior_blocks, &A, &r);
+  graph_->LinearizeRows(folded, prior_blocks, &A, &r);
   Eigen::MatrixXd A_z(A.rows(), A.cols());
   A_z << A.leftCols<6>() * d_y_d_x0, A.leftCols<6>() * d_y_d_X, A.rightCols(A.cols() - 6);
   const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A_z, r, 3);
 
   // Not archived: the batch's final solve re-expresses the folded ones itself (Finish).
-  RemoveResiduals(touching, false);
-  problem_->RemoveParameterBlock(f.y.data());
+  graph_->RemoveResiduals(touching, false);
+  graph_->problem->RemoveParameterBlock(f.y.data());
   f.dim = 3;
   f.y.setZero();
   f.y.head<3>() = X_W;
-  problem_->AddParameterBlock(f.y.data(), 3);
+  graph_->problem->AddParameterBlock(f.y.data(), 3);
   AddMarginalizationPrior(prior_rows, prior_blocks);
   for (auto& o : observations)
     AddResidual(std::make_unique<ReprojectionEuclideanFactor>(o.uv, config_.camera.intrinsics, extrinsics_,

@@ -7,7 +7,8 @@
 #include <cmath>
 #include <set>
 
-#include "smoother_internal.h"
+#include "vif/smoother/smoother.h"
+#include "window_graph.h"
 #include "vif/core/feature_models.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
@@ -18,9 +19,9 @@
 namespace vif {
 
 void Smoother::MarginalizeOldNodes() {
-  if (nodes_.size() < 2) return;
+  if (graph_->nodes.size() < 2) return;
   if (options_.filter_equivalent) {
-    MarginalizeNodesBefore(nodes_.size() - 1);
+    MarginalizeNodesBefore(graph_->nodes.size() - 1);
     return;
   }
   // Once the window has first held startup_frames image nodes, the oldest image node
@@ -30,12 +31,12 @@ void Smoother::MarginalizeOldNodes() {
   const int window = config_.smoother.window_frames;
   const auto frame_index = [&](int which) -> size_t {
     int seen = 0;
-    for (size_t i = 0; i < nodes_.size(); ++i)
-      if (nodes_[i]->is_frame && ++seen == which) return i;
-    return nodes_.size();
+    for (size_t i = 0; i < graph_->nodes.size(); ++i)
+      if (graph_->nodes[i]->is_frame && ++seen == which) return i;
+    return graph_->nodes.size();
   };
   const auto frames = [&] {
-    return std::count_if(nodes_.begin(), nodes_.end(), [](const auto& n) { return n->is_frame; });
+    return std::count_if(graph_->nodes.begin(), graph_->nodes.end(), [](const auto& n) { return n->is_frame; });
   };
   const bool started = counters_.nodes_marginalized > 0;
   // Frames are dropped once the start's errors are corrected, as nodes are marginalised:
@@ -47,15 +48,15 @@ void Smoother::MarginalizeOldNodes() {
 }
 
 void Smoother::MarginalizeNodesBefore(size_t keep_from) {
-  if (keep_from == 0 || keep_from >= nodes_.size()) return;
+  if (keep_from == 0 || keep_from >= graph_->nodes.size()) return;
   std::vector<int64_t> serials;
   std::set<int64_t> leaving;
   for (size_t i = 0; i < keep_from; ++i) {
-    serials.push_back(nodes_[i]->serial);
-    leaving.insert(nodes_[i]->serial);
+    serials.push_back(graph_->nodes[i]->serial);
+    leaving.insert(graph_->nodes[i]->serial);
   }
   std::vector<int64_t> feature_keys;
-  for (const auto& [key, f] : features_) {
+  for (const auto& [key, f] : graph_->features) {
     bool any_kept = false;
     for (int64_t s : f->observed_by) any_kept = any_kept || !leaving.count(s);
     // Filter-equivalent: features live as in the EKF, until their failed matches. A
@@ -68,7 +69,7 @@ void Smoother::MarginalizeNodesBefore(size_t keep_from) {
     return;
   }
   RecordLeavingFrames(serials, feature_keys);
-  for (size_t i = 0; i < keep_from; ++i) RecordDroppedFramesOf(*nodes_[i]);
+  for (size_t i = 0; i < keep_from; ++i) RecordDroppedFramesOf(*graph_->nodes[i]);
   // Marginalising leaves the marginals of what stays as they were: the joint covariance
   // just computed holds until the window next changes.
   JointCovariance kept = std::move(joint_);
@@ -85,12 +86,12 @@ bool Smoother::IsKeyframe(const Node& node, bool needs_features, int shared, dou
 
 void Smoother::DropOldNonKeyframes() {
   // Oldest first, so that each dropped frame's older neighbour is one that stays.
-  size_t first_recent = nodes_.size();
+  size_t first_recent = graph_->nodes.size();
   int recent = 0;
-  for (size_t i = nodes_.size(); i-- > 0 && recent < config_.smoother.recent_frames;)
-    if (nodes_[i]->is_frame && ++recent == config_.smoother.recent_frames) first_recent = i;
+  for (size_t i = graph_->nodes.size(); i-- > 0 && recent < config_.smoother.recent_frames;)
+    if (graph_->nodes[i]->is_frame && ++recent == config_.smoother.recent_frames) first_recent = i;
   for (size_t i = 0; i < first_recent;) {
-    Node& n = *nodes_[i];
+    Node& n = *graph_->nodes[i];
     if (!n.is_frame || n.keyframe) {
       ++i;
     } else if (DropFrame(i)) {
@@ -148,9 +149,9 @@ bool IsReadingResidual(const ceres::CostFunction& cost) {
 }  // namespace
 
 bool Smoother::DropFrame(size_t i) {
-  if (i == 0 || i + 1 >= nodes_.size()) return false;
-  Node& node = *nodes_[i];
-  const int64_t prev = nodes_[i - 1]->serial, next = nodes_[i + 1]->serial;
+  if (i == 0 || i + 1 >= graph_->nodes.size()) return false;
+  Node& node = *graph_->nodes[i];
+  const int64_t prev = graph_->nodes[i - 1]->serial, next = graph_->nodes[i + 1]->serial;
   const auto touches_node = [&](const Residual& r) {
     return std::any_of(r.blocks.begin(), r.blocks.end(),
                        [&](const BlockRef& b) { return b.kind == BlockKind::kNode && b.key == node.serial; });
@@ -159,8 +160,8 @@ bool Smoother::DropFrame(size_t i) {
   std::vector<ImuStep> steps_in, steps_out;
   std::vector<IntervalReading> readings_in, readings_out;
   int n_in = 0, n_out = 0, n_reading = 0;
-  for (size_t j = 0; j < residuals_.size(); ++j) {
-    const Residual& r = *residuals_[j];
+  for (size_t j = 0; j < graph_->residuals.size(); ++j) {
+    const Residual& r = *graph_->residuals[j];
     const auto on = [&](size_t k, int64_t serial) {
       return r.blocks.size() > k && r.blocks[k].kind == BlockKind::kNode && r.blocks[k].key == serial;
     };
@@ -180,23 +181,23 @@ bool Smoother::DropFrame(size_t i) {
   }
   if (n_in != 1 || n_out != 1 || n_reading != (node.reading ? 2 : 0)) return false;
   // Its vision goes first; the marginals are then those the window keeps.
-  RemoveResiduals(vision_idx);
-  for (auto& [key, f] : features_) f->observed_by.erase(node.serial);
+  graph_->RemoveResiduals(vision_idx);
+  for (auto& [key, f] : graph_->features) f->observed_by.erase(node.serial);
   // One factorisation for the frame's fixed-lag covariance and for the newest node's and
   // the features' joint marginal (the next image's prediction): joining the intervals
   // below is the frame's marginalisation, which leaves the others' marginals as they are.
-  std::vector<double*> targets = {node.x.data(), nodes_.back()->x.data()};
+  std::vector<double*> targets = {node.x.data(), graph_->nodes.back()->x.data()};
   std::vector<int64_t> keys;
-  for (const auto& [key, f] : features_) {
+  for (const auto& [key, f] : graph_->features) {
     keys.push_back(key);
     targets.push_back(f->y.data());
   }
-  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
+  const auto P = MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), targets);
   if (!P) ++counters_.covariance_failures;
   // The fixed-lag output, made when its older neighbour leaves (RecordDroppedFramesOf).
   DroppedFrame d;
   d.anchor_serial = prev;
-  d.anchor_at_drop = State::FromAmbient(nodes_[i - 1]->x.data());
+  d.anchor_at_drop = State::FromAmbient(graph_->nodes[i - 1]->x.data());
   d.at_drop.t_ns = node.t_ns;
   d.at_drop.x = State::FromAmbient(node.x.data());
   if (P) d.at_drop.P = P->topLeftCorner<Tangent::kDim, Tangent::kDim>();
@@ -216,15 +217,15 @@ bool Smoother::DropFrame(size_t i) {
   }
   std::unique_ptr<ceres::CostFunction> joined = MakeInterval(steps, readings, d.anchor_at_drop);
   std::vector<size_t> inertial_idx;  // all that touches the frame now
-  for (size_t j = 0; j < residuals_.size(); ++j)
-    if (touches_node(*residuals_[j])) inertial_idx.push_back(j);
-  RemoveResiduals(inertial_idx);
+  for (size_t j = 0; j < graph_->residuals.size(); ++j)
+    if (touches_node(*graph_->residuals[j])) inertial_idx.push_back(j);
+  graph_->RemoveResiduals(inertial_idx);
   AddResidual(std::move(joined), nullptr, {{BlockKind::kNode, prev}, {BlockKind::kNode, next}});
   // The batch's final solve has the original intervals and readings.
-  residuals_.back()->summary = true;
-  problem_->RemoveParameterBlock(node.x.data());
-  if (options_.batch) archived_nodes_.push_back(std::move(nodes_[i]));
-  nodes_.erase(nodes_.begin() + static_cast<std::ptrdiff_t>(i));
+  graph_->residuals.back()->summary = true;
+  graph_->problem->RemoveParameterBlock(node.x.data());
+  if (options_.batch) graph_->archived_nodes.push_back(std::move(graph_->nodes[i]));
+  graph_->nodes.erase(graph_->nodes.begin() + static_cast<std::ptrdiff_t>(i));
   prediction_.valid = false;
   covariance_stale_ = true;
   if (P) KeepJointCovariance(*P, Tangent::kDim, std::move(keys));
@@ -245,7 +246,7 @@ bool Smoother::KeepsWhenLost(const Feature& f) const {
 
 bool Smoother::EvictOldestLostFeature() {
   const Feature* victim = nullptr;
-  for (const auto& [key, f] : features_) {
+  for (const auto& [key, f] : graph_->features) {
     if (!f->observed_by.empty() || !KeepsWhenLost(*f) ||
         std::find(leaving_features_.begin(), leaving_features_.end(), key) != leaving_features_.end())
       continue;
@@ -265,111 +266,61 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
   // Residuals touching a leaving block, and the blocks they touch (leaving ones first).
   std::vector<size_t> res_idx;
   std::vector<BlockRef> marg_blocks, keep_blocks;
-  for (size_t i = 0; i < residuals_.size(); ++i) {
-    const auto& r = *residuals_[i];
+  for (size_t i = 0; i < graph_->residuals.size(); ++i) {
+    const auto& r = *graph_->residuals[i];
     if (std::none_of(r.blocks.begin(), r.blocks.end(), is_marg)) continue;
     res_idx.push_back(i);
-    for (const auto& b : r.blocks) AddUniqueBlock(is_marg(b) ? &marg_blocks : &keep_blocks, b);
+    for (const auto& b : r.blocks) window::Graph::AddUniqueBlock(is_marg(b) ? &marg_blocks : &keep_blocks, b);
   }
   std::vector<BlockRef> order = marg_blocks;
   order.insert(order.end(), keep_blocks.begin(), keep_blocks.end());
   int m = 0;
-  for (const auto& b : marg_blocks) m += TangentSize(b);
+  for (const auto& b : marg_blocks) m += graph_->TangentSize(b);
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  LinearizeRows(res_idx, order, &A, &r);
+  graph_->LinearizeRows(res_idx, order, &A, &r);
   const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A, r, m);
-  RemoveResiduals(res_idx);
+  graph_->RemoveResiduals(res_idx);
   AddMarginalizationPrior(prior_rows, keep_blocks);
   for (int64_t key : feature_keys) {
-    problem_->RemoveParameterBlock(features_.at(key)->y.data());
-    live_keys_.erase(features_.at(key)->id);
-    if (options_.batch) archived_features_[key] = std::move(features_.at(key));
-    features_.erase(key);
+    graph_->problem->RemoveParameterBlock(graph_->features.at(key)->y.data());
+    graph_->live_keys.erase(graph_->features.at(key)->id);
+    if (options_.batch) graph_->archived_features[key] = std::move(graph_->features.at(key));
+    graph_->features.erase(key);
     ++counters_.features_marginalized;
   }
   for (int64_t s : node_serials) {
-    for (auto& [id, f] : features_) f->observed_by.erase(s);
-    const auto it = std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& nd) { return nd->serial == s; });
-    problem_->RemoveParameterBlock((*it)->x.data());
-    if (options_.batch) archived_nodes_.push_back(std::move(*it));
-    nodes_.erase(it);
+    for (auto& [id, f] : graph_->features) f->observed_by.erase(s);
+    const auto it = std::find_if(graph_->nodes.begin(), graph_->nodes.end(), [&](const auto& nd) { return nd->serial == s; });
+    graph_->problem->RemoveParameterBlock((*it)->x.data());
+    if (options_.batch) graph_->archived_nodes.push_back(std::move(*it));
+    graph_->nodes.erase(it);
     ++counters_.nodes_marginalized;
   }
 }
 
 void Smoother::RelinearizeNewestNode() {
-  const BlockRef newest{BlockKind::kNode, nodes_.back()->serial};
+  const BlockRef newest{BlockKind::kNode, graph_->nodes.back()->serial};
   std::vector<size_t> res_idx;
   std::vector<BlockRef> blocks = {newest};
-  for (size_t i = 0; i < residuals_.size(); ++i) {
-    const auto& r = *residuals_[i];
+  for (size_t i = 0; i < graph_->residuals.size(); ++i) {
+    const auto& r = *graph_->residuals[i];
     if (std::none_of(r.blocks.begin(), r.blocks.end(),
                      [&](const BlockRef& b) { return b.kind == newest.kind && b.key == newest.key; }))
       continue;
     res_idx.push_back(i);
-    for (const auto& b : r.blocks) AddUniqueBlock(&blocks, b);
+    for (const auto& b : r.blocks) window::Graph::AddUniqueBlock(&blocks, b);
   }
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  LinearizeRows(res_idx, blocks, &A, &r);
+  graph_->LinearizeRows(res_idx, blocks, &A, &r);
   const Eigen::MatrixXd rows = FoldLeadingColumns(A, r, 0);  // nothing leaves: only compressed
-  RemoveResiduals(res_idx);
+  graph_->RemoveResiduals(res_idx);
   AddMarginalizationPrior(rows, blocks);
 }
 
-void Smoother::AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b) {
-  for (const auto& x : *blocks)
-    if (x.kind == b.kind && x.key == b.key) return;
-  blocks->push_back(b);
-}
 
-int Smoother::TangentSize(const BlockRef& b) const {
-  return b.kind == BlockKind::kNode ? Tangent::kDim : features_.at(b.key)->dim;
-}
 
-void Smoother::LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order,
-                             Eigen::MatrixXd* A, Eigen::VectorXd* r) {
-  std::vector<int> offset;
-  int n = 0;
-  for (const auto& b : order) {
-    offset.push_back(n);
-    n += TangentSize(b);
-  }
-  std::vector<Eigen::MatrixXd> row_blocks;
-  std::vector<Eigen::VectorXd> res_blocks;
-  int total_rows = 0;
-  for (size_t ri : res_idx) {
-    const Residual& res_i = *residuals_[ri];
-    const int rows = res_i.cost->num_residuals();
-    Eigen::VectorXd res;
-    std::vector<Eigen::MatrixXd> J_t;
-    if (!LinearizeAtCurrent(*res_i.cost, res_i.blocks, &res, &J_t)) continue;
-    Eigen::MatrixXd J_all = Eigen::MatrixXd::Zero(rows, n);
-    for (size_t k = 0; k < res_i.blocks.size(); ++k) {
-      size_t pos = 0;
-      while (!(order[pos].kind == res_i.blocks[k].kind && order[pos].key == res_i.blocks[k].key)) ++pos;
-      J_all.middleCols(offset[pos], J_t[k].cols()) = J_t[k];
-    }
-    if (res_i.loss) {
-      // IRLS weight of the robust loss at the current residual.
-      double rho[3];
-      res_i.loss->Evaluate(res.squaredNorm(), rho);
-      const double w = std::sqrt(std::max(rho[1], 0.0));
-      J_all *= w;
-      res *= w;
-    }
-    row_blocks.push_back(std::move(J_all));
-    res_blocks.push_back(std::move(res));
-    total_rows += rows;
-  }
-  A->resize(total_rows, n);
-  r->resize(total_rows);
-  for (size_t i = 0, row = 0; i < row_blocks.size(); row += row_blocks[i].rows(), ++i) {
-    A->middleRows(row, row_blocks[i].rows()) = row_blocks[i];
-    r->segment(row, res_blocks[i].size()) = res_blocks[i];
-  }
-}
 
 Eigen::MatrixXd Smoother::FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m) {
   const int n = static_cast<int>(A.cols());
@@ -403,47 +354,32 @@ void Smoother::AddMarginalizationPrior(const Eigen::MatrixXd& rows, const std::v
   auto prior = std::make_unique<MarginalizationPriorFactor>(prior_blocks, rows.leftCols(n), rows.col(n));
   if (!prior->prior().FullRank()) ++counters_.prior_rank_deficiencies;
   AddResidual(std::move(prior), nullptr, blocks);
-  residuals_.back()->summary = true;
+  graph_->residuals.back()->summary = true;
 }
 
-void Smoother::RemoveResiduals(const std::vector<size_t>& indices, bool archive) {
-  std::vector<bool> fold(residuals_.size(), false);
-  for (size_t ri : indices) fold[ri] = true;
-  std::vector<std::unique_ptr<Residual>> kept;
-  for (size_t i = 0; i < residuals_.size(); ++i) {
-    if (!fold[i]) {
-      kept.push_back(std::move(residuals_[i]));
-      continue;
-    }
-    problem_->RemoveResidualBlock(residuals_[i]->id);
-    // The batch keeps every original factor for its final solve.
-    if (archive && options_.batch && !residuals_[i]->summary) archived_residuals_.push_back(std::move(residuals_[i]));
-  }
-  residuals_ = std::move(kept);
-}
 
 void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
                                    const std::vector<int64_t>& leaving_feature_keys) {
   std::vector<const Node*> frames;
   for (int64_t s : serials)
-    if (const Node& n = NodeBySerial(s); n.is_frame) frames.push_back(&n);
+    if (const Node& n = graph_->NodeBySerial(s); n.is_frame) frames.push_back(&n);
   if (frames.empty()) return;
   std::vector<double*> targets;
   for (const Node* n : frames) targets.push_back(const_cast<double*>(n->x.data()));
   // With the newest node and the features that stay, in the same factorisation: their
   // joint marginal is what the next image's feature prediction needs (kept in joint_).
-  const bool with_newest = nodes_.back()->serial != frames.back()->serial;
+  const bool with_newest = graph_->nodes.back()->serial != frames.back()->serial;
   std::vector<int64_t> kept_keys;
   if (with_newest) {
-    targets.push_back(nodes_.back()->x.data());
-    for (const auto& [key, f] : features_) {
+    targets.push_back(graph_->nodes.back()->x.data());
+    for (const auto& [key, f] : graph_->features) {
       if (std::find(leaving_feature_keys.begin(), leaving_feature_keys.end(), key) != leaving_feature_keys.end())
         continue;
       kept_keys.push_back(key);
       targets.push_back(f->y.data());
     }
   }
-  const auto P = MarginalCovariance(*problem_, BlocksInOrder(), targets);
+  const auto P = MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), targets);
   if (!P) ++counters_.covariance_failures;
   for (size_t i = 0; i < frames.size(); ++i) {
     StateEstimate e;
@@ -460,26 +396,26 @@ void Smoother::KeepJointCovariance(const Eigen::MatrixXd& P, Eigen::Index k0, st
   newest_covariance_ = P.block<Tangent::kDim, Tangent::kDim>(k0, k0);
   covariance_stale_ = false;
   joint_.valid = true;
-  joint_.newest_serial = nodes_.back()->serial;
+  joint_.newest_serial = graph_->nodes.back()->serial;
   joint_.feature_keys = std::move(feature_keys);
   joint_.P = P.bottomRightCorner(P.rows() - k0, P.cols() - k0);
 }
 
 WindowInformation Smoother::Information() {
   std::vector<BlockRef> order;
-  for (const auto& n : nodes_) order.push_back({BlockKind::kNode, n->serial});
-  for (const auto& [key, f] : features_) order.push_back({BlockKind::kFeature, key});
-  std::vector<size_t> all(residuals_.size());
+  for (const auto& n : graph_->nodes) order.push_back({BlockKind::kNode, n->serial});
+  for (const auto& [key, f] : graph_->features) order.push_back({BlockKind::kFeature, key});
+  std::vector<size_t> all(graph_->residuals.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  LinearizeRows(all, order, &A, &r);
+  graph_->LinearizeRows(all, order, &A, &r);
   WindowInformation info;
   info.H = A.transpose() * A;
   info.N = Eigen::MatrixXd::Zero(A.cols(), 4);
   const Eigen::Vector3d e_z = Eigen::Vector3d::UnitZ();
   Eigen::Index row = 0;
-  for (const auto& n : nodes_) {
+  for (const auto& n : graph_->nodes) {
     const State x = State::FromAmbient(n->x.data());
     info.N.block<3, 3>(row + Tangent::kP, 0).setIdentity();
     // Yaw ψ about z of W: p -> R_z p, R_WB -> R_z R_WB (right perturbation R_WBᵀ e_z ψ);
@@ -488,7 +424,7 @@ WindowInformation Smoother::Information() {
     info.N.block<3, 1>(row + Tangent::kTheta, 3) = x.q_W_B.conjugate() * e_z;
     row += Tangent::kDim;
   }
-  for (const auto& [key, f] : features_) {
+  for (const auto& [key, f] : graph_->features) {
     info.N.block<3, 3>(row, 0).setIdentity();
     info.N.block<3, 1>(row, 3) = e_z.cross(Eigen::Vector3d(f->y.head<3>()));
     if (f->dim == 6) {

@@ -94,6 +94,15 @@
 
 namespace vif {
 
+namespace window {
+struct Node;
+struct Feature;
+struct Residual;
+enum class BlockKind;
+struct BlockRef;
+class Graph;
+}  // namespace window
+
 struct SmootherOptions {
   bool batch = false;              ///< full batch over the whole log
   bool filter_equivalent = false;  ///< the EKF-equivalent configuration (see file comment)
@@ -165,19 +174,16 @@ class Smoother : public Estimator {
   /// The window's information and its unobservable directions at the current values
   /// (consistency diagnostics: a consistent window has NᵀHN ≈ 0).
   WindowInformation Information();
-  int window_nodes() const { return static_cast<int>(nodes_.size()); }
+  /// The nodes (states) in the window now.
+  int window_nodes() const;
 
  private:
-  struct Node;
-  struct Feature;
-  struct Residual;
-  enum class BlockKind { kNode, kFeature };
-  struct BlockRef {
-    BlockKind kind;
-    int64_t key;  ///< node serial or Feature::key
-  };
+  using Node = window::Node;
+  using Feature = window::Feature;
+  using Residual = window::Residual;
+  using BlockKind = window::BlockKind;
+  using BlockRef = window::BlockRef;
 
-  static std::unique_ptr<ceres::Problem> MakeProblem();
   Node& AddNode(int64_t t_ns, bool is_frame);
   /// A new node at t from the newest one and the pending IMU steps (process factor).
   Node& AddNodeFromPending(int64_t t_ns, bool is_frame);
@@ -192,11 +198,6 @@ class Smoother : public Estimator {
                                                     const State& x_lin, State* x_end = nullptr) const;
   /// GyroFactor and AccelDragFactor on one node (drag model).
   void AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B);
-  double* BlockData(const BlockRef& b);
-  /// Residual and tangent Jacobians (one per block) of `cost` at the blocks' current
-  /// values; false where the cost is not defined there.
-  bool LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks,
-                          Eigen::VectorXd* r, std::vector<Eigen::MatrixXd>* J_t);
   /// A block's current value as a PriorBlock (its linearisation point).
   PriorBlock PriorBlockAt(const BlockRef& b);
   void AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
@@ -237,13 +238,6 @@ class Smoother : public Estimator {
   /// before the first update and its rotation Jacobian is J_r⁻¹ of both steps composed
   /// instead of Γ₂Γ₁ (second order in δθ: 1.4e-6 relative after a 1e-2 rad reading update).
   void RelinearizeNewestNode();
-  static void AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b);
-  int TangentSize(const BlockRef& b) const;
-  /// The whitened (and, with a robust loss, IRLS-weighted) Jacobian rows A and residuals
-  /// r of residuals_[res_idx] at the current values, in tangent coordinates, with the
-  /// columns of the blocks in `order`.
-  void LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order, Eigen::MatrixXd* A,
-                     Eigen::VectorXd* r);
   /// Square-root marginalisation of the first m columns of [A r]: the rows [J r0] of the
   /// prior on the other columns (none when nothing is left for them), compressed by a QR
   /// to at most their number of rows; m = 0 only compresses.
@@ -263,17 +257,11 @@ class Smoother : public Estimator {
   /// Keeps, from a marginal covariance P whose rows from k0 on are the newest node and then
   /// `feature_keys`' features, the newest node's covariance and joint_ (the next prediction).
   void KeepJointCovariance(const Eigen::MatrixXd& P, Eigen::Index k0, std::vector<int64_t> feature_keys);
-  /// Removes residuals_[i] for the given indices from the problem and the list; in batch
-  /// mode `archive` keeps the original factors among them for the final solve.
-  void RemoveResiduals(const std::vector<size_t>& indices, bool archive = true);
   /// Records the image nodes among `serials` (about to be marginalised) in history_,
   /// with their marginal covariances; also refreshes the newest node's covariance.
   /// `leaving_feature_keys`: features marginalised with them. When the newest node is not
   /// among them, also fills joint_.
   void RecordLeavingFrames(const std::vector<int64_t>& serials, const std::vector<int64_t>& leaving_feature_keys);
-  const Node& NodeBySerial(int64_t serial) const;
-  /// Every parameter block of the problem: nodes in time order, then features by key.
-  std::vector<double*> BlocksInOrder() const;
   /// Brings prediction_ up to the end of pending_: the newest node's estimate and
   /// marginal covariance propagated over the pending IMU steps.
   void UpdatePrediction();
@@ -292,20 +280,11 @@ class Smoother : public Estimator {
   CameraExtrinsics extrinsics_;
   double gyro_sigma_ = 0;
   StateManifold manifold_;
-  std::unique_ptr<ceres::Problem> problem_;
-
-  std::vector<std::unique_ptr<Node>> nodes_;           ///< in time order, the window
-  std::map<int64_t, std::unique_ptr<Feature>> features_;  ///< by Feature::key
-  std::map<int64_t, int64_t> live_keys_;  ///< track id -> key of the features in the window
-  int64_t next_feature_key_ = 0;
-  std::vector<std::unique_ptr<Residual>> residuals_;
+  /// The window's graph and its bookkeeping (nodes, features, residuals, the problem).
+  std::unique_ptr<window::Graph> graph_;
   std::vector<ImuStep> pending_;  ///< IMU steps since the newest node
   std::vector<IntervalReading> pending_readings_;  ///< readings at the stamps inside pending_
   std::vector<int64_t> leaving_features_;
-  // Batch: what the window folded, kept for the final solve over everything.
-  std::vector<std::unique_ptr<Node>> archived_nodes_;
-  std::map<int64_t, std::unique_ptr<Feature>> archived_features_;
-  std::vector<std::unique_ptr<Residual>> archived_residuals_;  ///< filter-equivalent: failed too often, marginalised after the update
   int imu_since_node_ = 0;
   /// A dropped frame waiting for its older neighbour (the anchor) to leave the window.
   struct DroppedFrame {
