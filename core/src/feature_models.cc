@@ -5,6 +5,25 @@
 
 namespace vif {
 
+bool PredictFeaturePixel(const State& x, const CameraExtrinsics& ext, const CameraIntrinsics& cam,
+                         const Eigen::Matrix<double, 6, 1>& y, int dim, Eigen::Vector2d* uv,
+                         Eigen::Matrix<double, 2, 18>* d_uv_d_x, Eigen::Matrix<double, 2, 6>* d_uv_d_y) {
+  Eigen::Matrix<double, 3, 18> d_h_d_x;
+  d_uv_d_y->setZero();
+  if (dim == 6) {
+    Eigen::Matrix<double, 3, 6> d_h_d_y;
+    const Eigen::Vector3d h_C = InverseDepthPointInCamera<double>(x, ext, y, &d_h_d_x, &d_h_d_y);
+    if (!ProjectWithJacobians<double, 6>(cam, h_C, &d_h_d_x, &d_h_d_y, uv, d_uv_d_x, d_uv_d_y)) return false;
+  } else {
+    Eigen::Matrix3d d_h_d_X;
+    const Eigen::Vector3d h_C = EuclideanPointInCamera<double>(x, ext, Eigen::Vector3d(y.head<3>()), &d_h_d_x, &d_h_d_X);
+    Eigen::Matrix<double, 2, 3> d_uv_d_X;
+    if (!ProjectWithJacobians<double, 3>(cam, h_C, &d_h_d_x, &d_h_d_X, uv, d_uv_d_x, &d_uv_d_X)) return false;
+    d_uv_d_y->leftCols<3>() = d_uv_d_X;
+  }
+  return uv->allFinite();
+}
+
 Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext) {
   return x.p_W_B + x.q_W_B * ext.p_B_C;
 }

@@ -25,29 +25,10 @@ struct Ekf::Prediction {
 };
 
 bool Ekf::Predict(const MapFeature& f, Prediction* out) const {
-  Eigen::Matrix<double, 3, 18> dh_dx;
   out->offset = f.offset;
   out->dim = f.dim();
-  if (f.kind == FeatureKind::kInverseDepth) {
-    Eigen::Matrix<double, 3, 6> dh_dy;
-    const Eigen::Vector3d h =
-        InverseDepthPointInCamera<double>(x_, extrinsics_, f.param, &dh_dx, &dh_dy);
-    Eigen::Matrix<double, 2, 6> H_f;
-    if (!ProjectWithJacobians<double, 6>(config_.camera.intrinsics, h, &dh_dx, &dh_dy, &out->uv,
-                                         &out->H_x, &H_f))
-      return false;
-    out->H_f = H_f;
-  } else {
-    Eigen::Matrix3d dh_dX;
-    const Eigen::Vector3d X = f.param.head<3>();
-    const Eigen::Vector3d h = EuclideanPointInCamera<double>(x_, extrinsics_, X, &dh_dx, &dh_dX);
-    Eigen::Matrix<double, 2, 3> H_f;
-    if (!ProjectWithJacobians<double, 3>(config_.camera.intrinsics, h, &dh_dx, &dh_dX, &out->uv,
-                                         &out->H_x, &H_f))
-      return false;
-    out->H_f.leftCols<3>() = H_f;
-  }
-  return out->uv.allFinite();
+  return PredictFeaturePixel(x_, extrinsics_, config_.camera.intrinsics, f.param, f.dim(), &out->uv, &out->H_x,
+                             &out->H_f);
 }
 
 namespace {

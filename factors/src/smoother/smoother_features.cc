@@ -76,22 +76,12 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   int offset = Tangent::kDim;
   for (const Feature* f : feats) {
     const int d = f->dim;
-    Eigen::Matrix<double, 3, Tangent::kDim> d_h_d_x;
-    Eigen::Matrix<double, 3, 6> d_h_d_y = Eigen::Matrix<double, 3, 6>::Zero();
-    Eigen::Vector3d h_C;
     Eigen::Matrix<double, 6, 1> y = f->y;
     y.head(d) += dy.segment(offset - Tangent::kDim, d);
-    if (d == 6) {
-      h_C = InverseDepthPointInCamera<double>(x, extrinsics_, y, &d_h_d_x, &d_h_d_y);
-    } else {
-      Eigen::Matrix3d d_h_d_X;
-      h_C = EuclideanPointInCamera<double>(x, extrinsics_, Eigen::Vector3d(y.head<3>()), &d_h_d_x, &d_h_d_X);
-      d_h_d_y.leftCols<3>() = d_h_d_X;
-    }
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, Tangent::kDim> d_uv_d_x;
     Eigen::Matrix<double, 2, 6> d_uv_d_y;
-    const bool ok = ProjectWithJacobians<double, 6>(cam, h_C, &d_h_d_x, &d_h_d_y, &uv, &d_uv_d_x, &d_uv_d_y);
+    const bool ok = PredictFeaturePixel(x, extrinsics_, cam, y, d, &uv, &d_uv_d_x, &d_uv_d_y);
     if (ok && cam.InImage(uv.x(), uv.y())) {
       Eigen::Matrix<double, 2, Eigen::Dynamic> H(2, Tangent::kDim + d);
       H << d_uv_d_x, d_uv_d_y.leftCols(d);

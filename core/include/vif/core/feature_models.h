@@ -166,6 +166,16 @@ Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, 
 Eigen::MatrixXd ConvertFeatureCovariance(const Eigen::MatrixXd& P, int offset,
                                          const Eigen::Matrix<double, 3, 6>& d_X_d_y);
 
+/// The pixel of a feature seen from x, the measurement both estimators predict: an
+/// inverse-depth feature y (dim 6) or a Euclidean point \f$ X_W \f$ (dim 3, the first three
+/// entries of y), \f$ uv = \pi(h_C(x, y)) \f$, with \f$ \partial uv/\partial\delta x \f$ (2x18)
+/// and \f$ \partial uv/\partial y \f$ (2x6; a point's columns 3-5 are zero). False when the
+/// point is behind the camera or the pixel is not finite. Each estimator forms
+/// \f$ S = H P H^\top + \sigma_{px}^2 I \f$ over its own covariance.
+bool PredictFeaturePixel(const State& x, const CameraExtrinsics& ext, const CameraIntrinsics& cam,
+                         const Eigen::Matrix<double, 6, 1>& y, int dim, Eigen::Vector2d* uv,
+                         Eigen::Matrix<double, 2, 18>* d_uv_d_x, Eigen::Matrix<double, 2, 6>* d_uv_d_y);
+
 /// Camera centre \f$ p_{WC} = p_{WB} + R_{WB}\, p_{BC} \f$ and rotation \f$ R_{WC} = R_{WB} R_{BC} \f$.
 Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext);
 
