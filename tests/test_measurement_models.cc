@@ -166,6 +166,58 @@ TEST(FeatureModels, InverseDepthProjectionJacobiansAndAgreementWithEuclidean) {
   }
 }
 
+// The pixel model both estimators predict with: for a point and for the same point in
+// inverse depth, one pixel, and each Jacobian against central differences through the
+// state's and the feature's own parameters; a point behind the camera is refused.
+TEST(FeatureModels, FeaturePixelOfEitherKindWithItsJacobians) {
+  std::mt19937 rng(25);
+  const CameraIntrinsics cam = TestCamera();
+  const CameraExtrinsics ext = FrontCamera();
+  for (int i = 0; i < 20; ++i) {
+    const State x0 = testing::RandomState(rng);
+    const Eigen::Vector3d X = PointInFront(x0, ext, rng);
+    const Eigen::Vector3d c0 = CameraCentre(x0, ext);
+    const Eigen::Vector3d ray = X - c0;
+    Eigen::Matrix<double, 6, 1> y_id;
+    y_id << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())),
+        1.0 / ray.norm();
+    Eigen::Matrix<double, 6, 1> y_X = Eigen::Matrix<double, 6, 1>::Zero();
+    y_X.head<3>() = X;
+    const State x = x0.Plus(0.05 * TangentVector<double>::Random());
+    Eigen::Vector2d uv_id, uv_X;
+    Eigen::Matrix<double, 2, 18> J_x_id, J_x_X;
+    Eigen::Matrix<double, 2, 6> J_y_id, J_y_X;
+    ASSERT_TRUE(PredictFeaturePixel(x, ext, cam, y_id, 6, &uv_id, &J_x_id, &J_y_id));
+    ASSERT_TRUE(PredictFeaturePixel(x, ext, cam, y_X, 3, &uv_X, &J_x_X, &J_y_X));
+    EXPECT_LT((uv_id - uv_X).norm(), 1e-9);
+    EXPECT_TRUE(J_y_X.rightCols<3>().isZero(0.0));
+    for (const int dim : {6, 3}) {
+      const Eigen::Matrix<double, 6, 1>& y = dim == 6 ? y_id : y_X;
+      const auto pixel = [&](const State& xs, const Eigen::Matrix<double, 6, 1>& ys) -> Eigen::VectorXd {
+        Eigen::Vector2d p;
+        Eigen::Matrix<double, 2, 18> a;
+        Eigen::Matrix<double, 2, 6> b;
+        EXPECT_TRUE(PredictFeaturePixel(xs, ext, cam, ys, dim, &p, &a, &b));
+        return p;
+      };
+      const auto fx = [&](const Eigen::VectorXd& d) { return pixel(x.Plus(d.head<18>()), y); };
+      const auto fy = [&](const Eigen::VectorXd& d) {
+        Eigen::Matrix<double, 6, 1> ys = y;
+        ys.head(dim) += d.head(dim);
+        return pixel(x, ys);
+      };
+      const std::string which = dim == 6 ? " (inverse depth)" : " (point)";
+      EXPECT_JACOBIAN_NEAR(dim == 6 ? J_x_id : J_x_X, testing::NumericJacobian(fx, 18), 1e-6, "d_uv_d_x" + which);
+      EXPECT_JACOBIAN_NEAR(Eigen::MatrixXd((dim == 6 ? J_y_id : J_y_X).leftCols(dim)),
+                           testing::NumericJacobian(fy, dim), 1e-6, "d_uv_d_y" + which);
+    }
+    // The point mirrored through the camera centre is behind it.
+    Eigen::Matrix<double, 6, 1> behind = y_X;
+    behind.head<3>() = 2.0 * CameraCentre(x, ext) - X;
+    EXPECT_FALSE(PredictFeaturePixel(x, ext, cam, behind, 3, &uv_X, &J_x_X, &J_y_X));
+  }
+}
+
 TEST(FeatureModels, InverseDepthAtInfinityStaysFinite) {
   std::mt19937 rng(24);
   const State x = testing::RandomState(rng);
