@@ -94,6 +94,18 @@ if(VIF_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
 
+# The rendered documentation (docs/index.md and every public header, formulas by MathJax):
+# `cmake --build build --target docs`, into build/docs/html. Without Doxygen there is no
+# such target (and no test_docs).
+find_package(Doxygen QUIET)
+if(DOXYGEN_FOUND)
+  set(VIF_DOCS_OUTPUT_DIR ${CMAKE_BINARY_DIR}/docs)
+  configure_file(docs/Doxyfile.in ${CMAKE_BINARY_DIR}/Doxyfile @ONLY)
+  add_custom_target(docs COMMAND Doxygen::doxygen ${CMAKE_BINARY_DIR}/Doxyfile
+                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                    COMMENT "Doxygen: build/docs/html")
+endif()
+
 if(VIF_BUILD_TESTS)
   find_package(GTest REQUIRED)
   find_package(benchmark REQUIRED)

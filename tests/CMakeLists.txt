@@ -91,6 +91,23 @@ set_tests_properties(test_layering test_layering_names_a_violation PROPERTIES LA
 set_tests_properties(test_layering_names_a_violation PROPERTIES
   PASS_REGULAR_EXPRESSION "core/src/bad_include.cc:2: includes a higher layer: vif/smoother/smoother.h \\(smoother\\) from base")
 
+# --- documentation: every model and factor header carries its formulas (tests/docs);
+# the fixture tree `violation` holds one without, which the check must name. With
+# Doxygen, test_docs renders the docs with warnings as errors ---
+add_test(NAME test_docs_math COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+                                     -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_math.cmake)
+add_test(NAME test_docs_math_names_a_header_without
+         COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/docs/violation
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_math.cmake)
+set_tests_properties(test_docs_math_names_a_header_without PROPERTIES
+  PASS_REGULAR_EXPRESSION "factors/include/vif/factors/bare_factor.h: no formula")
+set_tests_properties(test_docs_math test_docs_math_names_a_header_without PROPERTIES LABELS unit)
+if(DOXYGEN_FOUND)
+  add_test(NAME test_docs COMMAND Doxygen::doxygen ${CMAKE_BINARY_DIR}/Doxyfile
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_docs PROPERTIES LABELS unit)
+endif()
+
 # --- layering at link time: each library's every object, linked with only the libraries
 # it declares; a call into a higher (undeclared) layer is an undefined symbol, and the
 # build fails ---

@@ -44,7 +44,7 @@ struct ParsedStamp {
 std::optional<ParsedStamp> ParseStampNs(std::string_view field, std::string* why);
 
 /// `s` in single quotes for an error message: at most `max` bytes (then "..."), with
-/// every byte that is not printable ASCII written as \xNN, so that a NUL or a control
+/// every byte that is not printable ASCII written as `\xNN`, so that a NUL or a control
 /// byte in the input cannot cut or garble the message.
 std::string QuoteExcerpt(std::string_view s, size_t max = 60);
 

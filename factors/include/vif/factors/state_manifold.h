@@ -4,6 +4,11 @@
 /// type's ⊞ / ⊟ (right perturbation on the rotation), so the smoother and the EKF
 /// share one error-state definition. Its PlusJacobian is the true derivative of
 /// ⊞ (not the fake [I;0] of some peers), so Ceres' GradientChecker accepts it.
+///
+/// With x = (p, v, q, ω, b_g, b_a) and δ = (δp, δv, δθ, δω, δb_g, δb_a):
+/// \f[ x \boxplus \delta = (p + \delta p,\; v + \delta v,\; q \otimes \mathrm{Exp}(\delta\theta),\;
+///     \omega + \delta\omega,\; b_g + \delta b_g,\; b_a + \delta b_a), \f]
+/// \f$ y \boxminus x \f$ its inverse, with \f$ \delta\theta = \mathrm{Log}(q_x^{-1} \otimes q_y) \f$.
 
 #include <ceres/manifold.h>
 

@@ -124,7 +124,7 @@ struct RenderSummary {
   std::filesystem::path image_dir;
 };
 
-/// Renders every image of `sim.log.images` into `log_dir`/mav0/cam0/data/<file> (8-bit
+/// Renders every image of `sim.log.images` into `log_dir/mav0/cam0/data/<file>` (8-bit
 /// gray PNG) for a log that WriteSimulation has written there, with the truth beside them:
 /// `mav0/cam0/landmark_pixels.csv` (`#timestamp [ns],landmark_id,u [px],v [px]`: the
 /// noise-free projection of every landmark in front of the camera inside the image) and

@@ -1,0 +1,33 @@
+# Every model and factor header states its mathematics in Doxygen formulas: each header
+# of factors/include/vif/factors and each model header of core/include/vif/core listed
+# below must hold a \f$ or \f[ formula. Run with -DROOT=<tree>; any header without one is
+# named and fails the check.
+cmake_minimum_required(VERSION 3.16)
+if(NOT ROOT)
+  message(FATAL_ERROR "check_math.cmake: -DROOT=... is required")
+endif()
+file(GLOB headers "${ROOT}/factors/include/vif/factors/*.h")
+foreach(model camera chi2 feature_models imu_models process_model so3 state vehicle_cross_terms
+              vehicle_update zero_velocity one_point_ransac)
+  if(EXISTS "${ROOT}/core/include/vif/core/${model}.h")
+    list(APPEND headers "${ROOT}/core/include/vif/core/${model}.h")
+  endif()
+endforeach()
+list(LENGTH headers count)
+if(count EQUAL 0)
+  message(FATAL_ERROR "check_math.cmake: no model or factor header under ${ROOT}")
+endif()
+set(missing "")
+foreach(h ${headers})
+  file(READ "${h}" text)
+  string(FIND "${text}" "\\f$" inline)
+  string(FIND "${text}" "\\f[" display)
+  if(inline EQUAL -1 AND display EQUAL -1)
+    file(RELATIVE_PATH rel "${ROOT}" "${h}")
+    string(APPEND missing "\n  ${rel}: no formula (\\f$ ... \\f$ or \\f[ ... \\f])")
+  endif()
+endforeach()
+if(missing)
+  message(FATAL_ERROR "model and factor headers without their mathematics:${missing}")
+endif()
+message(STATUS "check_math: ${count} model and factor headers, each with its formulas")

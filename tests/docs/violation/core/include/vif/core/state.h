@@ -1,0 +1,3 @@
+#pragma once
+/// \file
+/// A model header with its formula, \f$ x \boxplus \delta \f$: check_math.cmake passes it.
