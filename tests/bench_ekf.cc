@@ -73,10 +73,10 @@ struct Cycle {
 /// Everything the benchmarks replay.
 struct Scenario {
   vif::Config config;
-  std::optional<vif::Ekf> segment_start;  ///< after the first frame in flight (30 features)
-  std::vector<Cycle> segment;             ///< every following cycle to the end of the log
-  size_t target = 0;                      ///< index into `segment` of the target cycle
-  std::optional<vif::Ekf> target_start;   ///< the filter before the target cycle
+  std::optional<vif::Ekf> segment_start;     ///< after the first frame in flight (30 features)
+  std::vector<Cycle> segment;                ///< every following cycle to the end of the log
+  size_t target = 0;                         ///< index into `segment` of the target cycle
+  std::optional<vif::Ekf> target_start;      ///< the filter before the target cycle
   std::optional<vif::Ekf> target_after_imu;  ///< ... and after its 35 IMU steps
 };
 
@@ -90,8 +90,8 @@ void RunImuSteps(vif::Ekf& ekf, const std::vector<ImuStep>& steps) {
 
 /// Whether a cycle leaves the map alone and uses every feature.
 bool IsTargetCycle(const vif::FrameReport& before, const vif::FrameReport& r) {
-  return before.in_state == kFeatures && r.inliers == kFeatures && r.initialised == 0 &&
-         r.evicted == 0 && r.deleted == 0 && r.converted == 0;
+  return before.in_state == kFeatures && r.inliers == kFeatures && r.initialised == 0 && r.evicted == 0 &&
+         r.deleted == 0 && r.converted == 0;
 }
 
 /// Builds the scenario; returns an error message (empty when fine).
@@ -112,8 +112,8 @@ std::string BuildScenario(Scenario* sc) {
   vif::Ekf reference(sc->config);
   const vif::RunResult full = vif::RunEstimator(reference, log, sc->config, options);
   size_t k0 = 0;
-  while (k0 < full.frames.size() && ((full.frames[k0].t_ns - t_init) * 1e-9 < kFlightStartS ||
-                                     full.reports[k0].in_state != kFeatures))
+  while (k0 < full.frames.size() &&
+         ((full.frames[k0].t_ns - t_init) * 1e-9 < kFlightStartS || full.reports[k0].in_state != kFeatures))
     ++k0;
   if (k0 + 1 >= full.frames.size()) return "no frame in flight with 30 features";
 
@@ -170,8 +170,7 @@ std::string BuildScenario(Scenario* sc) {
 /// and glibc's heap trimming then makes the cycle page-fault (a benchmark artefact that
 /// doubled the measured time in some runs).
 template <typename Body>
-void TimeOnCopies(benchmark::State& state, const vif::Ekf& start, std::vector<double>* samples_s,
-                  Body body) {
+void TimeOnCopies(benchmark::State& state, const vif::Ekf& start, std::vector<double>* samples_s, Body body) {
   vif::Ekf ekf = start;
   for (auto _ : state) {
     ekf = start;
@@ -186,8 +185,8 @@ void TimeOnCopies(benchmark::State& state, const vif::Ekf& start, std::vector<do
 
 void PrintDistribution(const char* what, const std::vector<double>& samples_s) {
   if (samples_s.empty()) return;
-  std::printf("%s over %zu cycles: p10 %.1f us, p50 %.1f us, p90 %.1f us, p99 %.1f us\n", what,
-              samples_s.size(), 1e6 * vif::eval::Percentile(samples_s, 0.1), 1e6 * vif::eval::Percentile(samples_s, 0.5),
+  std::printf("%s over %zu cycles: p10 %.1f us, p50 %.1f us, p90 %.1f us, p99 %.1f us\n", what, samples_s.size(),
+              1e6 * vif::eval::Percentile(samples_s, 0.1), 1e6 * vif::eval::Percentile(samples_s, 0.5),
               1e6 * vif::eval::Percentile(samples_s, 0.9), 1e6 * vif::eval::Percentile(samples_s, 0.99));
 }
 
@@ -211,10 +210,14 @@ class MedianReporter : public benchmark::ConsoleReporter {
  private:
   static double NsPer(benchmark::TimeUnit u) {
     switch (u) {
-      case benchmark::kNanosecond: return 1.0;
-      case benchmark::kMicrosecond: return 1e3;
-      case benchmark::kMillisecond: return 1e6;
-      case benchmark::kSecond: return 1e9;
+      case benchmark::kNanosecond:
+        return 1.0;
+      case benchmark::kMicrosecond:
+        return 1e3;
+      case benchmark::kMillisecond:
+        return 1e6;
+      case benchmark::kSecond:
+        return 1e9;
     }
     return 1.0;
   }
@@ -249,13 +252,13 @@ int main(int argc, char** argv) {
     total.evicted += c.runner_report.evicted;
     total.converted += c.runner_report.converted;
   }
-  std::printf("target cycle: %d IMU samples + UpdateFrame(%zu observations), %d features in "
-              "state (covariance %dx%d), %d matched, %d used\n"
-              "flight segment: %zu cycles, %d features initialised, %d evicted, %d converted to "
-              "Euclidean\n",
-              kImuPerFrame, target.obs.size(), kFeatures, dim, dim, target.runner_report.matched,
-              target.runner_report.inliers, sc.segment.size(), total.initialised, total.evicted,
-              total.converted);
+  std::printf(
+      "target cycle: %d IMU samples + UpdateFrame(%zu observations), %d features in "
+      "state (covariance %dx%d), %d matched, %d used\n"
+      "flight segment: %zu cycles, %d features initialised, %d evicted, %d converted to "
+      "Euclidean\n",
+      kImuPerFrame, target.obs.size(), kFeatures, dim, dim, target.runner_report.matched, target.runner_report.inliers,
+      sc.segment.size(), total.initialised, total.evicted, total.converted);
   std::fflush(stdout);
 
   std::vector<double> cycle_samples_s, segment_samples_s;
@@ -265,41 +268,41 @@ int main(int argc, char** argv) {
   };
 
   common(benchmark::RegisterBenchmark("BM_EkfImageCycle", [&](benchmark::State& st) {
-    TimeOnCopies(st, *sc.target_start, &cycle_samples_s, [&](vif::Ekf& ekf) {
-      RunImuSteps(ekf, target.imu);
-      benchmark::DoNotOptimize(ekf.UpdateFrame(target.t_frame_ns, target.obs));
-    });
-  })->UseManualTime());
+           TimeOnCopies(st, *sc.target_start, &cycle_samples_s, [&](vif::Ekf& ekf) {
+             RunImuSteps(ekf, target.imu);
+             benchmark::DoNotOptimize(ekf.UpdateFrame(target.t_frame_ns, target.obs));
+           });
+         })->UseManualTime());
   common(benchmark::RegisterBenchmark("BM_EkfImuSteps35", [&](benchmark::State& st) {
-    TimeOnCopies(st, *sc.target_start, nullptr, [&](vif::Ekf& ekf) { RunImuSteps(ekf, target.imu); });
-  })->UseManualTime());
+           TimeOnCopies(st, *sc.target_start, nullptr, [&](vif::Ekf& ekf) { RunImuSteps(ekf, target.imu); });
+         })->UseManualTime());
   common(benchmark::RegisterBenchmark("BM_EkfUpdateFrame", [&](benchmark::State& st) {
-    TimeOnCopies(st, *sc.target_after_imu, nullptr, [&](vif::Ekf& ekf) {
-      benchmark::DoNotOptimize(ekf.UpdateFrame(target.t_frame_ns, target.obs));
-    });
-  })->UseManualTime());
+           TimeOnCopies(st, *sc.target_after_imu, nullptr, [&](vif::Ekf& ekf) {
+             benchmark::DoNotOptimize(ekf.UpdateFrame(target.t_frame_ns, target.obs));
+           });
+         })->UseManualTime());
 
   vif::Ekf no_map(sc.config);
   const vif::StateEstimate x0 = sc.target_start->Current();
   no_map.Initialize(x0.t_ns, x0.x, x0.P);
   common(benchmark::RegisterBenchmark("BM_EkfInertialCycleNoFeatures", [&](benchmark::State& st) {
-    TimeOnCopies(st, no_map, nullptr, [&](vif::Ekf& ekf) {
-      RunImuSteps(ekf, target.imu);
-      benchmark::DoNotOptimize(ekf.UpdateFrame(target.t_frame_ns, {}));
-    });
-  })->UseManualTime());
+           TimeOnCopies(st, no_map, nullptr, [&](vif::Ekf& ekf) {
+             RunImuSteps(ekf, target.imu);
+             benchmark::DoNotOptimize(ekf.UpdateFrame(target.t_frame_ns, {}));
+           });
+         })->UseManualTime());
 
   common(benchmark::RegisterBenchmark("BM_EkfFlightSegment", [&](benchmark::State& st) {
-    TimeOnCopies(st, *sc.segment_start, nullptr, [&](vif::Ekf& ekf) {
-      for (const Cycle& c : sc.segment) {
-        const auto t0 = Clock::now();
-        RunImuSteps(ekf, c.imu);
-        benchmark::DoNotOptimize(ekf.UpdateFrame(c.t_frame_ns, c.obs));
-        segment_samples_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-      }
-    });
-    st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(sc.segment.size()));
-  })->UseManualTime());
+           TimeOnCopies(st, *sc.segment_start, nullptr, [&](vif::Ekf& ekf) {
+             for (const Cycle& c : sc.segment) {
+               const auto t0 = Clock::now();
+               RunImuSteps(ekf, c.imu);
+               benchmark::DoNotOptimize(ekf.UpdateFrame(c.t_frame_ns, c.obs));
+               segment_samples_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+             }
+           });
+           st.SetItemsProcessed(st.iterations() * static_cast<int64_t>(sc.segment.size()));
+         })->UseManualTime());
 
   common(benchmark::RegisterBenchmark("BM_EkfSnapshotCopy", [&](benchmark::State& st) {
     vif::Ekf copy = *sc.target_after_imu;
@@ -317,22 +320,27 @@ int main(int argc, char** argv) {
   flight_config.sim.seed = 1;
   const vif::sim::Simulation flight = vif::sim::Simulate(flight_config);
   std::vector<double> smoother_samples_s;
-  common(benchmark::RegisterBenchmark("BM_SmootherFlight20s", [&](benchmark::State& st) {
-    size_t images = 0;
-    for (auto _ : st) {
-      vif::Smoother smoother(flight.config);
-      vif::RunOptions ro;
-      ro.init_from_ground_truth = true;
-      ro.quiet = true;
-      const vif::RunResult r = vif::RunEstimator(smoother, flight.log, flight.config, ro);
-      double seconds = 0;
-      for (const double s : r.frame_seconds) seconds += s;
-      smoother_samples_s.insert(smoother_samples_s.end(), r.frame_seconds.begin(), r.frame_seconds.end());
-      images += r.frame_seconds.size();
-      st.SetIterationTime(seconds);
-    }
-    st.SetItemsProcessed(static_cast<int64_t>(images));
-  })->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond));
+  common(benchmark::RegisterBenchmark(
+             "BM_SmootherFlight20s",
+             [&](benchmark::State& st) {
+               size_t images = 0;
+               for (auto _ : st) {
+                 vif::Smoother smoother(flight.config);
+                 vif::RunOptions ro;
+                 ro.init_from_ground_truth = true;
+                 ro.quiet = true;
+                 const vif::RunResult r = vif::RunEstimator(smoother, flight.log, flight.config, ro);
+                 double seconds = 0;
+                 for (const double s : r.frame_seconds) seconds += s;
+                 smoother_samples_s.insert(smoother_samples_s.end(), r.frame_seconds.begin(), r.frame_seconds.end());
+                 images += r.frame_seconds.size();
+                 st.SetIterationTime(seconds);
+               }
+               st.SetItemsProcessed(static_cast<int64_t>(images));
+             })
+             ->UseManualTime()
+             ->Iterations(1)
+             ->Unit(benchmark::kMillisecond));
 
   const Eigen::Index n = dim;
   const Eigen::MatrixXd A = Eigen::MatrixXd::Random(n, n), B = Eigen::MatrixXd::Random(n, n);
@@ -355,11 +363,9 @@ int main(int argc, char** argv) {
   const auto cycle = reporter.MedianNs("BM_EkfImageCycle");
   const auto base = reporter.MedianNs("BM_BaselineMatmul198");
   if (cycle)
-    std::printf("median image cycle: %.1f us (target < 1000 us: %s)\n", *cycle / 1e3,
-                *cycle < 1e6 ? "met" : "NOT met");
+    std::printf("median image cycle: %.1f us (target < 1000 us: %s)\n", *cycle / 1e3, *cycle < 1e6 ? "met" : "NOT met");
   if (cycle && base)
-    std::printf("ratio image cycle / 198x198 matmul: %.2f (matmul median %.1f us)\n",
-                *cycle / *base, *base / 1e3);
+    std::printf("ratio image cycle / 198x198 matmul: %.2f (matmul median %.1f us)\n", *cycle / *base, *base / 1e3);
   if (!smoother_samples_s.empty()) {
     PrintDistribution("BM_SmootherFlight20s, each image cycle", smoother_samples_s);
     const double median = vif::eval::Percentile(smoother_samples_s, 0.5);

@@ -94,7 +94,9 @@ Scene MakeScene(bool euroc_size) {
     if (s.predictions.size() == kFeatures) break;
     const auto X = renderer.SurfacePoint(*p1, o.uv);
     Eigen::Vector2d uv;
-    if (!X || !vif::Project<double>(s.config.camera.intrinsics, Eigen::Vector3d(p2->q_W_C.conjugate() * (*X - p2->p_W_C)), &uv) ||
+    if (!X ||
+        !vif::Project<double>(s.config.camera.intrinsics, Eigen::Vector3d(p2->q_W_C.conjugate() * (*X - p2->p_W_C)),
+                              &uv) ||
         !s.config.camera.intrinsics.InImage(uv.x(), uv.y(), 8))
       continue;
     s.predictions.push_back({o.id, uv, 4.0 * Eigen::Matrix2d::Identity()});
@@ -182,11 +184,11 @@ struct CycleScene {
   int64_t t_ns = 0;
   double t_s = 0;  ///< since the initial estimate (s)
   cv::Mat image;
-  std::optional<vif::Ekf> ekf_start;        ///< before the IMU steps
-  std::optional<vif::Ekf> ekf_after_imu;    ///< after them (for the front-end-only benchmark)
+  std::optional<vif::Ekf> ekf_start;      ///< before the IMU steps
+  std::optional<vif::Ekf> ekf_after_imu;  ///< after them (for the front-end-only benchmark)
   std::optional<vif::frontend::PatchTracker> tracker_start;
   std::vector<vif::FeaturePrediction> predictions;  ///< the EKF's, after the IMU steps
-  vif::FrameReport report;  ///< what the cycle did when the scene was built
+  vif::FrameReport report;                          ///< what the cycle did when the scene was built
   int matched = 0, detected = 0;
   std::string problem;  ///< why there is no scene (empty when fine)
 };
@@ -338,10 +340,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_frontend: setup of the EKF cycle failed: %s\n", cs.problem.c_str());
     return 1;
   }
-  std::printf("EKF image cycle at t = %.3f s: %zu IMU steps, %zu features in the state predicted, %d matched, "
-              "%d used, %d new detected, %d initialised\n",
-              cs.t_s, cs.imu.size(), cs.predictions.size(), cs.matched,
-              cs.report.inliers, cs.detected, cs.report.initialised);
+  std::printf(
+      "EKF image cycle at t = %.3f s: %zu IMU steps, %zu features in the state predicted, %d matched, "
+      "%d used, %d new detected, %d initialised\n",
+      cs.t_s, cs.imu.size(), cs.predictions.size(), cs.matched, cs.report.inliers, cs.detected, cs.report.initialised);
   std::fflush(stdout);
   for (bool large : {false, true}) {
     const std::string size = large ? "/752x480" : "/320x240";
@@ -350,7 +352,9 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond);
     benchmark::RegisterBenchmark(("BM_OrbMatch" + size).c_str(), BM_OrbMatch, large)->Unit(benchmark::kMillisecond);
   }
-  benchmark::RegisterBenchmark("BM_EkfImageCycle320", BM_EkfImageCycle320)->UseManualTime()->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("BM_EkfImageCycle320", BM_EkfImageCycle320)
+      ->UseManualTime()
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("BM_EkfCycleFrontend320", BM_EkfCycleFrontend320)
       ->UseManualTime()
       ->Unit(benchmark::kMillisecond);

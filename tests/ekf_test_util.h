@@ -28,8 +28,7 @@ inline sim::Simulation SimulateFlight(double duration_s, uint64_t seed) {
   return sim::Simulate(SimConfig(duration_s, seed));
 }
 
-inline RunResult RunEkf(const sim::Simulation& s, const Config& c, bool vision = true,
-                        bool from_gt = true) {
+inline RunResult RunEkf(const sim::Simulation& s, const Config& c, bool vision = true, bool from_gt = true) {
   EkfOptions o;
   o.vision = vision;
   Ekf ekf(c, o);
@@ -45,8 +44,7 @@ struct Errors {
   bool finite = true;
 };
 
-inline Errors ComputeErrors(const RunResult& r, const FlightLog& log, const Config& c,
-                            double skip_s = 0.0) {
+inline Errors ComputeErrors(const RunResult& r, const FlightLog& log, const Config& c, double skip_s = 0.0) {
   Errors e;
   int n = 0;
   const int64_t t0 = r.frames.empty() ? 0 : r.frames.front().t_ns;

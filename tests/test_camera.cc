@@ -26,8 +26,8 @@ class CameraModels : public ::testing::TestWithParam<Distortion> {};
 
 TEST_P(CameraModels, ProjectJacobianMatchesCentralDifferences) {
   const CameraIntrinsics cam = MakeCamera(GetParam());
-  for (const Eigen::Vector3d& h : {Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(-0.9, 0.5, 1.2),
-                                  Eigen::Vector3d(0, 0, 3)}) {
+  for (const Eigen::Vector3d& h :
+       {Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(-0.9, 0.5, 1.2), Eigen::Vector3d(0, 0, 3)}) {
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> J;
     ASSERT_TRUE(Project<double>(cam, h, &uv, &J));
@@ -58,8 +58,7 @@ TEST_P(CameraModels, UndistortInvertsProjection) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllDistortions, CameraModels,
-                         ::testing::Values(Distortion::kNone, Distortion::kRadTan,
-                                           Distortion::kEquidistant));
+                         ::testing::Values(Distortion::kNone, Distortion::kRadTan, Distortion::kEquidistant));
 
 TEST(Camera, PointBehindCameraIsRejected) {
   const CameraIntrinsics cam = MakeCamera(Distortion::kNone);

@@ -29,9 +29,8 @@ class CliRun : public ::testing::Test {
 };
 
 TEST_F(CliRun, GoodRunWritesTheRunFolder) {
-  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
-                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
-                        " --init-from-gt");
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+                        " --out " + (dir_ / "run").string() + " --init-from-gt");
   ASSERT_EQ(r.exit_status, 0) << r.output;
   for (const char* f : {"trajectory.tum", "states.csv", "timing.csv", "summary.json", "config.yaml"})
     EXPECT_TRUE(std::filesystem::exists(dir_ / "run" / f)) << f;
@@ -39,9 +38,8 @@ TEST_F(CliRun, GoodRunWritesTheRunFolder) {
 }
 
 TEST_F(CliRun, DurationCutsTheLogAndTheSummaryCountsWhatWasUsed) {
-  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
-                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
-                        " --init-from-gt --duration 2 --quiet");
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+                        " --out " + (dir_ / "run").string() + " --init-from-gt --duration 2 --quiet");
   ASSERT_EQ(r.exit_status, 0) << r.output;
   const json::Value s = json::ReadFile(dir_ / "run" / "summary.json");
   EXPECT_EQ(s.at("counts").at("imu_samples").get<int64_t>(), 400);          // 2 s at 200 Hz
@@ -62,17 +60,16 @@ TEST_F(CliRun, UsageErrorsExitTwo) {
 }
 
 TEST_F(CliRun, MissingLogExitsOneAndNamesIt) {
-  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
-                        (dir_ / "nope").string() + " --out " + (dir_ / "run").string());
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "nope").string() +
+                        " --out " + (dir_ / "run").string());
   EXPECT_EQ(r.exit_status, 1) << r.output;
   EXPECT_NE(r.output.find((dir_ / "nope").string()), std::string::npos) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir_ / "run"));
 }
 
 TEST_F(CliRun, BadImuRowExitsOneWithFileAndLineAndKeepsAGoodResult) {
-  const auto good = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
-                           (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
-                           " --init-from-gt");
+  const auto good = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+                           " --out " + (dir_ / "run").string() + " --init-from-gt");
   ASSERT_EQ(good.exit_status, 0) << good.output;
   const std::string before = test::ReadFile(dir_ / "run" / "trajectory.tum");
   const auto imu = dir_ / "flight" / "mav0" / "imu0" / "data.csv";
@@ -82,9 +79,8 @@ TEST_F(CliRun, BadImuRowExitsOneWithFileAndLineAndKeepsAGoodResult) {
   const size_t comma = text.find(',', line_start);
   text.replace(comma + 1, text.find(',', comma + 1) - comma - 1, "nan");
   test::WriteFile(imu, text);
-  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
-                        (dir_ / "flight").string() + " --out " + (dir_ / "run").string() +
-                        " --init-from-gt");
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+                        " --out " + (dir_ / "run").string() + " --init-from-gt");
   EXPECT_EQ(r.exit_status, 1) << r.output;
   EXPECT_NE(r.output.find("data.csv:10"), std::string::npos) << r.output;
   EXPECT_EQ(test::ReadFile(dir_ / "run" / "trajectory.tum"), before) << "a good result was overwritten";
@@ -106,11 +102,11 @@ TEST_F(CliRun, NonStaticStartWithoutGroundTruthInitExitsOneWithAClearMessage) {
   sim::Simulation s = sim::Simulate(c);
   // Drop the first 3 s (the still hover) so the log starts in flight.
   const int64_t cut = s.log.imu.front().t_ns + 3'000'000'000;
-  s.log.imu.erase(s.log.imu.begin(), std::find_if(s.log.imu.begin(), s.log.imu.end(),
-                                                  [&](const ImuSample& x) { return x.t_ns >= cut; }));
+  s.log.imu.erase(s.log.imu.begin(),
+                  std::find_if(s.log.imu.begin(), s.log.imu.end(), [&](const ImuSample& x) { return x.t_ns >= cut; }));
   sim::WriteSimulation(s, dir_ / "moving");
-  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " +
-                        (dir_ / "moving").string() + " --out " + (dir_ / "run2").string());
+  const auto r = RunVif("run --estimator ekf --config " + ConfigPath() + " --log " + (dir_ / "moving").string() +
+                        " --out " + (dir_ / "run2").string());
   EXPECT_EQ(r.exit_status, 1) << r.output;
   EXPECT_NE(r.output.find("not static"), std::string::npos) << r.output;
 }
@@ -120,8 +116,8 @@ TEST_F(CliRun, ReaderWarningsAreShownEvenWhenTheRunThenFails) {
   c.sim.duration_s = 4.0;
   sim::Simulation s = sim::Simulate(c);
   const int64_t cut = s.log.imu.front().t_ns + 3'000'000'000;  // starts in flight: static init fails
-  s.log.imu.erase(s.log.imu.begin(), std::find_if(s.log.imu.begin(), s.log.imu.end(),
-                                                  [&](const ImuSample& x) { return x.t_ns >= cut; }));
+  s.log.imu.erase(s.log.imu.begin(),
+                  std::find_if(s.log.imu.begin(), s.log.imu.end(), [&](const ImuSample& x) { return x.t_ns >= cut; }));
   sim::WriteSimulation(s, dir_ / "moving");
   const auto imu = dir_ / "moving" / "mav0" / "imu0" / "data.csv";
   test::WriteFile(imu, test::ReadFile(imu) + "end of export,,,,,,\n");
@@ -174,9 +170,9 @@ TEST_F(CliRun, ImuRateOutputHasAPoseAtEveryImuSampleForEveryEstimator) {
   const Trajectory gt = ReadTrajectory(dir_ / "flight" / "mav0" / "state_groundtruth_estimate0" / "data.csv");
   for (const std::string estimator : {"ekf", "smoother", "batch"}) {
     const std::filesystem::path out = dir_ / ("run_" + estimator);
-    const auto r = RunVif("run --estimator " + estimator + " --config " + ConfigPath() + " --log " +
-                          (dir_ / "flight").string() + " --out " + out.string() +
-                          " --init-from-gt --imu-rate --duration 3 --quiet");
+    const auto r =
+        RunVif("run --estimator " + estimator + " --config " + ConfigPath() + " --log " + (dir_ / "flight").string() +
+               " --out " + out.string() + " --init-from-gt --imu-rate --duration 3 --quiet");
     ASSERT_EQ(r.exit_status, 0) << estimator << ": " << r.output;
     const Trajectory est = ReadTrajectory(out / "trajectory.tum");
     EXPECT_EQ(est.poses.size(), 600u) << estimator;  // 3 s at 200 Hz

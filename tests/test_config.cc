@@ -337,10 +337,10 @@ TEST(ConfigKeys, EachKeyGivenAloneChangesOnlyItself) {
 TEST(Config, ThreeBadKeysAreAllReportedWithTheirLines) {
   const auto issues = IssuesOf(
       "smoother:\n"
-      "  window_frames: 0\n"             // 2: out of range
-      "  linear_solver: DENSE_QRR\n"     // 3: unknown solver
+      "  window_frames: 0\n"          // 2: out of range
+      "  linear_solver: DENSE_QRR\n"  // 3: unknown solver
       "frontend:\n"
-      "  colour: red\n");                // 5: unknown key
+      "  colour: red\n");  // 5: unknown key
   ASSERT_EQ(issues.size(), 3u) << ConfigError::Format(issues);
   const std::vector<std::pair<std::string, std::string>> expected = {
       {"smoother.window_frames", "must be >= 1 (got 0) (line 2)"},
@@ -393,19 +393,19 @@ TEST(Config, LinearSolversAreCeresNames) {
 TEST(Config, ValidationCollectsEveryProblemAtOnce) {
   const std::vector<ConfigIssue> issues = IssuesOf(
       "imu:\n"
-      "  gyro_noise_density: -1e-4\n"            // 2: non-positive noise
-      "  R_B_I: [1, 0, 0, 0, 1, 0, 0, 0, 2]\n"   // 3: not orthonormal
-      "  colour: blue\n"                         // 4: unknown key
+      "  gyro_noise_density: -1e-4\n"           // 2: non-positive noise
+      "  R_B_I: [1, 0, 0, 0, 1, 0, 0, 0, 2]\n"  // 3: not orthonormal
+      "  colour: blue\n"                        // 4: unknown key
       "camera:\n"
       "  intrinsics:\n"
-      "    fx: fast\n"                           // 7: wrong type
+      "    fx: fast\n"  // 7: wrong type
       "model:\n"
-      "  kind: magic\n"                          // 9: unknown enum value
+      "  kind: magic\n"  // 9: unknown enum value
       "features:\n"
       "  mean_depth_m: 1.0\n"
-      "  min_depth_m: 1.5\n"                     // 12: min depth >= mean depth
+      "  min_depth_m: 1.5\n"  // 12: min depth >= mean depth
       "smoother:\n"
-      "  loss: tukey\n");                        // 14: unknown loss
+      "  loss: tukey\n");  // 14: unknown loss
   ASSERT_EQ(issues.size(), 7u) << ConfigError::Format(issues);
   const std::vector<std::pair<std::string, std::string>> expected = {
       {"imu.gyro_noise_density", "must be a finite number in (0, 1000] (got -1e-04) (line 2)"},
@@ -460,12 +460,11 @@ TEST(Config, StandstillAndSmootherValuesAreChecked) {
       "  standstill_max_accel_change: -1\n  standstill_max_gyro_change: 0\n  standstill_sigma_v: -0.01\n"
       "smoother:\n  imu_gate_probability: 0\n  vision_gate_probability: 1.5\n  startup_frames: -1\n"
       "  min_tracked: -2\n  keep_lost_features: maybe\n  batch_join_tracks: 2\n");
-  const std::vector<std::string> keys = {"init.standstill_zero_velocity", "init.standstill_window_s",
-                                         "init.standstill_max_accel_change", "init.standstill_max_gyro_change",
-                                         "init.standstill_sigma_v", "smoother.imu_gate_probability",
-                                         "smoother.vision_gate_probability", "smoother.startup_frames",
-                                         "smoother.min_tracked", "smoother.keep_lost_features",
-                                         "smoother.batch_join_tracks"};
+  const std::vector<std::string> keys = {
+      "init.standstill_zero_velocity",    "init.standstill_window_s",  "init.standstill_max_accel_change",
+      "init.standstill_max_gyro_change",  "init.standstill_sigma_v",   "smoother.imu_gate_probability",
+      "smoother.vision_gate_probability", "smoother.startup_frames",   "smoother.min_tracked",
+      "smoother.keep_lost_features",      "smoother.batch_join_tracks"};
   EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
   for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
   // 1 is allowed: it turns the gate off.
@@ -496,8 +495,9 @@ TEST(Config, PlausibilityLimitsAreReadValidatedAndEmitted) {
   EXPECT_EQ(c.limits.max_time_jump_s, 60.0);
   const std::string yaml = ConfigToYaml(c);
   EXPECT_TRUE(Contains(yaml, "  max_bridged_gap_s: 2.5\n")) << yaml;
-  EXPECT_TRUE(Contains(yaml, "limits:\n  max_accel_m_s2: 200\n  max_gyro_rad_s: 40\n  max_position_m: 500\n"
-                             "  max_speed_m_s: 30\n  pixel_margin_px: 0\n  max_time_jump_s: 60\n"))
+  EXPECT_TRUE(Contains(yaml,
+                       "limits:\n  max_accel_m_s2: 200\n  max_gyro_rad_s: 40\n  max_position_m: 500\n"
+                       "  max_speed_m_s: 30\n  pixel_margin_px: 0\n  max_time_jump_s: 60\n"))
       << yaml;
   EXPECT_EQ(ConfigToYaml(LoadConfigFromString(yaml, "back.yaml")), yaml);
 
@@ -510,7 +510,8 @@ TEST(Config, PlausibilityLimitsAreReadValidatedAndEmitted) {
                                          "limits.max_time_jump_s", "limits.max_jerk"};
   EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
   for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
-  EXPECT_TRUE(Contains(Find(issues, "imu.max_bridged_gap_s")->why, "must be >= imu.max_gap_s = 0.02 (got 0.01) (line 2)"))
+  EXPECT_TRUE(
+      Contains(Find(issues, "imu.max_bridged_gap_s")->why, "must be >= imu.max_gap_s = 0.02 (got 0.01) (line 2)"))
       << Find(issues, "imu.max_bridged_gap_s")->why;
   EXPECT_TRUE(Contains(Find(issues, "limits.max_gyro_rad_s")->why, "(line 5)"));
 }
@@ -522,9 +523,9 @@ TEST(Config, AbsurdNoiseAndModelValuesNameTheirKey) {
       "model:\n  k1: 1e200\n  gravity: 1e10\n  drag_accel_density: 1e300\n"
       "init:\n  sigma_yaw_deg: 1e5\n"
       "sim:\n  duration_s: 1e9\n  k1: 1e200\n");
-  const std::vector<std::string> keys = {"imu.gyro_noise_density", "imu.accel_noise_density", "camera.pixel_sigma",
-                                         "model.k1",               "model.gravity",           "model.drag_accel_density",
-                                         "init.sigma_yaw_deg",     "sim.duration_s",          "sim.k1"};
+  const std::vector<std::string> keys = {
+      "imu.gyro_noise_density",   "imu.accel_noise_density", "camera.pixel_sigma", "model.k1", "model.gravity",
+      "model.drag_accel_density", "init.sigma_yaw_deg",      "sim.duration_s",     "sim.k1"};
   EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
   for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
   EXPECT_TRUE(Contains(Find(issues, "model.k1")->why, "must be a finite number in (0, 100] (got 1e+200) (line 7)"))
@@ -543,8 +544,8 @@ TEST(Config, DistortionThatFoldsOverTheImageIsRefused) {
   EXPECT_TRUE(Contains(issues[0].why, "the radtan distortion is not invertible over the image")) << issues[0].why;
   EXPECT_TRUE(Contains(issues[0].why, "(line 3)")) << issues[0].why;
   // An equidistant lens that cannot reach the image corner within 89 deg.
-  const auto short_lens = IssuesOf(
-      "camera:\n  intrinsics:\n    distortion: equidistant\n    coefficients: [0.01, -0.3333, 0, 0]\n");
+  const auto short_lens =
+      IssuesOf("camera:\n  intrinsics:\n    distortion: equidistant\n    coefficients: [0.01, -0.3333, 0, 0]\n");
   ASSERT_EQ(short_lens.size(), 1u) << ConfigError::Format(short_lens);
   EXPECT_EQ(short_lens[0].key, "camera.intrinsics.coefficients");
   // Real lenses pass: the default rig, a strong barrel radtan, a fisheye.
@@ -658,8 +659,8 @@ TEST(Config, BadSensorYamlIsReportedWithItsFileAndLine) {
   } catch (const ConfigError& e) {
     ASSERT_EQ(e.issues().size(), 1u);
     EXPECT_EQ(e.issues()[0].key, "camera.sensor_yaml");
-    EXPECT_TRUE(Contains(e.issues()[0].why, (dir / "cam.yaml").string() +
-                                                ":7: key 'rate_hz': expected a number, got 'fast'"))
+    EXPECT_TRUE(
+        Contains(e.issues()[0].why, (dir / "cam.yaml").string() + ":7: key 'rate_hz': expected a number, got 'fast'"))
         << e.issues()[0].why;
   }
 }
@@ -692,8 +693,8 @@ TEST(RealDataConfig, ShippedEurocConfigLoadsWithTheLogFolder) {
   EXPECT_EQ(k.cx, 367.215);
   EXPECT_EQ(k.cy, 248.375);
   EXPECT_EQ(c.camera.rate_hz, 20.0);
-  EXPECT_EQ(c.imu.gyro_noise_density, 0.003);   // the rig file's vibration figure overrides sensor.yaml's 1.6968e-04
-  EXPECT_EQ(c.imu.accel_noise_density, 2.0e-3);  // from sensor.yaml
+  EXPECT_EQ(c.imu.gyro_noise_density, 0.003);     // the rig file's vibration figure overrides sensor.yaml's 1.6968e-04
+  EXPECT_EQ(c.imu.accel_noise_density, 2.0e-3);   // from sensor.yaml
   EXPECT_EQ(c.imu.gyro_random_walk, 1.9393e-05);  // from sensor.yaml
   EXPECT_TRUE(c.init.standstill_zero_velocity);
   EXPECT_EQ(c.model.k1, 0.2);
@@ -712,8 +713,8 @@ TEST(RealDataConfig, ShippedEurocConfigLoadsWithTheLogFolder) {
   // Camera extrinsics: R_B_C = R_B_I R_I_C with cam0's T_BS = T_I_C; the camera looks
   // along body x, tilted down by about 20 deg.
   Eigen::Matrix3d R_I_C;
-  R_I_C << 0.0148655429818, -0.999880929698, 0.00414029679422, 0.999557249008, 0.0149672133247,
-      0.025715529948, -0.0257744366974, 0.00375618835797, 0.999660727178;
+  R_I_C << 0.0148655429818, -0.999880929698, 0.00414029679422, 0.999557249008, 0.0149672133247, 0.025715529948,
+      -0.0257744366974, 0.00375618835797, 0.999660727178;
   const Eigen::Vector3d p_I_C(-0.0216401454975, -0.064676986768, 0.00981073058949);
   EXPECT_LT((c.camera.q_B_C.toRotationMatrix() - c.imu.q_B_I.toRotationMatrix() * R_I_C).norm(), 1e-9);
   EXPECT_LT((c.camera.p_B_C - c.imu.q_B_I * p_I_C).norm(), 1e-12);

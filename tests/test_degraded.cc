@@ -30,7 +30,8 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     return RunEstimator(*estimator, log, Flight().config, ro);
   }
   static int Count(const RunResult& r, const std::string& kind) {
-    return static_cast<int>(std::count_if(r.events.begin(), r.events.end(), [&](const RunEvent& e) { return e.kind == kind; }));
+    return static_cast<int>(
+        std::count_if(r.events.begin(), r.events.end(), [&](const RunEvent& e) { return e.kind == kind; }));
   }
   // Position error over the last 3 s of the run (recovery).
   static double FinalError(const RunResult& r, const FlightLog& log) {
@@ -83,8 +84,8 @@ class Degraded : public ::testing::TestWithParam<std::string> {
     const RunResult r = ExpectRandomPixelsReported(log);
     const double ekf_error = GetParam() == "ekf" ? FinalError(r, log) : FinalError(RunAs("ekf", log), log);
     const double error = FinalError(r, log);
-    std::printf("[ measured ] random pixels from %.1f s: %s %.3f m, ekf %.3f m\n", std::max(0.0, (from_ns - T0()) * 1e-9),
-                GetParam().c_str(), error, ekf_error);
+    std::printf("[ measured ] random pixels from %.1f s: %s %.3f m, ekf %.3f m\n",
+                std::max(0.0, (from_ns - T0()) * 1e-9), GetParam().c_str(), error, ekf_error);
     EXPECT_LE(error, 2 * ekf_error);
   }
   // Runs `log` and expects finite estimates, the degradation reported once as `event`, and
@@ -108,10 +109,9 @@ TEST_P(Degraded, ZeroFeaturesForSeveralSeconds) {
 
 TEST_P(Degraded, ImuGap) {
   FlightLog log = Flight().log;
-  log.imu.erase(std::remove_if(log.imu.begin(), log.imu.end(),
-                               [&](const ImuSample& s) {
-                                 return s.t_ns > T0() + 7'000'000'000 && s.t_ns < T0() + 7'200'000'000;
-                               }),
+  log.imu.erase(std::remove_if(
+                    log.imu.begin(), log.imu.end(),
+                    [&](const ImuSample& s) { return s.t_ns > T0() + 7'000'000'000 && s.t_ns < T0() + 7'200'000'000; }),
                 log.imu.end());
   ExpectReportedOnceAndRecovered(log, "imu_gap");
 }

@@ -7,10 +7,10 @@
 #include <random>
 
 #include "ekf_test_util.h"
-#include "vif/testing/nees.h"
-#include "vif/core/zero_velocity.h"
 #include "vif/core/chi2.h"
 #include "vif/core/imu_models.h"
+#include "vif/core/zero_velocity.h"
+#include "vif/testing/nees.h"
 
 namespace vif {
 namespace {
@@ -125,8 +125,7 @@ TEST(Ekf, DeferredCrossTermsEqualTheDenseFullStateFilter) {
   // Tolerance: the two orders of floating-point operations differ; 1e-9 relative.
   EXPECT_LT((P - ref.P).norm(), 1e-9 * ref.P.norm());
   EXPECT_LT(ekf.Current().x.Minus(ref.x).norm(), 1e-9);
-  for (size_t f = 0; f < ref.X.size(); ++f)
-    EXPECT_LT((ekf.features()[f].param.head<3>() - ref.X[f]).norm(), 1e-10);
+  for (size_t f = 0; f < ref.X.size(); ++f) EXPECT_LT((ekf.features()[f].param.head<3>() - ref.X[f]).norm(), 1e-10);
 }
 
 TEST(Ekf, AccurateOnTheAggressiveFlight) {
@@ -168,9 +167,11 @@ TEST(Ekf, VisionOffKeepsRollPitchAndVelocityDriftFree) {
     // Roll and pitch error: the angle between the true and the estimated direction of
     // gravity in B. (The angle between the body z axes in W would also count the yaw
     // error, times the sine of the tilt, and yaw is unobservable without vision.)
-    const double tilt = std::acos(std::clamp((f.x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ())
-                                                 .dot(x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ()),
-                                             -1.0, 1.0)) * 180 / M_PI;
+    const double tilt =
+        std::acos(std::clamp(
+            (f.x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ()).dot(x.q_W_B.conjugate() * Eigen::Vector3d::UnitZ()),
+            -1.0, 1.0)) *
+        180 / M_PI;
     tilt_ss += tilt * tilt;
     ++n_tilt;
     // The bound applies once the filter has overcome its 2 deg roll/pitch prior (its own

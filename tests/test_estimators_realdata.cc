@@ -74,8 +74,8 @@ Ate RunStartToEnd(Estimator& estimator, RunResult* out) {
     a.max = std::max(a.max, e);
   }
   a.rmse = std::sqrt(ss / static_cast<double>(p_E.cols()));
-  std::cout << "V1_01_easy from-log " << estimator.Name() << ": " << r.frames.size() << " images over "
-            << r.log_seconds << " s, ATE (posyaw) " << a.rmse << " m, max " << a.max << " m\n";
+  std::cout << "V1_01_easy from-log " << estimator.Name() << ": " << r.frames.size() << " images over " << r.log_seconds
+            << " s, ATE (posyaw) " << a.rmse << " m, max " << a.max << " m\n";
   if (out) *out = r;
   return a;
 }
@@ -188,8 +188,8 @@ TEST(RealDataSmoother, FromLogV101TakeOffInALongerWindowConverges) {
     if (name == "solves_at_iteration_cap") at_cap = count;
     if (name == "solves") solves = count;
   }
-  std::cout << "V1_01_easy from-log seed 3, window 20, 12 s: worst unaligned error " << worst << " m, "
-            << at_cap << " of " << solves << " solves at the iteration cap\n";
+  std::cout << "V1_01_easy from-log seed 3, window 20, 12 s: worst unaligned error " << worst << " m, " << at_cap
+            << " of " << solves << " solves at the iteration cap\n";
   EXPECT_LT(worst, 0.25);
   EXPECT_GE(at_cap, 0);
   EXPECT_LE(at_cap, 3);

@@ -189,8 +189,8 @@ TEST(EurocRead, EmptyImuIsAnError) {
 TEST(EurocRead, ImuGapIsAWarningWithLineAndLength) {
   test::TempDir dir;
   // 5 ms spacing, then a 50 ms gap before the 4th sample (line 5).
-  const fs::path f = WriteImu(
-      dir, "0,0,0,0,0,0,9.8\n5000000,0,0,0,0,0,9.8\n10000000,0,0,0,0,0,9.8\n60000000,0,0,0,0,0,9.8\n");
+  const fs::path f =
+      WriteImu(dir, "0,0,0,0,0,0,9.8\n5000000,0,0,0,0,0,9.8\n10000000,0,0,0,0,0,9.8\n60000000,0,0,0,0,0,9.8\n");
   const FlightLog log = ReadFlightLog(dir.path());
   ASSERT_EQ(log.imu.size(), 4u);
   ASSERT_EQ(log.warnings.size(), 1u) << JoinWarnings(log.warnings);
@@ -236,9 +236,10 @@ TEST(EurocRead, GroundTruthWithNonUnitQuaternion) {
   WriteImu(dir, "1000,0,0,0,0,0,9.8\n");
   const fs::path f = dir.path() / "mav0" / "state_groundtruth_estimate0" / "data.csv";
   fs::create_directories(f.parent_path());
-  test::WriteFile(f, "#t,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n"
-                     "1000,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n"
-                     "2000,0,0,0,0.9,0,0,0,0,0,0,0,0,0,0,0,0\n");
+  test::WriteFile(f,
+                  "#t,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n"
+                  "1000,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n"
+                  "2000,0,0,0,0.9,0,0,0,0,0,0,0,0,0,0,0,0\n");
   const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
   EXPECT_TRUE(Contains(msg, f.string() + ":3: quaternion (w, x, y, z) is not unit: |q| = 0.9")) << msg;
 }
@@ -259,8 +260,7 @@ TEST(EurocRead, FeaturesAreGroupedByStampAndDuplicatesRejected) {
 
   test::WriteFile(f, "#timestamp [ns],feature_id,u [px],v [px]\n100,1,10.5,20\n100,1,11,21\n");
   std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
-  EXPECT_TRUE(Contains(msg, f.string() + ":3: feature id 1 appears twice at timestamp 100 (also on line 2)"))
-      << msg;
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: feature id 1 appears twice at timestamp 100 (also on line 2)")) << msg;
   test::WriteFile(f, "#timestamp [ns],feature_id,u [px],v [px]\n200,1,10.5,20\n100,2,11,21\n");
   msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
   EXPECT_TRUE(Contains(msg, f.string() + ":3: timestamp 100 ns is earlier than 200 ns on line 2")) << msg;
@@ -303,8 +303,9 @@ TEST(EurocRead, AFileWhoseEveryRowFailsIsAnErrorNotATrailer) {
   const fs::path gt = dir.path() / "mav0" / "state_groundtruth_estimate0" / "data.csv";
   fs::create_directories(gt.parent_path());
   fs::remove(f);
-  test::WriteFile(gt, "#t,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n"
-                      "1000;0;0;0;1;0;0;0;0;0;0;0;0;0;0;0;0\n2000;0;0;0;1;0;0;0;0;0;0;0;0;0;0;0;0\n");
+  test::WriteFile(gt,
+                  "#t,px,py,pz,qw,qx,qy,qz,vx,vy,vz,bwx,bwy,bwz,bax,bay,baz\n"
+                  "1000;0;0;0;1;0;0;0;0;0;0;0;0;0;0;0;0\n2000;0;0;0;1;0;0;0;0;0;0;0;0;0;0;0;0\n");
   msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
   EXPECT_TRUE(Contains(msg, gt.string() + ":2: ")) << msg;
   EXPECT_TRUE(Contains(msg, "has 1 columns, expected 17")) << msg;
@@ -340,7 +341,8 @@ TEST(EurocRead, ForwardTimestampJumpBeyondTheLimitIsRefused) {
   // +1e6 s on the last row.
   const fs::path f = WriteImu(dir, "1000,0,0,0,0,0,9.8\n2000,0,0,0,0,0,9.8\n1000000000002000,0,0,0,0,0,9.8\n");
   const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
-  EXPECT_TRUE(Contains(msg, f.string() + ":4: timestamp jumps 1e+06 s forward from line 3 (limits.max_time_jump_s 3600)"))
+  EXPECT_TRUE(
+      Contains(msg, f.string() + ":4: timestamp jumps 1e+06 s forward from line 3 (limits.max_time_jump_s 3600)"))
       << msg;
 }
 
@@ -369,7 +371,8 @@ TEST(EurocRead, FeaturePixelsFarOutsideTheImageAreRefused) {
   LogReadOptions o = LogReadOptionsFor(Config{});  // 320 x 240
   const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path(), o); });
   EXPECT_TRUE(Contains(msg, f.string() + ":3: pixel (3000, 21) lies more than limits.pixel_margin_px = 100 px "
-                            "outside the 320 x 240 image")) << msg;
+                                         "outside the 320 x 240 image"))
+      << msg;
   o.limits.pixel_margin_px = 3000;
   EXPECT_EQ(ReadFlightLog(dir.path(), o).features.size(), 1u);
 }
@@ -382,8 +385,9 @@ TEST(EurocRead, FeatureStampsWithoutAnImageAreAWarning) {
   test::WriteFile(cam, "#timestamp [ns],filename\n100,100.png\n200,200.png\n");
   const fs::path f = dir.path() / "mav0" / "features0" / "data.csv";
   fs::create_directories(f.parent_path());
-  test::WriteFile(f, "#timestamp [ns],feature_id,u [px],v [px]\n100,1,10,20\n150,1,11,21\n150,2,1,2\n"
-                     "200,1,12,22\n250,1,13,23\n");
+  test::WriteFile(f,
+                  "#timestamp [ns],feature_id,u [px],v [px]\n100,1,10,20\n150,1,11,21\n150,2,1,2\n"
+                  "200,1,12,22\n250,1,13,23\n");
   const FlightLog log = ReadFlightLog(dir.path());
   ASSERT_EQ(log.warnings.size(), 1u) << JoinWarnings(log.warnings);
   EXPECT_EQ(log.warnings[0], f.string() + ":3: 2 of 4 feature stamps have no image in " + cam.string() +
@@ -413,7 +417,8 @@ TEST(EurocWrite, RoundTripIsBitExact) {
     const int64_t ti = log.imu[static_cast<size_t>(i) * 25].t_ns;
     log.images.push_back({ti, std::to_string(ti) + ".png"});
     FeatureFrame frame{ti, {}};
-    for (int k = 0; k < 5; ++k) frame.observations.push_back({i * 3 + k, Eigen::Vector2d(RandomDouble(rng), RandomDouble(rng))});
+    for (int k = 0; k < 5; ++k)
+      frame.observations.push_back({i * 3 + k, Eigen::Vector2d(RandomDouble(rng), RandomDouble(rng))});
     log.features.push_back(frame);
     GroundTruthState g;
     g.t_ns = ti;
@@ -549,8 +554,7 @@ TEST(RealDataEuroc, MH_01_QuantisedStampsThatCollideAreAnError) {
   const fs::path f = WriteImu(dir, "", "");
   test::WriteFile(f, text);
   const std::string msg = InputErrorOf([&] { ReadFlightLog(dir.path()); });
-  EXPECT_TRUE(Contains(msg, f.string() + ":3: duplicate timestamp 1403636579760000000 ns (same as line 2)"))
-      << msg;
+  EXPECT_TRUE(Contains(msg, f.string() + ":3: duplicate timestamp 1403636579760000000 ns (same as line 2)")) << msg;
   EXPECT_TRUE(Contains(msg, "written in floating-point notation")) << msg;
   EXPECT_TRUE(Contains(msg, "10000000 ns resolution")) << msg;
 }

@@ -32,16 +32,14 @@ Trajectory MakeTrajectory(size_t n, double dt, uint64_t seed) {
     p.t_s = 100.0 + s;
     p.p = Eigen::Vector3d(2 * std::sin(0.5 * s) + a.x() * s, std::cos(0.3 * s) + a.y(),
                           0.5 * std::sin(0.7 * s) + a.z() * 0.1 * s);
-    p.q = ExpQuat<double>(Eigen::Vector3d(0.3 * std::sin(s + b.x()), 0.2 * std::cos(0.5 * s + b.y()),
-                                          0.8 * s + b.z()));
+    p.q = ExpQuat<double>(Eigen::Vector3d(0.3 * std::sin(s + b.x()), 0.2 * std::cos(0.5 * s + b.y()), 0.8 * s + b.z()));
     t.poses.push_back(p);
   }
   return t;
 }
 
 /// Applies p -> s R p + t, q -> R q to every pose.
-Trajectory Transform(const Trajectory& in, double s, const Eigen::Matrix3d& R,
-                     const Eigen::Vector3d& t) {
+Trajectory Transform(const Trajectory& in, double s, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
   Similarity3 T;
   T.scale = s;
   T.R_G_E = R;
@@ -51,9 +49,7 @@ Trajectory Transform(const Trajectory& in, double s, const Eigen::Matrix3d& R,
   return out;
 }
 
-Eigen::Matrix3d Yaw(double psi) {
-  return Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-}
+Eigen::Matrix3d Yaw(double psi) { return Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()).toRotationMatrix(); }
 
 void AddPositionNoise(Trajectory* t, double sigma, uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -117,12 +113,10 @@ TEST(Association, NearestFollowsEvoRules) {
   // Estimate shorter: each estimate stamp takes its nearest ground truth;
   // |dt| == max_dt is accepted; a tie takes the earlier stamp; a ground-truth
   // stamp may be used twice.
-  EXPECT_EQ(AssociateStamps({0, 1, 2, 3}, {0.5, 0.75, 10}, o),
-            (std::vector<PosePair>{{0, 0}, {1, 1}}));
+  EXPECT_EQ(AssociateStamps({0, 1, 2, 3}, {0.5, 0.75, 10}, o), (std::vector<PosePair>{{0, 0}, {1, 1}}));
   EXPECT_EQ(AssociateStamps({0, 1, 2}, {0.0, 0.25}, o), (std::vector<PosePair>{{0, 0}, {0, 1}}));
   // Ground truth shorter: ground truth stamps take the nearest estimate.
-  EXPECT_EQ(AssociateStamps({0, 1}, {0.0, 0.125, 0.25, 1.125}, o),
-            (std::vector<PosePair>{{0, 0}, {1, 3}}));
+  EXPECT_EQ(AssociateStamps({0, 1}, {0.0, 0.125, 0.25, 1.125}, o), (std::vector<PosePair>{{0, 0}, {1, 3}}));
   // Equal lengths: the estimate is the one iterated.
   EXPECT_EQ(AssociateStamps({0, 0.25}, {0.125, 5}, o), (std::vector<PosePair>{{0, 0}}));
   // Nothing within reach, empty inputs.
@@ -197,8 +191,7 @@ TEST(Alignment, Se3MatchesUmeyamaOnNoisyData) {
     // The best translation for this rotation is the centroid difference.
     other.t_G_E = pg.rowwise().mean() - other.R_G_E * pe.rowwise().mean();
     double sse = 0;
-    for (size_t i = 0; i < gt.poses.size(); ++i)
-      sse += (other.Apply(est.poses[i].p) - gt.poses[i].p).squaredNorm();
+    for (size_t i = 0; i < gt.poses.size(); ++i) sse += (other.Apply(est.poses[i].p) - gt.poses[i].p).squaredNorm();
     EXPECT_GT(sse, r.ate_m.sse) << k;
   }
 }
@@ -222,8 +215,7 @@ TEST(Alignment, PosYawRecoversYawAndTranslationAndIsInvariant) {
   Trajectory noisy = est;
   AddPositionNoise(&noisy, 0.02, 5);
   const EvaluationResult a = Evaluate(gt, noisy, o);
-  const EvaluationResult b =
-      Evaluate(gt, Transform(noisy, 1.0, Yaw(-1.2), Eigen::Vector3d(10, -3, 7)), o);
+  const EvaluationResult b = Evaluate(gt, Transform(noisy, 1.0, Yaw(-1.2), Eigen::Vector3d(10, -3, 7)), o);
   EXPECT_GT(a.ate_m.rmse, 0.01);
   EXPECT_NEAR(a.ate_m.rmse, b.ate_m.rmse, 1e-12);
   EXPECT_NEAR(a.ate_m.max, b.ate_m.max, 1e-12);
@@ -231,8 +223,7 @@ TEST(Alignment, PosYawRecoversYawAndTranslationAndIsInvariant) {
   EXPECT_NEAR(a.rpe[0].translation_m.rmse, b.rpe[0].translation_m.rmse, 1e-12);
   // ... but a roll is not absorbed.
   const Eigen::Matrix3d roll = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  EXPECT_GT(Evaluate(gt, Transform(noisy, 1.0, roll, Eigen::Vector3d::Zero()), o).ate_m.rmse,
-            a.ate_m.rmse + 0.05);
+  EXPECT_GT(Evaluate(gt, Transform(noisy, 1.0, roll, Eigen::Vector3d::Zero()), o).ate_m.rmse, a.ate_m.rmse + 0.05);
 }
 
 TEST(Alignment, NoneKeepsTheEstimateAndParsesModes) {
@@ -258,8 +249,9 @@ TEST(Alignment, TooFewPairsAndDegenerateInputAreClearErrors) {
   EvaluationOptions o;
   o.alignment = AlignmentMode::kSe3;
   o.est_name = "est.txt";
-  EXPECT_NE(ErrorOf(gt, est, o).find("est.txt: only 2 pose(s) associated with ground truth; se3 "
-                                     "alignment needs at least 3"),
+  EXPECT_NE(ErrorOf(gt, est, o)
+                .find("est.txt: only 2 pose(s) associated with ground truth; se3 "
+                      "alignment needs at least 3"),
             std::string::npos);
 }
 
@@ -273,8 +265,7 @@ TEST(Alignment, PositionsThatDoNotFixTheTransformAreRefused) {
   o.est_name = "est.txt";
   for (AlignmentMode m : {AlignmentMode::kSim3, AlignmentMode::kSe3, AlignmentMode::kPosYaw}) {
     o.alignment = m;
-    EXPECT_NE(ErrorOf(gt, still, o).find("est.txt: " + ToString(m) + " alignment is degenerate"),
-              std::string::npos)
+    EXPECT_NE(ErrorOf(gt, still, o).find("est.txt: " + ToString(m) + " alignment is degenerate"), std::string::npos)
         << ToString(m);
   }
   o.alignment = AlignmentMode::kNone;
@@ -401,7 +392,7 @@ TEST(Metrics, CoverageIgnoresGroundTruthGaps) {
     p.t_s = 0.1 * k;
     p.p = Eigen::Vector3d(std::cos(p.t_s), std::sin(p.t_s), 0.1 * p.t_s);
     if (p.t_s < 4.05 || p.t_s > 5.95) gt.poses.push_back(p);  // no ground truth in (4, 6) s
-    est.poses.push_back(p);                                    // estimates everywhere
+    est.poses.push_back(p);                                   // estimates everywhere
   }
   EvaluationOptions o;
   o.alignment = AlignmentMode::kNone;
@@ -460,9 +451,7 @@ TEST(Metrics, NoPairsIsAClearError) {
   o.gt_name = "gt.txt";
   o.est_name = "est.txt";
   const std::string e = ErrorOf(gt, est, o);
-  EXPECT_NE(e.find("est.txt: no estimate pose is within 0.01 s of a pose of gt.txt"),
-            std::string::npos)
-      << e;
+  EXPECT_NE(e.find("est.txt: no estimate pose is within 0.01 s of a pose of gt.txt"), std::string::npos) << e;
   EXPECT_NE(e.find("same time base"), std::string::npos) << e;
 }
 
@@ -476,8 +465,8 @@ TEST(EvaluateJson, HasTheContractKeys) {
   o.rpe_lengths_m = {1, 0.5, 1e6};
   const EvaluationResult r = Evaluate(gt, est, o);
   const json::Value j = ToJson(r);
-  const char* keys[] = {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m",
-                        "ate_max_m", "rms_xyz_m", "rot_rmse_deg", "scale", "sim3_scale", "rpe"};
+  const char* keys[] = {"pairs",     "coverage",     "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m",
+                        "rms_xyz_m", "rot_rmse_deg", "scale",      "sim3_scale", "rpe"};
   for (size_t k = 0; k < 10; ++k) {
     ASSERT_LT(k, j.size());
     EXPECT_EQ(std::next(j.begin(), k).key(), keys[k]);
@@ -569,8 +558,7 @@ TEST_F(EvaluateCli, BadFilesExitWithInputError) {
   test::WriteFile(dir_ / "broken.tum", "# header\n0 0 0 0 0 0 0 1\n1 0 0 zz 0 0 0 1\n");
   auto r = test::RunVif("evaluate --gt " + Path("gt.tum") + " --est " + Path("broken.tum"));
   EXPECT_EQ(r.exit_status, 1) << r.output;
-  EXPECT_NE(r.output.find(Path("broken.tum") + ":3: column 4 (tz) is not a number: 'zz'"),
-            std::string::npos)
+  EXPECT_NE(r.output.find(Path("broken.tum") + ":3: column 4 (tz) is not a number: 'zz'"), std::string::npos)
       << r.output;
 
   r = test::RunVif("evaluate --gt " + Path("absent.tum") + " --est " + Path("est.tum"));
@@ -597,8 +585,8 @@ TEST(RealDataEvaluateCli, TumFr2DeskSe3) {
   const auto dir = test::DataDir() / "eval/tum_fr2_desk";
   test::TempDir tmp;
   const auto r = test::RunVif("evaluate --gt " + (dir / "groundtruth.txt").string() + " --est " +
-                              (dir / "estimate_orb.txt").string() +
-                              " --align se3 --max-dt 0.01 --json " + (tmp / "m.json").string());
+                              (dir / "estimate_orb.txt").string() + " --align se3 --max-dt 0.01 --json " +
+                              (tmp / "m.json").string());
   ASSERT_EQ(r.exit_status, 0) << r.output;
   EXPECT_NE(r.output.find("2174 pairs"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("rmse 0.008119"), std::string::npos) << r.output;

@@ -78,10 +78,9 @@ ProcessModelParams Params(ProcessModelKind kind) {
 
 // The same model with every noise density scaled by s (Q scales by s²).
 ProcessModelParams ScaledNoise(ProcessModelParams m, double s) {
-  for (double* d : {&m.drag_accel_density, &m.accel_noise_density, &m.angular_accel_density,
-                    &m.gyro_noise_density, &m.gyro_random_walk, &m.accel_random_walk,
-                    &m.position_integration_density, &m.attitude_integration_density,
-                    &m.constvel_accel_density}) {
+  for (double* d : {&m.drag_accel_density, &m.accel_noise_density, &m.angular_accel_density, &m.gyro_noise_density,
+                    &m.gyro_random_walk, &m.accel_random_walk, &m.position_integration_density,
+                    &m.attitude_integration_density, &m.constvel_accel_density}) {
     *d *= s;
   }
   return m;
@@ -107,13 +106,11 @@ Eigen::Vector3d PointInFront(const State& x, const CameraExtrinsics& ext, std::m
 }
 
 // Inverse-depth parameters of X anchored at the camera centre of `anchor`.
-Eigen::Matrix<double, 6, 1> InverseDepthOf(const Eigen::Vector3d& X, const State& anchor,
-                                           const CameraExtrinsics& ext) {
+Eigen::Matrix<double, 6, 1> InverseDepthOf(const Eigen::Vector3d& X, const State& anchor, const CameraExtrinsics& ext) {
   const Eigen::Vector3d c0 = CameraCentre(anchor, ext);
   const Eigen::Vector3d ray = X - c0;
   Eigen::Matrix<double, 6, 1> y;
-  y << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())),
-      1.0 / ray.norm();
+  y << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())), 1.0 / ray.norm();
   return y;
 }
 
@@ -164,8 +161,7 @@ TEST_P(ProcessFactorTest, WhitenedResidualIsStandardNormalUnderTheModelNoise) {
       xs = PropagateState<double>(m, xs, s.u, s.dt, nullptr, &G);
       Q_naive += ProcessNoiseCovariance(m, s.dt, G);
     }
-    const TangentMatrix S_naive =
-        Eigen::LLT<TangentMatrix>(Q_naive).matrixL().solve(TangentMatrix::Identity());
+    const TangentMatrix S_naive = Eigen::LLT<TangentMatrix>(Q_naive).matrixL().solve(TangentMatrix::Identity());
     const State pred = f.Predict(x_i);
     const int kSamples = 3000;
     TangentMatrix C = TangentMatrix::Zero();
@@ -340,8 +336,7 @@ TEST(ReprojectionFactors, ReturnFalseBehindTheCamera) {
   const ReprojectionEuclideanFactor fe(Eigen::Vector2d(160, 120), TestCamera(), ext, 0.5);
   const ReprojectionInverseDepthFactor fi(Eigen::Vector2d(160, 120), TestCamera(), ext, 0.5);
   const AmbientVector<double> xa = x.ToAmbient();
-  const Eigen::Matrix<double, 6, 1> y =
-      InverseDepthOf(X_behind, x.Plus(testing::RandomTangent(rng, 0.3)), ext);
+  const Eigen::Matrix<double, 6, 1> y = InverseDepthOf(X_behind, x.Plus(testing::RandomTangent(rng, 0.3)), ext);
   double r[2];
   const double* pe[] = {xa.data(), X_behind.data()};
   const double* pi[] = {xa.data(), y.data()};
@@ -385,8 +380,8 @@ std::vector<PriorBlock> MixedBlocks(std::mt19937& rng, Blocks* at, const ceres::
   Eigen::Matrix<double, 6, 1> y;
   y << 0.1, -0.2, 1.0, 0.3, -0.1, 0.4;
   const Eigen::Vector3d X(1.0, 2.0, 0.5);
-  std::vector<PriorBlock> blocks = {PriorBlock::StateBlock(xs.ToAmbient()),
-                                    PriorBlock::VectorBlock(y), PriorBlock::VectorBlock(X)};
+  std::vector<PriorBlock> blocks = {PriorBlock::StateBlock(xs.ToAmbient()), PriorBlock::VectorBlock(y),
+                                    PriorBlock::VectorBlock(X)};
   if (at) {
     at->AddState(xs.Plus(testing::RandomTangent(rng, 0.2)), m);
     at->AddVector(y + 0.05 * Eigen::VectorXd::Ones(6));
@@ -417,8 +412,8 @@ TEST(MarginalizationPrior, RankDeficiencyIsReportedOrThrown) {
   const Eigen::MatrixXd J0 = Eigen::MatrixXd::Random(n - 4, n);  // rank n - 4
   const Eigen::MatrixXd H = J0.transpose() * J0;
   // A gradient with a part outside range(H): that part cannot be kept and is reported.
-  const Eigen::VectorXd b = J0.transpose() * Eigen::VectorXd::Random(n - 4) +
-                            Eigen::FullPivLU<Eigen::MatrixXd>(J0).kernel().col(0);
+  const Eigen::VectorXd b =
+      J0.transpose() * Eigen::VectorXd::Random(n - 4) + Eigen::FullPivLU<Eigen::MatrixXd>(J0).kernel().col(0);
   const LinearPrior p = MarginalizationPriorFactor::LinearPriorFromHessian(H, b);
   EXPECT_EQ(p.rank, n - 4);
   EXPECT_FALSE(p.FullRank());
@@ -435,15 +430,12 @@ TEST(MarginalizationPrior, RankDeficiencyIsReportedOrThrown) {
     MarginalizationPriorFactor::LinearPriorFromHessian(H, b, strict);
     ADD_FAILURE() << "a rank-deficient prior passed require_full_rank";
   } catch (const EstimatorError& e) {
-    EXPECT_NE(std::string(e.what()).find("rank-deficient (rank 23 of 27)"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("rank-deficient (rank 23 of 27)"), std::string::npos) << e.what();
   }
   // Given directly as (J, r0) the rank comes from J's singular values.
-  const MarginalizationPriorFactor direct(MixedBlocks(rng, nullptr, nullptr), J0,
-                                          Eigen::VectorXd::Zero(n - 4));
+  const MarginalizationPriorFactor direct(MixedBlocks(rng, nullptr, nullptr), J0, Eigen::VectorXd::Zero(n - 4));
   EXPECT_EQ(direct.prior().rank, n - 4);
-  EXPECT_THROW(MarginalizationPriorFactor(MixedBlocks(rng, nullptr, nullptr), J0,
-                                          Eigen::VectorXd::Zero(n - 4), strict),
+  EXPECT_THROW(MarginalizationPriorFactor(MixedBlocks(rng, nullptr, nullptr), J0, Eigen::VectorXd::Zero(n - 4), strict),
                EstimatorError);
 }
 
@@ -458,29 +450,21 @@ TEST(MarginalizationPrior, EmptyNonFiniteOrIndefiniteThrows) {
     }
   };
   using M = MarginalizationPriorFactor;
-  expect_throw([] { M::LinearPriorFromHessian(Eigen::MatrixXd(0, 0), Eigen::VectorXd(0)); },
-               "empty");
-  expect_throw(
-      [] { M::LinearPriorFromHessian(Eigen::MatrixXd::Zero(27, 27), Eigen::VectorXd::Zero(27)); },
-      "empty (rank 0 of 27)");
+  expect_throw([] { M::LinearPriorFromHessian(Eigen::MatrixXd(0, 0), Eigen::VectorXd(0)); }, "empty");
+  expect_throw([] { M::LinearPriorFromHessian(Eigen::MatrixXd::Zero(27, 27), Eigen::VectorXd::Zero(27)); },
+               "empty (rank 0 of 27)");
   Eigen::MatrixXd H = Eigen::MatrixXd::Identity(27, 27);
   H(4, 4) = std::nan("");
   expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(27)); }, "not finite");
   H = Eigen::MatrixXd::Identity(27, 27);
   H(4, 4) = -0.5;
-  expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(27)); },
-               "not positive semi-definite");
+  expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(27)); }, "not positive semi-definite");
   expect_throw([&] { M::LinearPriorFromHessian(H, Eigen::VectorXd::Zero(26)); }, "b has 26");
-  expect_throw([&] { M({}, Eigen::MatrixXd::Identity(3, 3), Eigen::VectorXd::Zero(3)); },
-               "empty (no blocks)");
+  expect_throw([&] { M({}, Eigen::MatrixXd::Identity(3, 3), Eigen::VectorXd::Zero(3)); }, "empty (no blocks)");
+  expect_throw([&] { M(MixedBlocks(rng, nullptr, nullptr), Eigen::MatrixXd(0, 27), Eigen::VectorXd(0)); },
+               "empty (no rows)");
   expect_throw(
-      [&] { M(MixedBlocks(rng, nullptr, nullptr), Eigen::MatrixXd(0, 27), Eigen::VectorXd(0)); },
-      "empty (no rows)");
-  expect_throw(
-      [&] {
-        M(MixedBlocks(rng, nullptr, nullptr), Eigen::MatrixXd::Identity(26, 26),
-          Eigen::VectorXd::Zero(26));
-      },
+      [&] { M(MixedBlocks(rng, nullptr, nullptr), Eigen::MatrixXd::Identity(26, 26), Eigen::VectorXd::Zero(26)); },
       "tangent dimension 27");
   expect_throw([] { PriorBlock::StateBlock(Eigen::VectorXd::Zero(18)); }, "19 numbers");
 }
@@ -565,7 +549,8 @@ TEST(AnalyticVsAutodiff, ProcessFactor) {
       Blocks b;
       b.AddState(x_i, &manifold);
       b.AddState(f.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
-      EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(ad, b)).norm(), 1e-9 * testing::EvaluateResidual(f, b).norm());
+      EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(ad, b)).norm(),
+                1e-9 * testing::EvaluateResidual(f, b).norm());
       const auto Ja = testing::TangentJacobians(f, b);
       const auto Jd = testing::TangentJacobians(ad, b);
       for (int k = 0; k < 2; ++k) {
@@ -578,8 +563,7 @@ TEST(AnalyticVsAutodiff, ProcessFactor) {
       }
     }
   }
-  std::cout << "[measured] ProcessFactor analytic vs autodiff: max |ΔJ| / max|J| = " << worst
-            << "\n";
+  std::cout << "[measured] ProcessFactor analytic vs autodiff: max |ΔJ| / max|J| = " << worst << "\n";
 }
 
 TEST(AnalyticVsAutodiff, ReprojectionInverseDepthFactor) {
@@ -610,8 +594,7 @@ TEST(AnalyticVsAutodiff, ReprojectionInverseDepthFactor) {
       worst = std::max(worst, err);
     }
   }
-  std::cout << "[measured] ReprojectionInverseDepthFactor analytic vs autodiff: max rel error "
-            << worst << "\n";
+  std::cout << "[measured] ReprojectionInverseDepthFactor analytic vs autodiff: max rel error " << worst << "\n";
 }
 
 // ---------------------------------------------------------------------------------------
@@ -625,8 +608,7 @@ class PerturbedJacobian : public ceres::CostFunction {
     set_num_residuals(inner.num_residuals());
     *mutable_parameter_block_sizes() = inner.parameter_block_sizes();
   }
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     if (!inner_.Evaluate(parameters, residuals, jacobians)) return false;
     if (jacobians && jacobians[block_]) {
       double& entry = jacobians[block_][row_ * parameter_block_sizes()[block_] + col_];
@@ -672,12 +654,9 @@ TEST(FactorJacobianCheck, CatchesAPerturbedJacobianEntry) {
   };
   // Ambient columns: 0..2 p, 3..5 v, 6..9 q (w x y z), so col 7 is a quaternion entry.
   const std::vector<Case> cases = {
-      {"process x_i, p column", &process, &bp, 0, 0, 0},
-      {"process x_i, q column", &process, &bp, 0, 7, 7},
-      {"process x_j, v column", &process, &bp, 1, 4, 4},
-      {"ID reprojection, q column", &reproj, &br, 0, 1, 8},
-      {"ID reprojection, rho", &reproj, &br, 1, 0, 5},
-      {"1-step process, x_i q column", &process1, &b1, 0, 3, 8}};
+      {"process x_i, p column", &process, &bp, 0, 0, 0}, {"process x_i, q column", &process, &bp, 0, 7, 7},
+      {"process x_j, v column", &process, &bp, 1, 4, 4}, {"ID reprojection, q column", &reproj, &br, 0, 1, 8},
+      {"ID reprojection, rho", &reproj, &br, 1, 0, 5},   {"1-step process, x_i q column", &process1, &b1, 0, 3, 8}};
   for (const Case& c : cases) {
     const testing::FactorJacobianCheck good = testing::CheckFactorJacobians(*c.f, *c.b, 1e-4, 1e-5);
     EXPECT_TRUE(good.ok) << c.name << ": " << good.failures;
@@ -720,16 +699,14 @@ struct TwoStateProblem {
   TwoStateProblem() {
     x0_true.p_W_B = {0.5, -0.2, 1.5};
     x0_true.v_B = {0.8, -0.4, 0.1};
-    x0_true.q_W_B =
-        Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 0.3, 1).normalized()));
+    x0_true.q_W_B = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 0.3, 1).normalized()));
     x0_true.w_B = {0.2, -0.1, 0.5};
     x0_true.b_g = {0.003, -0.002, 0.001};
     x0_true.b_a = {0.05, -0.03, 0.02};
     x1_true = x0_true;
     for (const ImuStep& s : steps) x1_true = PropagateState<double>(m, x1_true, s.u, s.dt);
     Eigen::Matrix<double, 18, 1> sd;
-    sd << 0.01, 0.01, 0.01, 0.1, 0.1, 0.1, 0.035, 0.035, 0.002, 0.05, 0.05, 0.05, 0.01, 0.01, 0.01,
-        0.1, 0.1, 0.1;
+    sd << 0.01, 0.01, 0.01, 0.1, 0.1, 0.1, 0.035, 0.035, 0.002, 0.05, 0.05, 0.05, 0.01, 0.01, 0.01, 0.1, 0.1, 0.1;
     P0 = sd.cwiseAbs2().asDiagonal();
   }
 
@@ -741,11 +718,9 @@ struct TwoStateProblem {
     problem->AddResidualBlock(new ProcessFactor(m, steps, x0_true), nullptr, x0, x1);
     for (const State* x : {&x0_true, &x1_true}) {
       double* block = x == &x0_true ? x0 : x1;
-      problem->AddResidualBlock(new GyroFactor(GyroMeasurement<double>(*x), gyro_sigma), nullptr,
+      problem->AddResidualBlock(new GyroFactor(GyroMeasurement<double>(*x), gyro_sigma), nullptr, block);
+      problem->AddResidualBlock(new AccelDragFactor(AccelDragMeasurement<double>(*x, m.k1), m.k1, accel_sigma), nullptr,
                                 block);
-      problem->AddResidualBlock(
-          new AccelDragFactor(AccelDragMeasurement<double>(*x, m.k1), m.k1, accel_sigma), nullptr,
-          block);
     }
   }
 };
@@ -776,8 +751,8 @@ TEST(EndToEnd, TwoStateProblemConvergesToTheTruth) {
   EXPECT_LT(e0, 1e-7);
   EXPECT_LT(e1, 1e-7);
   std::cout << "[measured] two-state solve: " << summary.iterations.size() << " iterations, cost "
-            << summary.initial_cost << " -> " << summary.final_cost << ", |x0 - truth| " << e0
-            << ", |x1 - truth| " << e1 << "\n";
+            << summary.initial_cost << " -> " << summary.final_cost << ", |x0 - truth| " << e0 << ", |x1 - truth| "
+            << e1 << "\n";
 }
 
 // Information form of the same problem at the truth: marginalising x0 out of
@@ -793,8 +768,7 @@ TEST(EndToEnd, SchurMarginalOfPriorAndProcessIsTheEkfPrediction) {
   AmbientVector<double> x0 = tp.x0_true.ToAmbient(), x1 = tp.x1_true.ToAmbient();
   problem.AddParameterBlock(x0.data(), 19, &manifold);
   problem.AddParameterBlock(x1.data(), 19, &manifold);
-  problem.AddResidualBlock(StatePriorFactor::FromCovariance(tp.x0_true, tp.P0).release(), nullptr,
-                           x0.data());
+  problem.AddResidualBlock(StatePriorFactor::FromCovariance(tp.x0_true, tp.P0).release(), nullptr, x0.data());
   auto* process = new ProcessFactor(tp.m, tp.steps, tp.x0_true);
   problem.AddResidualBlock(process, nullptr, x0.data(), x1.data());
   ceres::Problem::EvaluateOptions eo;
@@ -807,8 +781,7 @@ TEST(EndToEnd, SchurMarginalOfPriorAndProcessIsTheEkfPrediction) {
   for (int r = 0; r < crs.num_rows; ++r)
     for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
   const Eigen::MatrixXd H = J.transpose() * J;
-  const Eigen::VectorXd b =
-      J.transpose() * Eigen::Map<const Eigen::VectorXd>(residuals.data(), residuals.size());
+  const Eigen::VectorXd b = J.transpose() * Eigen::Map<const Eigen::VectorXd>(residuals.data(), residuals.size());
   const Eigen::MatrixXd H00 = H.topLeftCorner(18, 18), H01 = H.topRightCorner(18, 18),
                         H11 = H.bottomRightCorner(18, 18);
   const Eigen::MatrixXd H_marg = H11 - H01.transpose() * H00.ldlt().solve(H01);
@@ -821,8 +794,8 @@ TEST(EndToEnd, SchurMarginalOfPriorAndProcessIsTheEkfPrediction) {
   const double rel = (P1_smoother - P1_ekf).cwiseAbs().maxCoeff() / P1_ekf.cwiseAbs().maxCoeff();
   EXPECT_LT(rel, 1e-8) << "Schur marginal vs EKF prediction";
 
-  const auto prior = MarginalizationPriorFactor::FromHessian(
-      {PriorBlock::StateBlock(tp.x1_true.ToAmbient())}, H_marg, b_marg);
+  const auto prior =
+      MarginalizationPriorFactor::FromHessian({PriorBlock::StateBlock(tp.x1_true.ToAmbient())}, H_marg, b_marg);
   EXPECT_TRUE(prior->prior().FullRank());
   Blocks at;
   at.AddState(tp.x1_true, &manifold);
@@ -841,8 +814,8 @@ IntervalReadingNoise TestReadingNoise() { return {2e-4 * std::sqrt(200.0), 0.05,
 
 // Readings at the states propagated from x_i after the given steps, plus σ·n noise.
 std::vector<IntervalReading> ReadingsAlong(const ProcessModelParams& m, const std::vector<ImuStep>& steps,
-                                          const State& x_i, const std::vector<int>& after, double noise,
-                                          std::mt19937& rng) {
+                                           const State& x_i, const std::vector<int>& after, double noise,
+                                           std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   const IntervalReadingNoise rn = TestReadingNoise();
   std::vector<IntervalReading> out;
@@ -871,8 +844,8 @@ TEST(InertialIntervalFactor, ZeroAtNoiseFreeReadingsAndJacobiansCheck) {
   const std::vector<ImuStep> steps = Steps(10, 0.005);
   for (int trial = 0; trial < 3; ++trial) {
     const State x_i = testing::RandomState(rng);
-    const InertialIntervalFactor f(m, steps, ReadingsAlong(m, steps, x_i, {0, 2, 5, 8}, 0.0, rng),
-                                   TestReadingNoise(), x_i);
+    const InertialIntervalFactor f(m, steps, ReadingsAlong(m, steps, x_i, {0, 2, 5, 8}, 0.0, rng), TestReadingNoise(),
+                                   x_i);
     EXPECT_EQ(f.num_residuals(), 18 + 18);  // 4 x 5 innovation rows compressed to 18
     Blocks b;
     b.AddState(x_i, &manifold);
@@ -897,7 +870,8 @@ TEST(InertialIntervalFactor, WithoutReadingsItIsTheProcessFactor) {
   Blocks b;
   b.AddState(x_i.Plus(testing::RandomTangent(rng, 0.01)), &manifold);
   b.AddState(p.Predict(x_i).Plus(testing::RandomTangent(rng, 0.05)), &manifold);
-  EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(p, b)).norm(), 1e-12 * testing::EvaluateResidual(p, b).norm());
+  EXPECT_LT((testing::EvaluateResidual(f, b) - testing::EvaluateResidual(p, b)).norm(),
+            1e-12 * testing::EvaluateResidual(p, b).norm());
   const auto Jf = testing::TangentJacobians(f, b), Jp = testing::TangentJacobians(p, b);
   for (int k = 0; k < 2; ++k) EXPECT_LT((Jf[k] - Jp[k]).norm(), 1e-12 * Jp[k].norm()) << "block " << k;
 }
@@ -1036,8 +1010,8 @@ TEST(InertialIntervalFactor, EqualsTheImuRateChainWithItsInnerStatesMarginalised
   const std::vector<IntervalReading> noisy = ReadingsAlong(m, steps, x_i, after, 1.0, rng);
   const auto [dH, dg] = compare(exact, rn);
   const auto [dH_noisy, dg_noisy] = compare(noisy, rn);
-  std::cout << "[measured] interval factor vs marginalised IMU-rate chain: information " << dH << ", gradient "
-            << dg << " relative (noisy readings: " << dH_noisy << ", " << dg_noisy << ")\n";
+  std::cout << "[measured] interval factor vs marginalised IMU-rate chain: information " << dH << ", gradient " << dg
+            << " relative (noisy readings: " << dH_noisy << ", " << dg_noisy << ")\n";
   EXPECT_LT(dH, 1e-8);
   EXPECT_LT(dg, 1e-8);
   EXPECT_LT(dH_noisy, 1e-3);
@@ -1102,8 +1076,8 @@ TEST(InertialIntervalFactor, WhatItSaysOfTheEndStateIsConsistentOverSeededRuns) 
     nees += e.dot(H_j * e);
   }
   const double lo = Chi2Quantile(0.005, 18 * runs) / runs, hi = Chi2Quantile(0.995, 18 * runs) / runs;
-  std::cout << "[measured] mean NEES of x_j given x_i and the readings: " << nees / runs << " (18 dof, 99% band "
-            << lo << " .. " << hi << ")\n";
+  std::cout << "[measured] mean NEES of x_j given x_i and the readings: " << nees / runs << " (18 dof, 99% band " << lo
+            << " .. " << hi << ")\n";
   EXPECT_GT(nees / runs, lo);
   EXPECT_LT(nees / runs, hi);
 }
@@ -1134,13 +1108,14 @@ TEST(MarginalCovariance, MatchesCeresCovariance) {
       problem.AddResidualBlock(f.release(), nullptr, x[i].data(), x[i + 1].data());
     }
   }
-  const auto P = MarginalCovariance(problem, {x[0].data(), x[1].data(), x[2].data(), x[3].data()},
-                                    {x[3].data(), x[1].data()});
+  const auto P =
+      MarginalCovariance(problem, {x[0].data(), x[1].data(), x[2].data(), x[3].data()}, {x[3].data(), x[1].data()});
   ASSERT_TRUE(P.has_value());
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;
   ceres::Covariance cov(co);
-  ASSERT_TRUE(cov.Compute({{x[3].data(), x[3].data()}, {x[3].data(), x[1].data()}, {x[1].data(), x[1].data()}}, &problem));
+  ASSERT_TRUE(
+      cov.Compute({{x[3].data(), x[3].data()}, {x[3].data(), x[1].data()}, {x[1].data(), x[1].data()}}, &problem));
   Eigen::Matrix<double, 18, 18, Eigen::RowMajor> C33, C31, C11;
   cov.GetCovarianceBlockInTangentSpace(x[3].data(), x[3].data(), C33.data());
   cov.GetCovarianceBlockInTangentSpace(x[3].data(), x[1].data(), C31.data());

@@ -68,7 +68,7 @@ TEST(PatchSearch, ParabolaPeakIsTheVertex) {
   // f(x) = 3 − 2 (x − 0.3)² at −1, 0, 1.
   const auto f = [](double x) { return 3 - 2 * (x - 0.3) * (x - 0.3); };
   EXPECT_NEAR(frontend::ParabolaPeak(f(-1), f(0), f(1)), 0.3, 1e-12);
-  EXPECT_EQ(frontend::ParabolaPeak(1, 0, 1), 0.0);  // a minimum, not a peak
+  EXPECT_EQ(frontend::ParabolaPeak(1, 0, 1), 0.0);         // a minimum, not a peak
   EXPECT_EQ(frontend::ParabolaPeak(0.0, 0.5, 0.99), 0.5);  // clamped
 }
 
@@ -79,11 +79,13 @@ TEST(PatchSearch, FindsASubPixelShiftInsideTheEllipse) {
   ASSERT_FALSE(patch.empty());
   SearchOptions o;
   o.min_ncc = 0.9;
-  for (const Eigen::Vector2d& shift : {Eigen::Vector2d(0.3, -0.45), Eigen::Vector2d(-2.2, 1.7), Eigen::Vector2d(4.5, 0.1)}) {
+  for (const Eigen::Vector2d& shift :
+       {Eigen::Vector2d(0.3, -0.45), Eigen::Vector2d(-2.2, 1.7), Eigen::Vector2d(4.5, 0.1)}) {
     const cv::Mat M = (cv::Mat_<double>(2, 3) << 1, 0, shift.x(), 0, 1, shift.y());
     const frontend::SearchResult r = frontend::SearchPatch(Warp(im, M), patch, c, 4.0 * Eigen::Matrix2d::Identity(), o);
     ASSERT_EQ(r.outcome, SearchOutcome::kMatched) << shift.transpose();
-    EXPECT_LT((r.uv - (c + shift)).norm(), 0.08) << "shift " << shift.transpose() << " found " << (r.uv - c).transpose();
+    EXPECT_LT((r.uv - (c + shift)).norm(), 0.08)
+        << "shift " << shift.transpose() << " found " << (r.uv - c).transpose();
     EXPECT_GT(r.score, 0.95);
     EXPECT_FALSE(r.clipped);
   }
@@ -119,7 +121,8 @@ TEST(PatchSearch, RejectsBadPredictionsAndTheImageEdge) {
   SearchOptions o;
   Eigen::Matrix2d not_pd;
   not_pd << 1, 2, 2, 1;
-  EXPECT_EQ(frontend::SearchPatch(im, patch, Eigen::Vector2d(50, 40), not_pd, o).outcome, SearchOutcome::kBadPrediction);
+  EXPECT_EQ(frontend::SearchPatch(im, patch, Eigen::Vector2d(50, 40), not_pd, o).outcome,
+            SearchOutcome::kBadPrediction);
   EXPECT_EQ(frontend::SearchPatch(im, patch, Eigen::Vector2d(NAN, 40), Eigen::Matrix2d::Identity(), o).outcome,
             SearchOutcome::kBadPrediction);
   EXPECT_EQ(frontend::SearchPatch(im, patch, Eigen::Vector2d(-30, 40), Eigen::Matrix2d::Identity(), o).outcome,
@@ -158,7 +161,8 @@ TEST(PatchSearch, AffineRefinementRecoversRotationAndScale) {
   // Start from a nearby shape and position (what the NCC search and predicted rotation give).
   Eigen::Matrix2d A0;
   A0 << std::cos(0.3), std::sin(0.3), -std::sin(0.3), std::cos(0.3);
-  const frontend::AffineFit f = frontend::RefineAffine(warped, patch, A0, Apply(M, c) + Eigen::Vector2d(0.7, -0.5), 0.0);
+  const frontend::AffineFit f =
+      frontend::RefineAffine(warped, patch, A0, Apply(M, c) + Eigen::Vector2d(0.7, -0.5), 0.0);
   ASSERT_TRUE(f.converged);
   EXPECT_LT((f.uv - Apply(M, c)).norm(), 0.05);
   EXPECT_LT((f.A - A_true).cwiseAbs().maxCoeff(), 0.02) << f.A;
@@ -446,7 +450,8 @@ TEST(Renderer, SurfacePointsProjectBackAndRenderingIsDeterministic) {
   const int64_t t = s.log.images[45].t_ns;  // 6.4 s: flying
   const auto pose = frontend::TrueCameraPose(s.log, s.config, t);
   ASSERT_TRUE(pose);
-  for (const Eigen::Vector2d& uv : {Eigen::Vector2d(0, 0), Eigen::Vector2d(159.5, 119.5), Eigen::Vector2d(300.25, 17.75)}) {
+  for (const Eigen::Vector2d& uv :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(159.5, 119.5), Eigen::Vector2d(300.25, 17.75)}) {
     const auto X = r.SurfacePoint(*pose, uv);
     ASSERT_TRUE(X);
     EXPECT_LT(s.stats.room.Margin(*X), 1e-9);  // on a wall
@@ -606,8 +611,8 @@ TEST(RealDataFrontend, TracksTheRealFramesWithSubPixelConsistency) {
   RecordProperty("survivors", static_cast<int>(survivors.size()));
   RecordProperty("drift_rms_px", std::to_string(rms));
   RecordProperty("max_mean_shift_px", std::to_string(max_shift));
-  std::cout << "[ measured ] " << survivors.size() << "/30 tracks through 95 frames; drift vs mean shift RMS "
-            << rms << " px, 95% " << Quantile(residual, 0.95) << " px; mean image shift up to " << max_shift << " px\n";
+  std::cout << "[ measured ] " << survivors.size() << "/30 tracks through 95 frames; drift vs mean shift RMS " << rms
+            << " px, 95% " << Quantile(residual, 0.95) << " px; mean image shift up to " << max_shift << " px\n";
   EXPECT_LT(rms, 0.3);
   EXPECT_LT(Quantile(residual, 0.95), 0.6);
 }
@@ -648,9 +653,9 @@ TEST(RealDataFrontend, FindsWarpedFeaturesWithinHalfAPixel) {
     const char* name;
     double angle_deg, scale, dx, dy;
   };
-  const Case cases[] = {{"shift", 0, 1.0, 3.3, -2.7},     {"rotate 10", 10, 1.0, 0, 0},
+  const Case cases[] = {{"shift", 0, 1.0, 3.3, -2.7},       {"rotate 10", 10, 1.0, 0, 0},
                         {"rotate -25", -25, 1.0, 1.1, 0.4}, {"scale 0.85", 0, 0.85, 0, 0},
-                        {"scale 1.2", 0, 1.2, -0.6, 0.9},  {"rotate 15 scale 1.1", 15, 1.1, 2.0, -1.0}};
+                        {"scale 1.2", 0, 1.2, -0.6, 0.9},   {"rotate 15 scale 1.1", 15, 1.1, 2.0, -1.0}};
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> off(-2.0, 2.0);
   for (const Case& c : cases) {
@@ -674,7 +679,8 @@ TEST(RealDataFrontend, FindsWarpedFeaturesWithinHalfAPixel) {
       std::vector<double> err;
       for (const auto& o : found)
         if (truth.count(o.id)) err.push_back((o.uv - truth[o.id]).norm());
-      const double within = static_cast<double>(std::count_if(err.begin(), err.end(), [](double x) { return x < 0.5; }));
+      const double within =
+          static_cast<double>(std::count_if(err.begin(), err.end(), [](double x) { return x < 0.5; }));
       std::cout << "[ measured ] " << c.name << " (frame " << frame << "): found " << err.size() << "/" << preds.size()
                 << ", median error " << Median(err) << " px, max " << Quantile(err, 1.0) << " px\n";
       EXPECT_GE(err.size(), 0.8 * static_cast<double>(preds.size())) << c.name;
@@ -704,8 +710,8 @@ TEST(RealDataFrontend, OrbFindsShiftedFeaturesWithoutAPrior) {
   std::vector<double> err;
   for (const auto& o : orb.ObserveImage(1, warped, preds, 0))
     if (truth.count(o.id)) err.push_back((o.uv - truth[o.id]).norm());
-  std::cout << "[ measured ] ORB: found " << err.size() << "/" << preds.size() << " after a 25 px shift and 12 deg turn, median "
-            << Median(err) << " px\n";
+  std::cout << "[ measured ] ORB: found " << err.size() << "/" << preds.size()
+            << " after a 25 px shift and 12 deg turn, median " << Median(err) << " px\n";
   EXPECT_GE(err.size(), preds.size() / 2);
   EXPECT_LT(Median(err), 1.5);
 }

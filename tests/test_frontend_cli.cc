@@ -16,8 +16,8 @@ using test::RunVif;
 std::string ConfigPath() { return (test::SourceDir() / "config" / "ardrone_sim.yaml").string(); }
 
 std::string RunArgs(const fs::path& log, const fs::path& out, const std::string& extra) {
-  return "run --estimator ekf --quiet --config " + ConfigPath() + " --log " + log.string() + " --out " +
-         out.string() + " " + extra;
+  return "run --estimator ekf --quiet --config " + ConfigPath() + " --log " + log.string() + " --out " + out.string() +
+         " " + extra;
 }
 
 bool Has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }

@@ -100,7 +100,8 @@ Outcome RunFlight(const Flight& f, const std::string& matcher,
 }
 
 Outcome RunEkf(const Flight& f, const std::string& matcher, ProcessModelKind model = ProcessModelKind::kDrag) {
-  return RunFlight(f, matcher, [](const Config& c) { return std::make_unique<Ekf>(c); }, model);
+  return RunFlight(
+      f, matcher, [](const Config& c) { return std::make_unique<Ekf>(c); }, model);
 }
 
 double LostSeconds(const std::vector<RunEvent>& losses, const RunResult& r, double period_s) {
@@ -139,8 +140,7 @@ TEST(RenderedFlight, EkfFromImagesAloneWithin1p5xOfTheKnownAssociationRunOnAvera
               << known.rmse << " m, images " << images.rmse << " m, ratio " << ratio << "; " << s.total.matches
               << " matches, precision " << s.precision() << ", recall " << s.recall() << " (" << s.total.correct << "/"
               << s.total.findable << "), pixel error median " << s.median_error_px() << " px, RMS " << s.rms_error_px()
-              << " px, " << 100 * frac_beyond_half << " % beyond 0.5 px, " << images.ms_per_image
-              << " ms per image\n";
+              << " px, " << 100 * frac_beyond_half << " % beyond 0.5 px, " << images.ms_per_image << " ms per image\n";
     EXPECT_LT(ratio, 2.0) << "seed " << seed;
     EXPECT_LT(images.rmse, 0.05) << "seed " << seed;
     EXPECT_GT(s.total.matches, 1200u) << "seed " << seed;
@@ -254,8 +254,7 @@ double PosYawAte(const RunResult& r, const FlightLog& log, const Config& c) {
   }
   const eval::Similarity3 T = eval::AlignPositionYaw(p_E, p_G);
   double ss = 0;
-  for (Eigen::Index i = 0; i < p_E.cols(); ++i)
-    ss += (T.Apply(Eigen::Vector3d(p_E.col(i))) - p_G.col(i)).squaredNorm();
+  for (Eigen::Index i = 0; i < p_E.cols(); ++i) ss += (T.Apply(Eigen::Vector3d(p_E.col(i))) - p_G.col(i)).squaredNorm();
   return std::sqrt(ss / static_cast<double>(p_E.cols()));
 }
 
@@ -309,10 +308,10 @@ TEST(RealDataRenderedFlight, V101FirstMinuteFromImages) {
     const double orb_ratio = PosYawAte(orb.result, f.log, c) / known;
     const frontend::TrackingScore& s = patch.score;
     std::cout << "[ measured ] " << k.name << ", V1_01 first 60 s rendered: features0 " << known
-              << " m; patch / features0 " << patch_ratio << " (precision " << s.precision() << ", recall "
-              << s.recall() << ", " << patch.ms_per_image << " ms per image); orb / features0 " << orb_ratio
-              << " (precision " << orb.score.precision() << ", recall " << orb.score.recall() << ", "
-              << orb.ms_per_image << " ms per image)\n";
+              << " m; patch / features0 " << patch_ratio << " (precision " << s.precision() << ", recall " << s.recall()
+              << ", " << patch.ms_per_image << " ms per image); orb / features0 " << orb_ratio << " (precision "
+              << orb.score.precision() << ", recall " << orb.score.recall() << ", " << orb.ms_per_image
+              << " ms per image)\n";
     EXPECT_LT(patch_ratio, k.patch_bound) << k.name;
     EXPECT_LT(orb_ratio, k.orb_bound) << k.name;
     EXPECT_GE(s.precision(), 0.98) << k.name;

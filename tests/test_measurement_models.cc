@@ -135,8 +135,7 @@ TEST(FeatureModels, InverseDepthProjectionJacobiansAndAgreementWithEuclidean) {
     const Eigen::Vector3d c0 = CameraCentre(x0, ext);
     const Eigen::Vector3d ray = X - c0;
     Eigen::Matrix<double, 6, 1> y;
-    y << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())),
-        1.0 / ray.norm();
+    y << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())), 1.0 / ray.norm();
     EXPECT_LT((InverseDepthToEuclidean(y) - X).norm(), 1e-12);
     TangentVector<double> step = 0.05 * TangentVector<double>::Random();
     const State x = x0.Plus(step);
@@ -179,8 +178,7 @@ TEST(FeatureModels, FeaturePixelOfEitherKindWithItsJacobians) {
     const Eigen::Vector3d c0 = CameraCentre(x0, ext);
     const Eigen::Vector3d ray = X - c0;
     Eigen::Matrix<double, 6, 1> y_id;
-    y_id << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())),
-        1.0 / ray.norm();
+    y_id << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())), 1.0 / ray.norm();
     Eigen::Matrix<double, 6, 1> y_X = Eigen::Matrix<double, 6, 1>::Zero();
     y_X.head<3>() = X;
     const State x = x0.Plus(0.05 * TangentVector<double>::Random());
@@ -255,7 +253,7 @@ TEST(FeatureModels, InverseDepthSigmaCoversMinDepthToInfinity) {
   for (const double mean : {1.0, 2.0, 5.0}) {
     const double rho0 = 1.0 / mean;
     const double s = InverseDepthSigma(rho0, 0.3);
-    EXPECT_LE(rho0 - 2 * s, 1e-15);           // infinity (ρ = 0) inside 2σ
+    EXPECT_LE(rho0 - 2 * s, 1e-15);            // infinity (ρ = 0) inside 2σ
     EXPECT_GE(rho0 + 2 * s, 1 / 0.3 - 1e-12);  // min depth inside 2σ
   }
 }

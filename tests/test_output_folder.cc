@@ -30,10 +30,14 @@ std::map<std::string, std::string> Snapshot(const fs::path& p) {
   std::map<std::string, std::string> out;
   const auto one = [&](const fs::path& q, const std::string& key) {
     const fs::file_status st = fs::symlink_status(q);
-    if (fs::is_symlink(st)) out[key] = "link:" + fs::read_symlink(q).string();
-    else if (fs::is_directory(st)) out[key] = "folder";
-    else if (fs::is_regular_file(st)) out[key] = "file:" + test::ReadFile(q);
-    else if (fs::exists(st)) out[key] = "other";
+    if (fs::is_symlink(st))
+      out[key] = "link:" + fs::read_symlink(q).string();
+    else if (fs::is_directory(st))
+      out[key] = "folder";
+    else if (fs::is_regular_file(st))
+      out[key] = "file:" + test::ReadFile(q);
+    else if (fs::exists(st))
+      out[key] = "other";
   };
   if (!fs::exists(fs::symlink_status(p))) return out;
   one(p, ".");
@@ -157,9 +161,9 @@ TEST_F(OutputRule, SimulateRefusesAFileAForeignFolderARecordedLogAndItsInputs) {
   ExpectRefused(SimArgs((t_ / "thesis").string()), t_ / "thesis", t_ / "thesis");
   ExpectRefused(SimArgs(Log().string()), Log(), Log());  // it has mav0/, but vif did not write it
   ExpectRefused(SimArgs(Log().string(), " --replay " + Gt()), Log(), Log());
-  ExpectRefused("simulate --config " + SimConfig() + " --from-log " + Log().string() + " --out " +
-                    (Log() / "mav0").string(),
-                Log() / "mav0", Log());
+  ExpectRefused(
+      "simulate --config " + SimConfig() + " --from-log " + Log().string() + " --out " + (Log() / "mav0").string(),
+      Log() / "mav0", Log());
 }
 
 TEST_F(OutputRule, SimulateReplacesItsOwnFolderAlsoWithATrailingSlashOrDot) {
@@ -245,7 +249,9 @@ TEST_F(OutputRule, DemoEmptyOutIsAUsageError) { ExpectEmptyOutIsUsage(DemoArgs("
 TEST_F(OutputRule, EvaluateJsonRefusesFilesItDidNotWriteAndItsInputs) {
   const std::string est = (t_ / "est.csv").string();
   fs::copy_file(Gt(), est);
-  const auto args = [&](const std::string& json) { return "evaluate --gt " + Gt() + " --est " + est + " --json " + json; };
+  const auto args = [&](const std::string& json) {
+    return "evaluate --gt " + Gt() + " --est " + est + " --json " + json;
+  };
   ExpectRefused(args((t_ / "notes.txt").string()), t_ / "notes.txt", t_ / "notes.txt");
   ExpectRefused(args((t_ / "thesis").string()), t_ / "thesis", t_ / "thesis");
   ExpectRefused(args(Gt()), Gt(), Log());
@@ -280,8 +286,7 @@ TEST_F(OutputRule, CalibrateDragAndBenchJsonRefuseFilesTheyDidNotWrite) {
 TEST_F(OutputRule, CalibrateDragWriteConfigReplacesOnlyConfigsVifWrote) {
   const fs::path rig = t_ / "rig.yaml";  // a hand-written config, also the run's input
   test::WriteFile(rig, test::ReadFile(SimConfig()));
-  const std::string calib =
-      "calibrate-drag --log " + Log().string() + " --config " + rig.string() + " --write-config ";
+  const std::string calib = "calibrate-drag --log " + Log().string() + " --config " + rig.string() + " --write-config ";
   ExpectRefused(calib + rig.string(), rig, rig);
   ExpectRefused(calib + (t_ / "notes.txt").string(), t_ / "notes.txt", t_ / "notes.txt");
   ASSERT_EQ(RunVif(calib + (t_ / "fitted.yaml").string()).exit_status, 0);

@@ -102,8 +102,7 @@ TEST_P(ProcessModel, PerturbedJacobianIsCaught) {
   const auto f = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
     return PropagateState<double>(m, x.Plus(d.head<18>()), Input(), 0.05).Minus(y);
   };
-  EXPECT_NONFATAL_FAILURE(EXPECT_JACOBIAN_NEAR(F, testing::NumericJacobian(f, 18), 1e-7, "F"),
-                          "worst Jacobian entry");
+  EXPECT_NONFATAL_FAILURE(EXPECT_JACOBIAN_NEAR(F, testing::NumericJacobian(f, 18), 1e-7, "F"), "worst Jacobian entry");
 }
 
 INSTANTIATE_TEST_SUITE_P(AllModels, ProcessModel,
@@ -141,8 +140,7 @@ TEST(ProcessModelDrag, ExactOnConstantVelocityLevelFlightWithoutDrag) {
 
 /// Fine RK4 integration of the continuous strapdown model with constant body inputs:
 /// ṗ = R v, v̇ = a + Rᵀg - ω × v, Ṙ = R[ω]×.
-State IntegrateStrapdown(const ProcessModelParams& m, State x, const BodyImu<double>& u,
-                         double dt, int steps) {
+State IntegrateStrapdown(const ProcessModelParams& m, State x, const BodyImu<double>& u, double dt, int steps) {
   const Eigen::Vector3d g_W(0, 0, -m.gravity);
   const Eigen::Vector3d a = u.a_B - x.b_a;
   const Eigen::Vector3d w = u.w_B - x.b_g;

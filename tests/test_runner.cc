@@ -79,7 +79,8 @@ TEST(Runner, EachStepGetsTheSamplesInterpolatedAtItsMidpoint) {
     EXPECT_LT((s.u.a_B - Accel(mid)).norm(), 1e-9) << "step [" << s.t0_s << ", " << s.t1_s << "]";
   }
   EXPECT_LE(longest, 0.005 + 1e-9);
-  const auto gaps = std::count_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; });
+  const auto gaps =
+      std::count_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; });
   EXPECT_EQ(gaps, 1);
 }
 
@@ -107,7 +108,8 @@ TEST(Runner, AJumpLongerThanTheBridgedGapEndsTheRunAsAnImuGap) {
   EXPECT_EQ(est.steps.size(), 59u);
   EXPECT_NEAR(est.steps.back().t1_s, 0.295, 1e-9);
   EXPECT_EQ(r.frames.size(), 2u);
-  const auto gap = std::find_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; });
+  const auto gap =
+      std::find_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; });
   ASSERT_NE(gap, r.events.end());
   EXPECT_EQ(std::count_if(r.events.begin(), r.events.end(), [](const RunEvent& e) { return e.kind == "imu_gap"; }), 1);
   EXPECT_NE(gap->detail.find("longer than imu.max_bridged_gap_s = 1 s: not bridged; the run ends here"),

@@ -206,11 +206,10 @@ TEST(Simulator, WrittenFolderReadsBackBitExactly) {
 TEST(Simulator, AggressiveFlightStatistics) {
   const Flight& f = SharedFlight();
   const sim::SimulationStats& s = f.sim.stats;
-  std::cout << "max accel " << s.max_accel_g << " g, specific force " << s.max_specific_force_g
-            << " g, max rate " << s.max_rate_deg_s << " deg/s, max speed " << s.max_speed_m_s
-            << " m/s, tracking error " << s.max_tracking_error_m << " m, camera margin "
-            << s.min_camera_margin_m << " m, features/image " << s.mean_features_per_image
-            << " (min " << s.min_features_per_image << ")\n";
+  std::cout << "max accel " << s.max_accel_g << " g, specific force " << s.max_specific_force_g << " g, max rate "
+            << s.max_rate_deg_s << " deg/s, max speed " << s.max_speed_m_s << " m/s, tracking error "
+            << s.max_tracking_error_m << " m, camera margin " << s.min_camera_margin_m << " m, features/image "
+            << s.mean_features_per_image << " (min " << s.min_features_per_image << ")\n";
   EXPECT_GT(s.max_accel_g, 1.0);
   EXPECT_LT(s.max_accel_g, 2.5);
   EXPECT_GE(s.max_rate_deg_s, 30.0);
@@ -228,11 +227,9 @@ TEST(Simulator, AggressiveFlightStatistics) {
   double min_margin = 1e9, max_accel = 0;
   for (size_t i = 0; i < f.read.ground_truth.size(); ++i) {
     const auto& g = f.read.ground_truth[i];
-    const sim::CameraPose cp =
-        sim::CameraPoseOf(c.camera, g.p_W_I, g.q_W_I * c.imu.q_B_I.conjugate());
+    const sim::CameraPose cp = sim::CameraPoseOf(c.camera, g.p_W_I, g.q_W_I * c.imu.q_B_I.conjugate());
     min_margin = std::min(min_margin, room.Margin(cp.p_W_C));
-    if (i > 0)
-      max_accel = std::max(max_accel, (g.v_W - f.read.ground_truth[i - 1].v_W).norm() / 0.005);
+    if (i > 0) max_accel = std::max(max_accel, (g.v_W - f.read.ground_truth[i - 1].v_W).norm() / 0.005);
   }
   EXPECT_GT(min_margin, 0.3);
   EXPECT_NEAR(max_accel / 9.81, s.max_accel_g, 0.05);
@@ -285,8 +282,8 @@ TEST(Simulator, FeaturesReprojectWithinPixelNoise) {
     }
   }
   const double rms = std::sqrt(sum2 / static_cast<double>(n));
-  std::cout << "pixel RMS per axis " << rms << " px over " << n / 2 << " observations (sigma "
-            << c.sim.pixel_noise_px << ")\n";
+  std::cout << "pixel RMS per axis " << rms << " px over " << n / 2 << " observations (sigma " << c.sim.pixel_noise_px
+            << ")\n";
   EXPECT_LT(rms, 1.2 * c.sim.pixel_noise_px);
   EXPECT_GT(rms, 0.8 * c.sim.pixel_noise_px);
 }
@@ -304,16 +301,15 @@ TEST(Simulator, GyroMatchesGroundTruthRatesWithinNoise) {
     // Mean rate over [t_k, t_k+1] in I from the orientation difference, against the
     // mean of the two gyro samples minus the true bias.
     const Eigen::Vector3d w_I = LogQuat<double>(gt[k].q_W_I.conjugate() * gt[k + 1].q_W_I) / dt;
-    const Eigen::Vector3d r =
-        0.5 * (imu[k].w_I + imu[k + 1].w_I) - 0.5 * (gt[k].b_g + gt[k + 1].b_g) - w_I;
+    const Eigen::Vector3d r = 0.5 * (imu[k].w_I + imu[k + 1].w_I) - 0.5 * (gt[k].b_g + gt[k + 1].b_g) - w_I;
     sum += r;
     sum2 += r.cwiseProduct(r);
   }
   const Eigen::Vector3d mean = sum / static_cast<double>(n);
   const Eigen::Vector3d std = (sum2 / static_cast<double>(n) - mean.cwiseProduct(mean)).cwiseSqrt();
   const double sigma = c.imu.gyro_noise_density / std::sqrt(dt) / std::sqrt(2.0);
-  std::cout << "gyro - GT rate: mean " << mean.transpose() << ", std " << std.transpose()
-            << " (expected " << sigma << ")\n";
+  std::cout << "gyro - GT rate: mean " << mean.transpose() << ", std " << std.transpose() << " (expected " << sigma
+            << ")\n";
   for (int i = 0; i < 3; ++i) {
     EXPECT_NEAR(std[i], sigma, 0.15 * sigma) << "axis " << i;
     EXPECT_LT(std::abs(mean[i]), 5 * sigma / std::sqrt(static_cast<double>(n))) << "axis " << i;
@@ -346,8 +342,8 @@ TEST(Simulator, OutliersAreTheConfiguredFraction) {
     const sim::CameraPose cp = sim::CameraPoseOf(c.camera, g.p_W_I, g.q_W_I * c.imu.q_B_I.conjugate());
     for (const FeatureObservation& o : frame.observations) {
       Eigen::Vector2d uv;
-      ASSERT_TRUE(Project<double>(c.camera.intrinsics,
-                                  (cp.q_W_C.conjugate() * (landmarks.at(o.id) - cp.p_W_C)).eval(), &uv));
+      ASSERT_TRUE(
+          Project<double>(c.camera.intrinsics, (cp.q_W_C.conjugate() * (landmarks.at(o.id) - cp.p_W_C)).eval(), &uv));
       far += (uv - o.uv).norm() > 5 * c.sim.pixel_noise_px;
       ++n;
     }
@@ -368,9 +364,8 @@ TEST(Simulator, ReplayTracksARecordedTrajectory) {
     const double yaw = 0.3 * std::sin(0.5 * t);
     const Eigen::Quaterniond q(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
     char line[256];
-    std::snprintf(line, sizeof line, "%.5f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", t,
-                  1.0 * std::sin(0.8 * t), 0.5 * std::sin(1.6 * t), 1.0 + 0.2 * std::cos(0.7 * t),
-                  q.x(), q.y(), q.z(), q.w());
+    std::snprintf(line, sizeof line, "%.5f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", t, 1.0 * std::sin(0.8 * t),
+                  0.5 * std::sin(1.6 * t), 1.0 + 0.2 * std::cos(0.7 * t), q.x(), q.y(), q.z(), q.w());
     tum += line;
   }
   test::WriteFile(dir / "traj.txt", tum);
@@ -508,9 +503,8 @@ TEST(RealDataSimulator, FromLogKeepsRealImuAndAddsVision) {
     ASSERT_EQ(back.ground_truth[i].p_W_I, real.ground_truth[i].p_W_I) << i;
   ASSERT_GT(back.features.size(), 1000u);
   EXPECT_EQ(back.images.size(), back.features.size());
-  std::cout << "from-log: " << back.features.size() << " images, " << back.landmarks.size()
-            << " landmarks, mean " << s.stats.mean_features_per_image << " features/image, min "
-            << s.stats.min_features_per_image << "\n";
+  std::cout << "from-log: " << back.features.size() << " images, " << back.landmarks.size() << " landmarks, mean "
+            << s.stats.mean_features_per_image << " features/image, min " << s.stats.min_features_per_image << "\n";
   EXPECT_GE(s.stats.mean_features_per_image, 10.0);
   EXPECT_EQ(test::ReadFile(dir / "a/mav0/imu0/sensor.yaml"), test::ReadFile(log / "mav0/imu0/sensor.yaml"));
 
@@ -526,8 +520,8 @@ TEST(RealDataSimulator, FromLogKeepsRealImuAndAddsVision) {
     const sim::CameraPose cp = sim::CameraPoseOf(c.camera, g->p_W_I, g->q_W_I * c.imu.q_B_I.conjugate());
     for (const FeatureObservation& o : frame.observations) {
       Eigen::Vector2d uv;
-      ASSERT_TRUE(Project<double>(c.camera.intrinsics,
-                                  (cp.q_W_C.conjugate() * (landmarks.at(o.id) - cp.p_W_C)).eval(), &uv));
+      ASSERT_TRUE(
+          Project<double>(c.camera.intrinsics, (cp.q_W_C.conjugate() * (landmarks.at(o.id) - cp.p_W_C)).eval(), &uv));
       sum2 += (uv - o.uv).squaredNorm();
       n += 2;
     }
@@ -541,8 +535,8 @@ TEST(RealDataSimulator, FromLogKeepsRealImuAndAddsVision) {
 TEST(RealDataSimulator, FromLogCliExitsZero) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
   test::TempDir dir;
-  const auto r = test::RunVif("simulate --from-log " + (test::DataDir() / "euroc/V1_01_easy").string() +
-                              " --out " + (dir / "o").string());
+  const auto r = test::RunVif("simulate --from-log " + (test::DataDir() / "euroc/V1_01_easy").string() + " --out " +
+                              (dir / "o").string());
   ASSERT_EQ(r.exit_status, 0) << r.output;
   EXPECT_TRUE(fs::exists(dir / "o/mav0/features0/data.csv"));
   EXPECT_TRUE(fs::exists(dir / "o/sim_config.yaml"));
@@ -558,8 +552,9 @@ TEST(RealDataSimulator, ReplaysAnEurocGroundTruth) {
   const sim::Simulation s = sim::Simulate(c);
   const auto& gt = s.log.ground_truth;
   ASSERT_EQ(gt.size(), 4001u);
-  std::cout << "replay V2_01: fit RMS " << s.stats.replay_fit_rms_m << " m, tracking error <= "
-            << s.stats.max_tracking_error_m << " m, max accel " << s.stats.max_accel_g << " g\n";
+  std::cout << "replay V2_01: fit RMS " << s.stats.replay_fit_rms_m
+            << " m, tracking error <= " << s.stats.max_tracking_error_m << " m, max accel " << s.stats.max_accel_g
+            << " g\n";
   EXPECT_LT(s.stats.replay_fit_rms_m, 0.01);
   EXPECT_LT(s.stats.max_tracking_error_m, 0.05);
 }

@@ -11,9 +11,9 @@
 #include <tuple>
 
 #include "ekf_test_util.h"
+#include "vif/smoother/smoother.h"
 #include "vif/testing/nees.h"
 #include "vif/testing/numerical_derivative.h"
-#include "vif/smoother/smoother.h"
 
 namespace vif {
 namespace {
@@ -89,7 +89,7 @@ TEST(SmootherEquivalence, ZeroVelocityUpdatesAtRestMatchTheEkf) {
 TEST(SmootherEquivalence, KnownEuclideanLandmarksAgreeWithTheEkf) {
   const sim::Simulation s = SimulateFlight(3.0, 12);
   Config c = s.config;
-  c.features.min_tracked = 0;  // only the known landmarks, never new features
+  c.features.min_tracked = 0;                    // only the known landmarks, never new features
   c.features.max_failed_associations = 1 << 30;  // the EKF must not delete unseen landmarks
   c.ekf.ransac = false;
   c.ekf.chi2_probability = 1 - 1e-12;  // both gate alike (nothing, in effect)
@@ -290,8 +290,8 @@ TEST(Smoother, KeyframeWindowDropsFramesAndKeepsEveryOutput) {
   const test::Errors e_kf = test::ComputeErrors(r_kf, s.log, s.config);
   const test::Errors e_all = test::ComputeErrors(r_all, s.log, s.config);
   ASSERT_TRUE(e_kf.finite);
-  std::cout << "[ measured ] keyframes: RMS position " << e_kf.rms_p.norm() << " m, " << n_kf.frames_dropped
-            << " of " << r_kf.frames.size() << " frames dropped (" << n_kf.observations_dropped
+  std::cout << "[ measured ] keyframes: RMS position " << e_kf.rms_p.norm() << " m, " << n_kf.frames_dropped << " of "
+            << r_kf.frames.size() << " frames dropped (" << n_kf.observations_dropped
             << " observations); consecutive: " << e_all.rms_p.norm() << " m\n";
   EXPECT_EQ(n_all.frames_dropped, 0);
   EXPECT_GE(n_kf.frames_dropped, 10);
@@ -407,8 +407,7 @@ TEST(Smoother, VisionGateRefusesOutliersInKnownAssociations) {
 TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
   for (const testing::NeesOutput output : {testing::NeesOutput::kOnline, testing::NeesOutput::kFrames}) {
     const testing::MonteCarloNees m = testing::MeanNeesOverSeeds(
-        20, {"ardrone_sim.yaml", 15.0, 1}, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); },
-        output);
+        20, {"ardrone_sim.yaml", 15.0, 1}, 2.0, [](const Config& c) { return std::make_unique<Smoother>(c); }, output);
     const std::string which = output == testing::NeesOutput::kOnline ? "smoother newest" : "smoother fixed-lag";
     std::cout << m.Report(which);
     EXPECT_GT(m.position, m.Band(3).first) << which;
@@ -428,12 +427,13 @@ TEST(Smoother, MeanNeesOverSeededMonteCarloRuns) {
 // over 15 s), because the tight integration noise between close states makes the start
 // converge slowly and the half-converged estimate became the first prior.
 TEST(Smoother, StatesBetweenFramesConvergeFromThePriorDraws) {
-  const testing::MonteCarloNees m = testing::MeanNeesOverSeeds(4, {"ardrone_sim.yaml", 6.0, 1}, 2.0, [](const Config& c0) {
-    Config c = c0;
-    c.smoother.state_stride = 5;
-    c.smoother.linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
-    return std::make_unique<Smoother>(c);
-  });
+  const testing::MonteCarloNees m =
+      testing::MeanNeesOverSeeds(4, {"ardrone_sim.yaml", 6.0, 1}, 2.0, [](const Config& c0) {
+        Config c = c0;
+        c.smoother.state_stride = 5;
+        c.smoother.linear_solver = ceres::SPARSE_NORMAL_CHOLESKY;
+        return std::make_unique<Smoother>(c);
+      });
   std::cout << m.Report("smoother, state_stride 5");
   EXPECT_LT(m.position, m.Band(3).second);
   EXPECT_LT(m.vehicle, m.Band(15).second);
@@ -539,7 +539,7 @@ TEST(SmootherConsistency, WindowInformationHasNoComponentAlongGlobalTranslationO
   std::array<double, 4> worst{};
   std::array<double, 4> at_s{};
   std::array<double, 4> least_sigma{1e300, 1e300, 1e300, 1e300};  // 1/√(nᵀHn): m, rad
-  std::array<double, 4> before_first_slide{};  // every factor still at one linearisation point
+  std::array<double, 4> before_first_slide{};                     // every factor still at one linearisation point
   int checks = 0;
   ro.progress = [&](double, double log_s) {
     const WindowInformation w = sm.Information();
@@ -640,9 +640,9 @@ TEST(SmootherConsistency, TheNullspaceCheckFailsWhenOneStateIsLinearisedAtTwoPoi
   const WindowInformation two_points = with_factor_moved_by(Eigen::Vector3d(0.3, -0.2, 0.1), 1e-4);
   std::cout << "[ measured ] yaw: window " << RelativeInformationAlong(*w, 3) << ", with the factor at one point "
             << RelativeInformationAlong(one_point, 3) << ", at two points (1 mm, 6 cm) "
-            << RelativeInformationAlong(small_shift, 3) << ", (0.1 mm, 37 cm) " << RelativeInformationAlong(two_points, 3)
-            << "; translation x at one / two points " << RelativeInformationAlong(one_point, 0) << " / "
-            << RelativeInformationAlong(two_points, 0) << "\n";
+            << RelativeInformationAlong(small_shift, 3) << ", (0.1 mm, 37 cm) "
+            << RelativeInformationAlong(two_points, 3) << "; translation x at one / two points "
+            << RelativeInformationAlong(one_point, 0) << " / " << RelativeInformationAlong(two_points, 0) << "\n";
   for (int k = 0; k < 4; ++k) EXPECT_LT(RelativeInformationAlong(one_point, k), kNullspaceTolerance[k]) << k;
   EXPECT_GT(RelativeInformationAlong(two_points, 3), kNullspaceTolerance[3]);
   for (int k = 0; k < 3; ++k) EXPECT_LT(RelativeInformationAlong(two_points, k), kNullspaceTolerance[k]) << k;

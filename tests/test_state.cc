@@ -59,9 +59,7 @@ TEST(State, PlusAndMinusJacobiansMatchCentralDifferences) {
   std::mt19937 rng(3);
   for (int i = 0; i < 10; ++i) {
     const State x = AnyState(rng);
-    const auto plus = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
-      return x.Plus(d.head<18>()).ToAmbient();
-    };
+    const auto plus = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd { return x.Plus(d.head<18>()).ToAmbient(); };
     EXPECT_JACOBIAN_NEAR(PlusJacobian(x), testing::NumericJacobian(plus, 18), 1e-8, "PlusJacobian");
     const AmbientVector<double> ax = x.ToAmbient();
     const auto minus = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
@@ -73,10 +71,9 @@ TEST(State, PlusAndMinusJacobiansMatchCentralDifferences) {
     // Perturbing along the quaternion's own direction changes nothing after
     // normalisation, so compare on the tangent directions Ceres uses: Minus*Plus = I.
     const Eigen::MatrixXd num = testing::NumericJacobian(minus, 19);
-    EXPECT_JACOBIAN_NEAR(num * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18), 1e-7,
-                             "numeric Minus * Plus");
-    EXPECT_JACOBIAN_NEAR(MinusJacobian(x) * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18),
-                             1e-12, "MinusJacobian * PlusJacobian");
+    EXPECT_JACOBIAN_NEAR(num * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18), 1e-7, "numeric Minus * Plus");
+    EXPECT_JACOBIAN_NEAR(MinusJacobian(x) * PlusJacobian(x), Eigen::MatrixXd::Identity(18, 18), 1e-12,
+                         "MinusJacobian * PlusJacobian");
   }
 }
 
@@ -97,18 +94,12 @@ TEST(State, MinusWithJacobiansMatchesCentralDifferencesThroughBoxPlus) {
     TangentMatrix d_d_dy, d_d_dx;
     const TangentVector<double> d = MinusWithJacobians(y, x, &d_d_dy, &d_d_dx);
     EXPECT_LT((d - y.Minus(x)).norm(), 1e-15);
-    const auto fy = [&](const Eigen::VectorXd& dy) -> Eigen::VectorXd {
-      return y.Plus(dy.head<18>()).Minus(x);
-    };
-    const auto fx = [&](const Eigen::VectorXd& dx) -> Eigen::VectorXd {
-      return y.Minus(x.Plus(dx.head<18>()));
-    };
+    const auto fy = [&](const Eigen::VectorXd& dy) -> Eigen::VectorXd { return y.Plus(dy.head<18>()).Minus(x); };
+    const auto fx = [&](const Eigen::VectorXd& dx) -> Eigen::VectorXd { return y.Minus(x.Plus(dx.head<18>())); };
     EXPECT_JACOBIAN_NEAR(d_d_dy, testing::NumericJacobian(fy, 18), 1e-8, "d(y-x)/d dy");
     EXPECT_JACOBIAN_NEAR(d_d_dx, testing::NumericJacobian(fx, 18), 1e-8, "d(y-x)/d dx");
     // Off the identity, the rotation blocks are not ±I: the test can tell them apart.
-    EXPECT_GT((d_d_dy.block<3, 3>(Tangent::kTheta, Tangent::kTheta) - Eigen::Matrix3d::Identity())
-                  .norm(),
-              1e-3);
+    EXPECT_GT((d_d_dy.block<3, 3>(Tangent::kTheta, Tangent::kTheta) - Eigen::Matrix3d::Identity()).norm(), 1e-3);
   }
 }
 

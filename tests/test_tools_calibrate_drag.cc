@@ -75,7 +75,8 @@ TEST(DragCalibration, ApplyKeepsTheCameraOnTheImu) {
   EXPECT_EQ(c.model.k1, fit.k1);
   EXPECT_NEAR(c.model.accel_xy_sigma, std::sqrt(0.5 * fit.residual_std_xy.squaredNorm()), 1e-15);
   // R_I_C = R_I_B R_B_C must not change, nor p_I_C.
-  const Eigen::Matrix3d R_I_C_old = base.imu.q_B_I.conjugate().toRotationMatrix() * base.camera.q_B_C.toRotationMatrix();
+  const Eigen::Matrix3d R_I_C_old =
+      base.imu.q_B_I.conjugate().toRotationMatrix() * base.camera.q_B_C.toRotationMatrix();
   const Eigen::Matrix3d R_I_C_new = c.imu.q_B_I.conjugate().toRotationMatrix() * c.camera.q_B_C.toRotationMatrix();
   EXPECT_LT((R_I_C_old - R_I_C_new).norm(), 1e-12);
   EXPECT_LT((base.imu.q_B_I.conjugate() * base.camera.p_B_C - c.imu.q_B_I.conjugate() * c.camera.p_B_C).norm(), 1e-12);

@@ -51,7 +51,8 @@ TEST_F(ToolsCli, EverySubcommandHasHelpWithExamples) {
   }
   const auto top = RunVif("--help");
   EXPECT_EQ(top.exit_status, 0);
-  for (const char* cmd : {"compare", "calibrate-drag", "demo", "bench"}) EXPECT_TRUE(Contains(top.output, cmd)) << top.output;
+  for (const char* cmd : {"compare", "calibrate-drag", "demo", "bench"})
+    EXPECT_TRUE(Contains(top.output, cmd)) << top.output;
 }
 
 // ---- compare ----
@@ -63,7 +64,9 @@ TEST_F(ToolsCli, CompareUsageErrorsExitTwo) {
       {"compare --config x --out y", "missing required flag '--log'"},
       {"compare --config x --log y", "missing required flag '--out'"},
       {"compare" + base + " --align best", "flag '--align' wants none, se3, sim3 or posyaw, got 'best'"},
-      {"compare" + base + " --variants ekf_drag,ukf", "unknown variant 'ukf' (known: ekf_drag, smoother_drag, batch_drag, ekf_strapdown, smoother_strapdown, ekf_drag_no_vision, or all)"},
+      {"compare" + base + " --variants ekf_drag,ukf",
+       "unknown variant 'ukf' (known: ekf_drag, smoother_drag, batch_drag, ekf_strapdown, smoother_strapdown, "
+       "ekf_drag_no_vision, or all)"},
       {"compare" + base + " --variants ekf_drag,ekf_drag", "lists 'ekf_drag' twice"},
       {"compare" + base + " --duration -3", "flag '--duration' wants a positive number of seconds"},
       {"compare" + base + " --duration soon", "flag '--duration' wants a number, got 'soon'"},
@@ -102,8 +105,8 @@ TEST_F(ToolsCli, CompareBadFilesExitOneNamingThem) {
 
   // An output folder that is not a comparison is never replaced.
   test::WriteFile(Tmp("precious") / "thesis.tex", "years of work");
-  r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " +
-             Tmp("precious").string() + " --variants ekf_drag --init-from-gt --no-plots");
+  r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " + Tmp("precious").string() +
+             " --variants ekf_drag --init-from-gt --no-plots");
   EXPECT_EQ(r.exit_status, 1) << r.output;
   EXPECT_TRUE(Contains(r.output, "refusing to replace it")) << r.output;
   EXPECT_EQ(test::ReadFile(Tmp("precious") / "thesis.tex"), "years of work");
@@ -111,8 +114,8 @@ TEST_F(ToolsCli, CompareBadFilesExitOneNamingThem) {
 
 TEST_F(ToolsCli, CompareGoodRunWritesTheReportAndNoProgressWhenPiped) {
   const fs::path out = Tmp("cmp");
-  const auto r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " +
-                        out.string() + " --init-from-gt --align none --variants ekf_drag,ekf_drag_no_vision --no-plots");
+  const auto r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " + out.string() +
+                        " --init-from-gt --align none --variants ekf_drag,ekf_drag_no_vision --no-plots");
   ASSERT_EQ(r.exit_status, 0) << r.output;
   EXPECT_TRUE(Contains(r.output, "| ekf_drag | ")) << r.output;
   EXPECT_TRUE(Contains(r.output, "report:  " + (out / "report.md").string())) << r.output;
@@ -132,8 +135,8 @@ TEST_F(ToolsCli, CompareGoodRunWritesTheReportAndNoProgressWhenPiped) {
 TEST_F(ToolsCli, CompareWithoutGnuplotSaysSoAndKeepsDataAndScripts) {
   const fs::path out = Tmp("cmp_nognuplot");
   setenv("VIF_GNUPLOT", "/nonexistent/gnuplot", 1);
-  const auto r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " +
-                        out.string() + " --init-from-gt --variants ekf_drag,batch_drag --quiet");
+  const auto r = RunVif("compare --config " + SimConfig() + " --log " + Flight().string() + " --out " + out.string() +
+                        " --init-from-gt --variants ekf_drag,batch_drag --quiet");
   unsetenv("VIF_GNUPLOT");
   EXPECT_EQ(r.exit_status, 0) << r.output;
   EXPECT_TRUE(Contains(r.output, "warning: plots not rendered: gnuplot was not found")) << r.output;
@@ -216,8 +219,7 @@ TEST_F(ToolsCli, CalibrateDragWritesJsonAndAConfigTheRunnerLoads) {
   EXPECT_NEAR(j.at("k1").get<double>(), 0.3, 0.03);  // the simulator's k1, from 6 s of flight
   const Eigen::Vector3d axis(j.at("thrust_axis_imu").at(0).get<double>(), j.at("thrust_axis_imu").at(1).get<double>(),
                              j.at("thrust_axis_imu").at(2).get<double>());
-  const Eigen::Matrix3d R_B_I =
-      Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d R_B_I = Eigen::AngleAxisd(0.2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
   EXPECT_LT(std::acos(std::min(1.0, axis.dot(R_B_I.row(2).transpose()))), 0.5 * M_PI / 180.0) << axis.transpose();
   const Config rig = LoadConfig(Tmp("rig.yaml"));
   EXPECT_DOUBLE_EQ(rig.model.k1, j.at("k1").get<double>());

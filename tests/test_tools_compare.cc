@@ -76,11 +76,11 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
 
   const json::Value m = json::ReadFile(out / "metrics.json");
   ASSERT_EQ(m.size(), 6u);
-  for (const char* name : {"ekf_drag", "smoother_drag", "batch_drag", "ekf_strapdown", "smoother_strapdown",
-                           "ekf_drag_no_vision"}) {
+  for (const char* name :
+       {"ekf_drag", "smoother_drag", "batch_drag", "ekf_strapdown", "smoother_strapdown", "ekf_drag_no_vision"}) {
     const json::Value& e = m.at(name);
-    for (const char* key : {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m",
-                            "rms_xyz_m", "rot_rmse_deg", "scale", "sim3_scale", "rpe", "nees", "timing"})
+    for (const char* key : {"pairs", "coverage", "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m", "rms_xyz_m",
+                            "rot_rmse_deg", "scale", "sim3_scale", "rpe", "nees", "timing"})
       EXPECT_TRUE(e.contains(key)) << name << " lacks " << key;
     EXPECT_EQ(e.at("rms_xyz_m").size(), 3u);
     EXPECT_GT(e.at("timing").at("per_image").at("median_ms").get<double>(), 0.0);
@@ -88,11 +88,12 @@ TEST_F(CompareTest, WritesRunFoldersMetricsReportAndPlots) {
   EXPECT_DOUBLE_EQ(m.at("ekf_drag").at("ate_rmse_m").get<double>(), r.variants[0].evaluation.ate_m.rmse);
 
   const std::string report = test::ReadFile(out / "report.md");
-  for (const char* s : {"| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | sim3 scale | rot (deg) | ms/image median",
-                        "| ekf_drag | ", "| smoother_drag | ", "| batch_drag | ", "| ekf_strapdown | ",
-                        "| smoother_strapdown | ", "| ekf_drag_no_vision | ", "## Consistency",
-                        "## Provenance", "- config: config/test.yaml", "- log: /simulated/flight",
-                        "- alignment: none", "- initialisation: from ground truth", "\nGenerated 2000-01-01T00:00:00Z\n"})
+  for (const char* s :
+       {"| estimator | RMS x (m) | RMS y (m) | RMS z (m) | ATE (m) | sim3 scale | rot (deg) | ms/image median",
+        "| ekf_drag | ", "| smoother_drag | ", "| batch_drag | ", "| ekf_strapdown | ", "| smoother_strapdown | ",
+        "| ekf_drag_no_vision | ", "## Consistency", "## Provenance", "- config: config/test.yaml",
+        "- log: /simulated/flight", "- alignment: none", "- initialisation: from ground truth",
+        "\nGenerated 2000-01-01T00:00:00Z\n"})
     EXPECT_NE(report.find(s), std::string::npos) << "report.md lacks: " << s << "\n" << report;
 
   for (const auto& v : r.variants) {
@@ -175,14 +176,15 @@ TEST(RollPitchYaw, JacobianMatchesFiniteDifferences) {
   for (int k = 0; k < 3; ++k) {
     const double h = 1e-6;
     const Eigen::Vector3d d = (RollPitchYaw(R * ExpMat<double>(h * Eigen::Vector3d::Unit(k))) -
-                               RollPitchYaw(R * ExpMat<double>(-h * Eigen::Vector3d::Unit(k)))) / (2 * h);
-    EXPECT_LT((d - J.col(k)).norm(), 1e-6) << "column " << k << ": " << d.transpose() << " vs "
-                                           << J.col(k).transpose();
+                               RollPitchYaw(R * ExpMat<double>(-h * Eigen::Vector3d::Unit(k)))) /
+                              (2 * h);
+    EXPECT_LT((d - J.col(k)).norm(), 1e-6) << "column " << k << ": " << d.transpose() << " vs " << J.col(k).transpose();
   }
   const Eigen::Vector3d rpy(0.1, -0.2, 0.3);
-  const Eigen::Matrix3d Rz = (Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) *
-                              Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
-                              Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX())).toRotationMatrix();
+  const Eigen::Matrix3d Rz =
+      (Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   EXPECT_LT((RollPitchYaw(Rz) - rpy).norm(), 1e-12);
 }
 

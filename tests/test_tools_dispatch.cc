@@ -41,8 +41,8 @@ TEST(Dispatch, BadInputExitsOneWithTheFileAndLine) {
 
 TEST(Dispatch, ConfigAndEstimatorErrorsAreBadInput) {
   const Outcome config = RunThrowing([] {
-    throw ConfigError({{"c.yaml", "smoother.window_frames", "must be >= 1"},
-                       {"c.yaml", "camera.pixel_sigma", "must be > 0"}});
+    throw ConfigError(
+        {{"c.yaml", "smoother.window_frames", "must be >= 1"}, {"c.yaml", "camera.pixel_sigma", "must be > 0"}});
   });
   EXPECT_EQ(config.status, kExitBadInput);
   EXPECT_EQ(config.err,
@@ -64,8 +64,7 @@ TEST(Dispatch, UsageErrorsExitTwo) {
 TEST(Dispatch, InternalErrorsExitThreeAndSaySo) {
   const Outcome o = RunThrowing([] { throw InternalError("smoother: node 7 is not in the window"); });
   EXPECT_EQ(o.status, kExitInternal);
-  EXPECT_NE(o.err.find("vif probe: internal error: smoother: node 7 is not in the window"), std::string::npos)
-      << o.err;
+  EXPECT_NE(o.err.find("vif probe: internal error: smoother: node 7 is not in the window"), std::string::npos) << o.err;
   EXPECT_NE(o.err.find("a bug in vif"), std::string::npos) << o.err;
 }
 

@@ -68,9 +68,7 @@ TEST(TrajectoryIo, TumErrorsNameFileLineAndProblem) {
   e = ParseError(head + "1 inf 0 0 0 0 0 1\n");
   EXPECT_NE(e.find("column 2 (tx) is not finite"), std::string::npos) << e;
   e = ParseError(head + "-1 0 0 0 0 0 0 1\n");
-  EXPECT_NE(e.find("traj.txt:3: timestamp -1 is before the previous one (0 on line 2)"),
-            std::string::npos)
-      << e;
+  EXPECT_NE(e.find("traj.txt:3: timestamp -1 is before the previous one (0 on line 2)"), std::string::npos) << e;
   e = ParseError("# only comments\n\n");
   EXPECT_NE(e.find("traj.txt: no poses found"), std::string::npos) << e;
   e = ParseError("1,2\n");
@@ -79,15 +77,15 @@ TEST(TrajectoryIo, TumErrorsNameFileLineAndProblem) {
 
 TEST(TrajectoryIo, RepeatedStampKeepsTheFirstPoseWithAWarning) {
   std::vector<std::string> warnings;
-  const Trajectory t = ParseTrajectory(
-      "0 0 0 0 0 0 0 1\n1.5 1 0 0 0 0 0 1\n1.5000 2 0 0 0 0 0 1\n2 3 0 0 0 0 0 1\n", "d.txt",
-      nullptr, &warnings);
+  const Trajectory t = ParseTrajectory("0 0 0 0 0 0 0 1\n1.5 1 0 0 0 0 0 1\n1.5000 2 0 0 0 0 0 1\n2 3 0 0 0 0 0 1\n",
+                                       "d.txt", nullptr, &warnings);
   ASSERT_EQ(t.poses.size(), 3u);
   EXPECT_EQ(t.poses[1].p.x(), 1.0);
   EXPECT_EQ(t.poses[2].p.x(), 3.0);
   ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_EQ(warnings[0], "d.txt:3: timestamp 1.5000 repeats line 2; this pose is ignored, the "
-                         "first one is kept");
+  EXPECT_EQ(warnings[0],
+            "d.txt:3: timestamp 1.5000 repeats line 2; this pose is ignored, the "
+            "first one is kept");
   // Without a warnings sink the line is still dropped.
   EXPECT_EQ(ParseTrajectory("0 0 0 0 0 0 0 1\n0 0 0 0 0 0 0 1\n", "d.txt").poses.size(), 1u);
 }
@@ -123,21 +121,16 @@ TEST(TrajectoryIo, ReadsAslPoseAndStateWithDifferentHeaders) {
 TEST(TrajectoryIo, AslErrorsNameFileLineAndProblem) {
   const std::string head = "#t,px,py,pz,qw,qx,qy,qz\n100,0,0,0,1,0,0,0\n";
   std::string e = ParseError(head + "200,0,0,0,1,0,0,0,5\n", "a.csv");
-  EXPECT_NE(e.find("a.csv:3: expected 8 comma-separated columns like the lines before, found 9"),
-            std::string::npos)
+  EXPECT_NE(e.find("a.csv:3: expected 8 comma-separated columns like the lines before, found 9"), std::string::npos)
       << e;
   e = ParseError(head + "1.40363657975856E+018,0,0,0,1,0,0,0\n", "a.csv");
-  EXPECT_NE(e.find("a.csv:3: column 1 (timestamp) is not an integer number of nanoseconds"),
-            std::string::npos)
-      << e;
+  EXPECT_NE(e.find("a.csv:3: column 1 (timestamp) is not an integer number of nanoseconds"), std::string::npos) << e;
   e = ParseError(head + "200,0,0,x,1,0,0,0\n", "a.csv");
   EXPECT_NE(e.find("a.csv:3: column 4 (pz) is not a number: 'x'"), std::string::npos) << e;
   e = ParseError(head + "200,0,0,0,1,0,0,\n", "a.csv");
   EXPECT_NE(e.find("a.csv:3: column 8 (qz) is not a number: ''"), std::string::npos) << e;
   e = ParseError(head + "99,0,0,0,1,0,0,0\n", "a.csv");
-  EXPECT_NE(e.find("a.csv:3: timestamp 99 is before the previous one (100 on line 2)"),
-            std::string::npos)
-      << e;
+  EXPECT_NE(e.find("a.csv:3: timestamp 99 is before the previous one (100 on line 2)"), std::string::npos) << e;
   e = ParseError(head + "200,0,0,0,0.5,0,0,0\n", "a.csv");
   EXPECT_NE(e.find("a.csv:3: quaternion norm 0.5"), std::string::npos) << e;
   // The extra state columns must be numbers too.
@@ -244,8 +237,7 @@ TEST(RealDataTrajectoryIo, ReadsEveryShippedTrajectory) {
   const Case cases[] = {
       {"eval/tum_fr2_desk/groundtruth.txt", TrajectoryFormat::kTum, 20957},
       {"eval/tum_fr2_desk/estimate_orb.txt", TrajectoryFormat::kTum, 2893},
-      {"euroc/V1_01_easy/mav0/state_groundtruth_estimate0/data.csv", TrajectoryFormat::kAslState,
-       2895},
+      {"euroc/V1_01_easy/mav0/state_groundtruth_estimate0/data.csv", TrajectoryFormat::kAslState, 2895},
       {"euroc/V1_01_easy/groundtruth_original_200hz.tum", TrajectoryFormat::kTum, 28712},
       {"euroc/ground_truth/V2_01_easy.csv", TrajectoryFormat::kAslState, 22401},
   };
@@ -262,14 +254,12 @@ TEST(RealDataTrajectoryIo, ReadsEveryShippedTrajectory) {
   std::vector<std::string> warnings;
   ReadTrajectory(d / cases[0].file, nullptr, &warnings);
   ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_NE(warnings[0].find("groundtruth.txt:10863: timestamp 1311868229.5760 repeats line 10862"),
-            std::string::npos)
+  EXPECT_NE(warnings[0].find("groundtruth.txt:10863: timestamp 1311868229.5760 repeats line 10862"), std::string::npos)
       << warnings[0];
   const Trajectory v1 = ReadTrajectory(d / cases[2].file);
   EXPECT_DOUBLE_EQ(v1.poses[0].t_s, 1403715273.262142976);
   EXPECT_DOUBLE_EQ(v1.poses[0].p.y(), 2.1834);
-  EXPECT_DOUBLE_EQ(v1.poses[0].q.w(), 0.069433 / Eigen::Vector4d(0.069433, -0.824237, -0.106942,
-                                                                  -0.551702).norm());
+  EXPECT_DOUBLE_EQ(v1.poses[0].q.w(), 0.069433 / Eigen::Vector4d(0.069433, -0.824237, -0.106942, -0.551702).norm());
 }
 
 // ---------------------------------------------------------------------------
@@ -292,12 +282,16 @@ TEST(Json, DumpKeepsInsertionOrderAndWritesNullForNonFinite) {
 }
 
 TEST(Json, InvalidUtf8BecomesReplacementCharacter) {
-  EXPECT_EQ(json::Dump(json::Value(std::string("a\xff" "b\xc3"))), "\"a\xEF\xBF\xBD" "b\xEF\xBF\xBD\"\n");
+  EXPECT_EQ(json::Dump(json::Value(std::string("a\xff"
+                                               "b\xc3"))),
+            "\"a\xEF\xBF\xBD"
+            "b\xEF\xBF\xBD\"\n");
 }
 
 TEST(Json, NumbersRoundTripExactly) {
-  const double values[] = {0.1, 1.0 / 3.0, 1e-300, 1.7976931348623157e308, -2.5, 0.0,
-                           4.9406564584124654e-324, 1311868164.363181, 123456789012.0};
+  const double values[] = {
+      0.1,           1.0 / 3.0, 1e-300, 1.7976931348623157e308, -2.5, 0.0, 4.9406564584124654e-324, 1311868164.363181,
+      123456789012.0};
   for (double v : values) {
     const std::string s = json::Dump(json::Value(v));
     EXPECT_EQ(json::Parse(s).get<double>(), v) << s;
@@ -315,8 +309,10 @@ TEST(Json, ParseErrorsNameSourceAndLine) {
     }
     return "";
   };
-  EXPECT_NE(err("{\n \"a\": 1,\n \"b\" 2\n}").find("m.json:3: invalid JSON: syntax error while parsing object separator"),
-            std::string::npos) << err("{\n \"a\": 1,\n \"b\" 2\n}");
+  EXPECT_NE(
+      err("{\n \"a\": 1,\n \"b\" 2\n}").find("m.json:3: invalid JSON: syntax error while parsing object separator"),
+      std::string::npos)
+      << err("{\n \"a\": 1,\n \"b\" 2\n}");
   EXPECT_NE(err("[1,\n 2").find("m.json:2: invalid JSON: syntax error"), std::string::npos);
   EXPECT_NE(err("[01]").find("m.json:1: invalid JSON"), std::string::npos);
   EXPECT_NE(err("[NaN]").find("invalid literal"), std::string::npos);

@@ -107,8 +107,7 @@ int Dispatch(const Command& cmd, const std::vector<std::string>& argv) {
     }
     return cmd.run(args);
   } catch (const UsageError& e) {
-    std::cerr << "vif " << cmd.name << ": " << e.what() << "\n(see 'vif " << cmd.name
-              << " --help')\n";
+    std::cerr << "vif " << cmd.name << ": " << e.what() << "\n(see 'vif " << cmd.name << " --help')\n";
     return kExitUsage;
   } catch (const InputError& e) {
     std::cerr << "vif " << cmd.name << ": error: " << e.what() << "\n";

@@ -66,7 +66,8 @@ std::string Cell(const std::string& s, size_t w) { return s.size() >= w ? s : st
 
 int Run(const Args& a) {
   const double duration = a.GetDouble("duration", 20.0);
-  if (!(duration > 2)) throw UsageError("flag '--duration' wants more than 2 seconds (the flight hovers for 1.5 s first)");
+  if (!(duration > 2))
+    throw UsageError("flag '--duration' wants more than 2 seconds (the flight hovers for 1.5 s first)");
   const long long repeats = a.GetInt("repeats", 5);
   if (repeats < 1 || repeats > 1000) throw UsageError("flag '--repeats' wants an integer from 1 to 1000");
   const std::string json_path = a.Has("json") ? a.OutputPath("json") : "";
@@ -123,7 +124,8 @@ int Run(const Args& a) {
       one["features_matched_median"] = matched.back();
       runs.push_back(one);
     }
-    const double med = eval::Percentile(medians, 0.5), p99 = eval::Percentile(p99s, 0.5), rt = eval::Percentile(realtimes, 0.5);
+    const double med = eval::Percentile(medians, 0.5), p99 = eval::Percentile(p99s, 0.5),
+                 rt = eval::Percentile(realtimes, 0.5);
     const double state_med = eval::Percentile(in_state, 0.5), matched_med = eval::Percentile(matched, 0.5);
     json::Value e = json::Value::object();
     e["estimator"] = v.estimator;
@@ -144,7 +146,8 @@ int Run(const Args& a) {
           << Cell(Num(matched_med, 0), 9) << "\n";
   }
   bar.Finish();
-  std::cout << "\n" << table.str() << "\nmedians over " << repeats << " run(s) of " << s.stats.images
+  std::cout << "\n"
+            << table.str() << "\nmedians over " << repeats << " run(s) of " << s.stats.images
             << " images each; baseline (dense 198x198 update) " << Num(baseline_ms, 4) << " ms\n";
 
   if (!json_path.empty()) {

@@ -68,7 +68,8 @@ int Run(const Args& a) {
     if (!(*options.t_end_s > options.t_start_s.value_or(0)))
       throw UsageError("flag '--end' must be after --start (seconds from the first IMU sample)");
   }
-  if (!fs::is_directory(log_dir)) throw InputError(log_dir.string(), 0, "no such log folder (--log wants an ASL folder holding mav0/)");
+  if (!fs::is_directory(log_dir))
+    throw InputError(log_dir.string(), 0, "no such log folder (--log wants an ASL folder holding mav0/)");
   const std::string json_path = a.Has("json") ? a.OutputPath("json") : "";
   if (!json_path.empty()) io::CheckJsonOutput(json_path, "calibrate-drag", {log_dir, a.Get("config")});
   const std::string config_out = a.Has("write-config") ? a.OutputPath("write-config") : "";
@@ -87,13 +88,13 @@ int Run(const Args& a) {
             << "  k1              " << Num(fit.k1, 4) << " 1/s  (standard error " << Num(fit.k1_std, 4)
             << ", optimistic: low-passed samples are correlated)\n"
             << "  bias x, y (B)   " << Num(fit.bias_xy.x(), 4) << ", " << Num(fit.bias_xy.y(), 4) << " m/s^2\n"
-            << "  thrust axis (I) [" << Num(z.x(), 5) << ", " << Num(z.y(), 5) << ", " << Num(z.z(), 5)
-            << "]  (" << Num(angle(0), 2) << " deg from I x, " << Num(angle(1), 2) << " from I y, "
-            << Num(angle(2), 2) << " from I z)\n"
+            << "  thrust axis (I) [" << Num(z.x(), 5) << ", " << Num(z.y(), 5) << ", " << Num(z.z(), 5) << "]  ("
+            << Num(angle(0), 2) << " deg from I x, " << Num(angle(1), 2) << " from I y, " << Num(angle(2), 2)
+            << " from I z)\n"
             << "  R^2 x, y        " << Num(fit.r2_xy.x(), 3) << ", " << Num(fit.r2_xy.y(), 3) << "\n"
             << "  residual sigma  " << Num(fit.residual_std_xy.x(), 4) << ", " << Num(fit.residual_std_xy.y(), 4)
-            << " m/s^2 per raw sample (model.accel_xy_sigma); low-passed "
-            << Num(fit.lowpass_residual_std_xy.x(), 4) << ", " << Num(fit.lowpass_residual_std_xy.y(), 4) << "\n";
+            << " m/s^2 per raw sample (model.accel_xy_sigma); low-passed " << Num(fit.lowpass_residual_std_xy.x(), 4)
+            << ", " << Num(fit.lowpass_residual_std_xy.y(), 4) << "\n";
   if (!json_path.empty()) {
     json::Value j = calib::ToJson(fit);
     j["log"] = log_dir.string();

@@ -58,15 +58,18 @@ std::vector<double> ParseLengths(const std::string& text) {
       pos = 0;
     }
     if (item.empty() || pos != item.size() || !std::isfinite(v) || !(v > 0))
-      throw UsageError("flag '--rpe-lengths' wants positive lengths in metres like 1,2,5 (or "
-                       "'none'), got '" + text + "'");
-    if (!seen.insert(eval::RpeLengthKey(v)).second)
-      throw UsageError("flag '--rpe-lengths' lists " + item + " twice");
+      throw UsageError(
+          "flag '--rpe-lengths' wants positive lengths in metres like 1,2,5 (or "
+          "'none'), got '" +
+          text + "'");
+    if (!seen.insert(eval::RpeLengthKey(v)).second) throw UsageError("flag '--rpe-lengths' lists " + item + " twice");
     out.push_back(v);
   }
   if (out.empty() || text.back() == ',')
-    throw UsageError("flag '--rpe-lengths' wants positive lengths in metres like 1,2,5 (or "
-                     "'none'), got '" + text + "'");
+    throw UsageError(
+        "flag '--rpe-lengths' wants positive lengths in metres like 1,2,5 (or "
+        "'none'), got '" +
+        text + "'");
   return out;
 }
 
@@ -82,41 +85,38 @@ std::string Pad(const std::string& s, size_t width) {
   return s.size() >= width ? s : std::string(width - s.size(), ' ') + s;
 }
 
-void PrintTable(const eval::EvaluationResult& r, const std::string& gt_path,
-                TrajectoryFormat gt_format, const std::string& est_path,
-                TrajectoryFormat est_format) {
+void PrintTable(const eval::EvaluationResult& r, const std::string& gt_path, TrajectoryFormat gt_format,
+                const std::string& est_path, TrajectoryFormat est_format) {
   std::ostringstream o;
-  o << "estimate      " << est_path << " (" << r.est_poses << " poses, " << ToString(est_format)
-    << ")\n";
-  o << "ground truth  " << gt_path << " (" << r.gt_poses << " poses, " << ToString(gt_format)
-    << ")\n";
+  o << "estimate      " << est_path << " (" << r.est_poses << " poses, " << ToString(est_format) << ")\n";
+  o << "ground truth  " << gt_path << " (" << r.gt_poses << " poses, " << ToString(gt_format) << ")\n";
   o << "association   " << eval::ToString(r.association.method) << ", max dt "
     << io::FormatDouble(r.association.max_dt_s) << " s: " << r.pairs << " pairs, coverage "
     << Num(100.0 * r.coverage, 1) << " %\n";
-  o << "alignment     " << eval::ToString(r.alignment) << " (scale " << Num(r.scale, 6)
-    << "); sim3 scale " << (r.sim3_scale ? Num(*r.sim3_scale, 6) : std::string("undefined")) << "\n";
+  o << "alignment     " << eval::ToString(r.alignment) << " (scale " << Num(r.scale, 6) << "); sim3 scale "
+    << (r.sim3_scale ? Num(*r.sim3_scale, 6) : std::string("undefined")) << "\n";
   o << "\n";
   const auto& a = r.ate_m;
-  o << "ATE (m)       rmse " << Num(a.rmse, 6) << "  mean " << Num(a.mean, 6) << "  median "
-    << Num(a.median, 6) << "  std " << Num(a.std, 6) << "  min " << Num(a.min, 6) << "  max "
-    << Num(a.max, 6) << "  sse " << Num(a.sse, 6) << "\n";
-  o << "  per axis    rms x " << Num(r.rms_xyz_m.x(), 6) << "  y " << Num(r.rms_xyz_m.y(), 6)
-    << "  z " << Num(r.rms_xyz_m.z(), 6) << "\n";
-  o << "rot (deg)     rmse " << Num(r.rotation_deg.rmse, 3) << "  mean "
-    << Num(r.rotation_deg.mean, 3) << "  max " << Num(r.rotation_deg.max, 3) << "\n";
+  o << "ATE (m)       rmse " << Num(a.rmse, 6) << "  mean " << Num(a.mean, 6) << "  median " << Num(a.median, 6)
+    << "  std " << Num(a.std, 6) << "  min " << Num(a.min, 6) << "  max " << Num(a.max, 6) << "  sse " << Num(a.sse, 6)
+    << "\n";
+  o << "  per axis    rms x " << Num(r.rms_xyz_m.x(), 6) << "  y " << Num(r.rms_xyz_m.y(), 6) << "  z "
+    << Num(r.rms_xyz_m.z(), 6) << "\n";
+  o << "rot (deg)     rmse " << Num(r.rotation_deg.rmse, 3) << "  mean " << Num(r.rotation_deg.mean, 3) << "  max "
+    << Num(r.rotation_deg.max, 3) << "\n";
   if (!r.rpe.empty()) {
     o << "\nRPE  length (m)   pairs   rmse (m)   mean (m) median (m)    max (m)  rot rmse (deg)\n";
     for (const auto& s : r.rpe) {
       const auto& t = s.translation_m;
       o << "     " << Pad(io::FormatDouble(s.length_m), 10) << Pad(std::to_string(t.count), 8)
-        << Pad(Num(t.rmse, 6), 11) << Pad(Num(t.mean, 6), 11) << Pad(Num(t.median, 6), 11)
-        << Pad(Num(t.max, 6), 11) << Pad(Num(s.rotation_deg.rmse, 3), 16) << "\n";
+        << Pad(Num(t.rmse, 6), 11) << Pad(Num(t.mean, 6), 11) << Pad(Num(t.median, 6), 11) << Pad(Num(t.max, 6), 11)
+        << Pad(Num(s.rotation_deg.rmse, 3), 16) << "\n";
     }
   }
   if (r.nees) {
     o << "\nNEES          pose " << Num(r.nees->pose_mean, 3) << " (ideal 6)  position "
-      << Num(r.nees->position_mean, 3) << " (ideal 3)  rotation " << Num(r.nees->rotation_mean, 3)
-      << " (ideal 3) over " << r.nees->count << " pairs";
+      << Num(r.nees->position_mean, 3) << " (ideal 3)  rotation " << Num(r.nees->rotation_mean, 3) << " (ideal 3) over "
+      << r.nees->count << " pairs";
     if (r.nees->skipped > 0) o << ", " << r.nees->skipped << " skipped (covariance not positive definite)";
     o << "\n";
   }
@@ -143,12 +143,10 @@ int Run(const Args& args) {
   } else {
     throw UsageError("flag '--association' wants nearest or greedy, got '" + association + "'");
   }
-  const double default_dt =
-      options.association.method == eval::AssociationMethod::kNearest ? 0.01 : 0.02;
+  const double default_dt = options.association.method == eval::AssociationMethod::kNearest ? 0.01 : 0.02;
   options.association.max_dt_s = args.GetDouble("max-dt", default_dt);
   if (!(options.association.max_dt_s > 0))
-    throw UsageError("flag '--max-dt' wants a positive number of seconds, got '" +
-                     args.Get("max-dt") + "'");
+    throw UsageError("flag '--max-dt' wants a positive number of seconds, got '" + args.Get("max-dt") + "'");
   options.rpe_lengths_m = ParseLengths(args.Get("rpe-lengths", "1,2,5"));
   options.gt_name = gt_path;
   options.est_name = est_path;

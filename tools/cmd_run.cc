@@ -43,7 +43,8 @@ Command RunCommand() {
   c.flags = {{"estimator", true, "ekf | smoother | batch"},
              {"config", true, "rig and estimator config (YAML)"},
              {"log", true, "ASL/EuRoC folder holding mav0/"},
-             {"out", true, "run folder to write (replaced only when the run succeeds, and only an empty or earlier run folder)"},
+             {"out", true,
+              "run folder to write (replaced only when the run succeeds, and only an empty or earlier run folder)"},
              {"model", true, "process model: drag (default) | strapdown | constvel"},
              {"init-from-gt", false, "initialise from the log's first ground-truth state"},
              {"no-vision", false, "inertial + drag only"},
@@ -131,9 +132,8 @@ Command RunCommand() {
       std::cerr << "warning: " << result.warnings[k] << "\n";
     for (const auto& e : result.events)
       std::cerr << (e.kind == "standstill" ? "note: " : "degraded: ") << e.kind << ": " << e.detail << "\n";
-    std::cout << "vif run: " << estimator << " on " << log_dir.string() << ": " << result.frames.size()
-              << " images, " << result.log_seconds << " s of log in " << result.wall_seconds
-              << " s; wrote " << out.string() << "\n";
+    std::cout << "vif run: " << estimator << " on " << log_dir.string() << ": " << result.frames.size() << " images, "
+              << result.log_seconds << " s of log in " << result.wall_seconds << " s; wrote " << out.string() << "\n";
     if (tracker) std::cout << frontend::TrackingSummary(*tracker, losses, result.log_seconds) << "\n";
     if (scored) std::cout << frontend::ScoreSummary(scored->score().total, "the rendered room") << "\n";
     return kExitOk;

@@ -42,8 +42,8 @@ const char* const kUsage =
     "  --from-log DIR   keep a real log's IMU and ground truth, add synthetic landmarks\n"
     "                   and features at camera stamps (every N-th IMU stamp)\n"
     "\n"
-    "Without --config: " VIF_CONFIG_DIR "/ardrone_sim.yaml (AR.Drone rig), or\n"
-    VIF_CONFIG_DIR "/euroc.yaml with --from-log; built-in defaults when absent.\n"
+    "Without --config: " VIF_CONFIG_DIR "/ardrone_sim.yaml (AR.Drone rig), or\n" VIF_CONFIG_DIR
+    "/euroc.yaml with --from-log; built-in defaults when absent.\n"
     "$LOG in a config (e.g. euroc.yaml's sensor_yaml) stands for --log-dir, else --from-log.\n"
     "Same config and seed give byte-identical output.\n"
     "\n"
@@ -61,8 +61,7 @@ Config ChooseConfig(const Args& args, const std::optional<fs::path>& from_log) {
   std::optional<fs::path> log_dir = from_log;
   if (args.Has("log-dir")) log_dir = fs::path(args.Get("log-dir"));
   if (args.Has("config")) return LoadConfig(args.Get("config"), log_dir);
-  const fs::path fallback =
-      fs::path(VIF_CONFIG_DIR) / (from_log ? "euroc.yaml" : "ardrone_sim.yaml");
+  const fs::path fallback = fs::path(VIF_CONFIG_DIR) / (from_log ? "euroc.yaml" : "ardrone_sim.yaml");
   if (fs::exists(fallback)) return LoadConfig(fallback, log_dir);
   return Config{};
 }
@@ -78,8 +77,7 @@ int Run(const Args& args) {
   std::optional<fs::path> from_log;
   if (args.Has("from-log")) from_log = fs::path(args.Get("from-log"));
   if (from_log && args.Has("replay")) throw UsageError("--replay and --from-log exclude each other");
-  if (from_log && args.Has("duration"))
-    throw UsageError("--duration does not apply to --from-log (the log sets it)");
+  if (from_log && args.Has("duration")) throw UsageError("--duration does not apply to --from-log (the log sets it)");
   const long long seed = args.GetInt("seed", 1);
   if (seed < 0) throw UsageError("--seed wants a non-negative integer");
   const double duration = args.GetDouble("duration", 0.0);
@@ -134,24 +132,22 @@ int Run(const Args& args) {
               << (out / "mav0" / "cam0" / "data").string() << " in " << Fixed(rendered->seconds, 1) << " s\n";
 
   const sim::SimulationStats& s = result.stats;
-  const std::string mode = from_log ? "synthetic vision on " + from_log->string()
-                                    : config.sim.trajectory + " flight";
-  std::cout << "vif simulate: wrote " << out.string() << " (" << mode << ", "
-            << Fixed(s.duration_s, 2) << " s, seed " << config.sim.seed << ")\n"
+  const std::string mode = from_log ? "synthetic vision on " + from_log->string() : config.sim.trajectory + " flight";
+  std::cout << "vif simulate: wrote " << out.string() << " (" << mode << ", " << Fixed(s.duration_s, 2) << " s, seed "
+            << config.sim.seed << ")\n"
             << "  " << s.imu_samples << " IMU samples, " << s.images << " images at "
             << Fixed(result.config.camera.rate_hz, 3) << " Hz, " << s.landmarks
-            << " landmarks, features per image: mean " << Fixed(s.mean_features_per_image, 1)
-            << ", min " << s.min_features_per_image << "\n";
+            << " landmarks, features per image: mean " << Fixed(s.mean_features_per_image, 1) << ", min "
+            << s.min_features_per_image << "\n";
   if (!from_log) {
     const Eigen::Vector3d size = s.room.size();
     std::cout << "  max acceleration " << Fixed(s.max_accel_g, 2) << " g (specific force "
               << Fixed(s.max_specific_force_g, 2) << " g), max rate " << Fixed(s.max_rate_deg_s, 0)
               << " deg/s, max speed " << Fixed(s.max_speed_m_s, 2) << " m/s\n"
-              << "  camera >= " << Fixed(s.min_camera_margin_m, 2) << " m inside the "
-              << Fixed(size.x(), 1) << " x " << Fixed(size.y(), 1) << " x " << Fixed(size.z(), 1)
+              << "  camera >= " << Fixed(s.min_camera_margin_m, 2) << " m inside the " << Fixed(size.x(), 1) << " x "
+              << Fixed(size.y(), 1) << " x " << Fixed(size.z(), 1)
               << " m room, tracking error <= " << Fixed(s.max_tracking_error_m, 3) << " m";
-    if (config.sim.trajectory == "replay")
-      std::cout << ", spline fit RMS " << Fixed(s.replay_fit_rms_m, 4) << " m";
+    if (config.sim.trajectory == "replay") std::cout << ", spline fit RMS " << Fixed(s.replay_fit_rms_m, 4) << " m";
     std::cout << "\n";
   }
   return kExitOk;

@@ -11,8 +11,8 @@
 namespace {
 
 std::vector<vif::cli::Command> AllCommands() {
-  return {vif::cli::SimulateCommand(), vif::cli::RunCommand(), vif::cli::EvaluateCommand(),
-          vif::cli::CompareCommand(), vif::cli::CalibrateDragCommand(), vif::cli::DemoCommand(),
+  return {vif::cli::SimulateCommand(), vif::cli::RunCommand(),           vif::cli::EvaluateCommand(),
+          vif::cli::CompareCommand(),  vif::cli::CalibrateDragCommand(), vif::cli::DemoCommand(),
           vif::cli::BenchCommand()};
 }
 

@@ -9,8 +9,8 @@
 
 namespace vif::cli {
 
-std::string FormatProgressLine(const std::string& label, double fraction, long frames,
-                               double realtime_factor, double eta_s, int bar_width) {
+std::string FormatProgressLine(const std::string& label, double fraction, long frames, double realtime_factor,
+                               double eta_s, int bar_width) {
   const double f = std::clamp(std::isfinite(fraction) ? fraction : 0.0, 0.0, 1.0);
   const int filled = static_cast<int>(std::floor(f * bar_width + 1e-9));
   std::string s = label + " [" + std::string(filled, '#') + std::string(bar_width - filled, '.') + "]";

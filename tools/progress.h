@@ -14,8 +14,8 @@ namespace vif::cli {
 /// `ekf_drag [##########..........]  50%  210 frames  35x realtime  ETA 0:04`.
 /// `fraction` in [0, 1] (clamped); `realtime_factor` = log seconds per wall second
 /// (omitted when not positive); `eta_s` (omitted when negative or not finite).
-std::string FormatProgressLine(const std::string& label, double fraction, long frames,
-                               double realtime_factor, double eta_s, int bar_width = 20);
+std::string FormatProgressLine(const std::string& label, double fraction, long frames, double realtime_factor,
+                               double eta_s, int bar_width = 20);
 
 /// Whether a bar should be drawn: not `quiet` and stderr is a terminal.
 bool ProgressWanted(bool quiet);

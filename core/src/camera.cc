@@ -4,8 +4,7 @@
 
 namespace vif {
 
-bool Undistort(const CameraIntrinsics& cam, const Eigen::Vector2d& uv, Eigen::Vector2d* n,
-               Eigen::Matrix2d* d_n_d_uv) {
+bool Undistort(const CameraIntrinsics& cam, const Eigen::Vector2d& uv, Eigen::Vector2d* n, Eigen::Matrix2d* d_n_d_uv) {
   const Eigen::Vector2d d((uv.x() - cam.cx) / cam.fx, (uv.y() - cam.cy) / cam.fy);
   Eigen::Vector2d x = d;
   Eigen::Matrix2d J;
@@ -31,9 +30,12 @@ bool Undistort(const CameraIntrinsics& cam, const Eigen::Vector2d& uv, Eigen::Ve
 
 std::string ToString(Distortion d) {
   switch (d) {
-    case Distortion::kNone: return "none";
-    case Distortion::kRadTan: return "radtan";
-    case Distortion::kEquidistant: return "equidistant";
+    case Distortion::kNone:
+      return "none";
+    case Distortion::kRadTan:
+      return "radtan";
+    case Distortion::kEquidistant:
+      return "equidistant";
   }
   return "none";
 }

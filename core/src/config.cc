@@ -488,8 +488,7 @@ class Key {
           return;
         }
       }
-      r.Issue(Full(path, name), LineOf(n),
-              "unknown " + choices.noun + " '" + word + "' (valid: " + Join(valid) + ")");
+      r.Issue(Full(path, name), LineOf(n), "unknown " + choices.noun + " '" + word + "' (valid: " + Join(valid) + ")");
     };
     emit = [=](const S& s, YAML::Emitter& out) { out << YAML::Key << name << YAML::Value << ToString(s.*field); };
     check = [=](const S& s, const std::string& path, Validator& v) {
@@ -775,12 +774,9 @@ std::vector<Key<SimConfig>> SimKeys() {
 std::vector<Key<InputLimits>> LimitsKeys() {
   using C = InputLimits;
   return {
-      {"max_accel_m_s2", &C::max_accel_m_s2, Positive()},
-      {"max_gyro_rad_s", &C::max_gyro_rad_s, Positive()},
-      {"max_position_m", &C::max_position_m, Positive()},
-      {"max_speed_m_s", &C::max_speed_m_s, Positive()},
-      {"pixel_margin_px", &C::pixel_margin_px, NonNegative()},
-      {"max_time_jump_s", &C::max_time_jump_s, Positive()},
+      {"max_accel_m_s2", &C::max_accel_m_s2, Positive()},      {"max_gyro_rad_s", &C::max_gyro_rad_s, Positive()},
+      {"max_position_m", &C::max_position_m, Positive()},      {"max_speed_m_s", &C::max_speed_m_s, Positive()},
+      {"pixel_margin_px", &C::pixel_margin_px, NonNegative()}, {"max_time_jump_s", &C::max_time_jump_s, Positive()},
   };
 }
 
@@ -813,8 +809,8 @@ std::string DistortionProblem(const CameraIntrinsics& k) {
   constexpr double kRelativeStep = 1e-3;
   constexpr double kMaxRadius = 60.0;  // tan(89 deg): beyond it a pinhole bearing is meaningless
   const double w = k.width - 1.0, h = k.height - 1.0;
-  for (const Eigen::Vector2d& uv : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(0, h),
-                                    Eigen::Vector2d(w, h)}) {
+  for (const Eigen::Vector2d& uv :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, 0), Eigen::Vector2d(0, h), Eigen::Vector2d(w, h)}) {
     const Eigen::Vector2d corner((uv.x() - k.cx) / k.fx, (uv.y() - k.cy) / k.fy);
     const double r_corner = corner.norm();
     if (!(r_corner > 0)) continue;
@@ -823,8 +819,8 @@ std::string DistortionProblem(const CameraIntrinsics& k) {
     double previous = 0;
     for (double r = kRelativeStep * r_corner;; r += kRelativeStep * std::max(r, r_corner)) {
       if (r > kMaxRadius) {
-        return "the " + ToString(k.distortion) + " distortion never reaches the image corner (" + Num(uv.x()) +
-               ", " + Num(uv.y()) + ") px: its pixels have no bearing";
+        return "the " + ToString(k.distortion) + " distortion never reaches the image corner (" + Num(uv.x()) + ", " +
+               Num(uv.y()) + ") px: its pixels have no bearing";
       }
       Eigen::Matrix2d J;
       const Eigen::Vector2d d = Distort<double>(k, r * dir, &J);
@@ -839,7 +835,6 @@ std::string DistortionProblem(const CameraIntrinsics& k) {
   }
   return "";
 }
-
 
 /// The rules that relate keys to each other, after every key's own rule.
 void CheckRelations(const Config& c, Validator& v) {
@@ -859,15 +854,14 @@ void CheckRelations(const Config& c, Validator& v) {
 
   const CameraIntrinsics& k = c.camera.intrinsics;
   v.Check(std::isfinite(k.cx) && k.cx >= 0 && k.cx <= k.width, "camera.intrinsics.cx",
-          "principal point must lie in the image [0, width = " + std::to_string(k.width) + "] (got " + Num(k.cx) +
-              ")");
-  v.Check(std::isfinite(k.cy) && k.cy >= 0 && k.cy <= k.height, "camera.intrinsics.cy",
-          "principal point must lie in the image [0, height = " + std::to_string(k.height) + "] (got " +
-              Num(k.cy) + ")");
+          "principal point must lie in the image [0, width = " + std::to_string(k.width) + "] (got " + Num(k.cx) + ")");
+  v.Check(
+      std::isfinite(k.cy) && k.cy >= 0 && k.cy <= k.height, "camera.intrinsics.cy",
+      "principal point must lie in the image [0, height = " + std::to_string(k.height) + "] (got " + Num(k.cy) + ")");
   bool finite_k = true;
   for (double x : k.k) finite_k = finite_k && std::isfinite(x);
-  if (finite_k && k.width >= 1 && k.height >= 1 && k.fx > 0 && k.fy > 0 && std::isfinite(k.fx) &&
-      std::isfinite(k.fy) && std::isfinite(k.cx) && std::isfinite(k.cy)) {
+  if (finite_k && k.width >= 1 && k.height >= 1 && k.fx > 0 && k.fy > 0 && std::isfinite(k.fx) && std::isfinite(k.fy) &&
+      std::isfinite(k.cx) && std::isfinite(k.cy)) {
     const std::string why = DistortionProblem(k);
     v.Check(why.empty(), "camera.intrinsics.coefficients", why);
   }
@@ -877,17 +871,16 @@ void CheckRelations(const Config& c, Validator& v) {
           "must be >= features.min_tracked = " + std::to_string(f.min_tracked) + " (got " +
               std::to_string(f.max_in_state) + ")");
   v.Check(!(f.min_depth_m >= f.mean_depth_m), "features.min_depth_m",
-          "must be smaller than features.mean_depth_m = " + Num(f.mean_depth_m) + " (got " + Num(f.min_depth_m) +
-              ")");
+          "must be smaller than features.mean_depth_m = " + Num(f.mean_depth_m) + " (got " + Num(f.min_depth_m) + ")");
 
   const SimConfig& sim = c.sim;
   // The estimators' static initialisation needs init.static_window_s of log; the upper
   // bound keeps the simulated log in memory.
-  v.Check(std::isfinite(sim.duration_s) && !(sim.duration_s < c.init.static_window_s) &&
-              sim.duration_s <= kMaxSimDurationS,
-          "sim.duration_s",
-          "must lie in [init.static_window_s = " + Num(c.init.static_window_s) + ", " + Num(kMaxSimDurationS) +
-              "] s (got " + Num(sim.duration_s) + ")");
+  v.Check(
+      std::isfinite(sim.duration_s) && !(sim.duration_s < c.init.static_window_s) && sim.duration_s <= kMaxSimDurationS,
+      "sim.duration_s",
+      "must lie in [init.static_window_s = " + Num(c.init.static_window_s) + ", " + Num(kMaxSimDurationS) +
+          "] s (got " + Num(sim.duration_s) + ")");
   v.Check(sim.trajectory != "replay" || !sim.replay_file.empty(), "sim.replay_file",
           "sim.trajectory is 'replay' but no replay_file is given");
   v.Check(!(sim.integration_rate_hz < imu.rate_hz), "sim.integration_rate_hz",
@@ -895,8 +888,7 @@ void CheckRelations(const Config& c, Validator& v) {
 
   const InputLimits& l = c.limits;
   v.Check(!(l.max_time_jump_s > 0 && l.max_time_jump_s < imu.max_bridged_gap_s), "limits.max_time_jump_s",
-          "must be >= imu.max_bridged_gap_s = " + Num(imu.max_bridged_gap_s) + " (got " + Num(l.max_time_jump_s) +
-              ")");
+          "must be >= imu.max_bridged_gap_s = " + Num(imu.max_bridged_gap_s) + " (got " + Num(l.max_time_jump_s) + ")");
 }
 
 Config Load(const std::string& yaml, const std::string& name, const fs::path& base_dir,
@@ -927,9 +919,12 @@ Config Load(const std::string& yaml, const std::string& name, const fs::path& ba
 
 std::string ToString(ProcessModelKind kind) {
   switch (kind) {
-    case ProcessModelKind::kDrag: return "drag";
-    case ProcessModelKind::kStrapdown: return "strapdown";
-    case ProcessModelKind::kConstVel: return "constvel";
+    case ProcessModelKind::kDrag:
+      return "drag";
+    case ProcessModelKind::kStrapdown:
+      return "strapdown";
+    case ProcessModelKind::kConstVel:
+      return "constvel";
   }
   return "drag";
 }
@@ -945,9 +940,12 @@ ProcessModelKind ParseProcessModelKind(const std::string& name) {
 
 std::string ToString(RobustLoss loss) {
   switch (loss) {
-    case RobustLoss::kHuber: return "huber";
-    case RobustLoss::kCauchy: return "cauchy";
-    case RobustLoss::kNone: return "none";
+    case RobustLoss::kHuber:
+      return "huber";
+    case RobustLoss::kCauchy:
+      return "cauchy";
+    case RobustLoss::kNone:
+      return "none";
   }
   return "huber";
 }

@@ -16,7 +16,8 @@ bool PredictFeaturePixel(const State& x, const CameraExtrinsics& ext, const Came
     if (!ProjectWithJacobians<double, 6>(cam, h_C, &d_h_d_x, &d_h_d_y, uv, d_uv_d_x, d_uv_d_y)) return false;
   } else {
     Eigen::Matrix3d d_h_d_X;
-    const Eigen::Vector3d h_C = EuclideanPointInCamera<double>(x, ext, Eigen::Vector3d(y.head<3>()), &d_h_d_x, &d_h_d_X);
+    const Eigen::Vector3d h_C =
+        EuclideanPointInCamera<double>(x, ext, Eigen::Vector3d(y.head<3>()), &d_h_d_x, &d_h_d_X);
     Eigen::Matrix<double, 2, 3> d_uv_d_X;
     if (!ProjectWithJacobians<double, 3>(cam, h_C, &d_h_d_x, &d_h_d_X, uv, d_uv_d_x, &d_uv_d_X)) return false;
     d_uv_d_y->leftCols<3>() = d_uv_d_X;
@@ -24,13 +25,10 @@ bool PredictFeaturePixel(const State& x, const CameraExtrinsics& ext, const Came
   return uv->allFinite();
 }
 
-Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext) {
-  return x.p_W_B + x.q_W_B * ext.p_B_C;
-}
+Eigen::Vector3d CameraCentre(const State& x, const CameraExtrinsics& ext) { return x.p_W_B + x.q_W_B * ext.p_B_C; }
 
 std::optional<InverseDepthInit> InitInverseDepth(const State& x, const CameraExtrinsics& ext,
-                                                 const CameraIntrinsics& cam,
-                                                 const Eigen::Vector2d& uv, double rho0) {
+                                                 const CameraIntrinsics& cam, const Eigen::Vector2d& uv, double rho0) {
   Eigen::Vector2d n;
   Eigen::Matrix2d d_n_d_uv;
   if (!Undistort(cam, uv, &n, &d_n_d_uv)) return std::nullopt;
@@ -67,12 +65,9 @@ std::optional<InverseDepthInit> InitInverseDepth(const State& x, const CameraExt
   return out;
 }
 
-double InverseDepthSigma(double rho0, double min_depth_m) {
-  return 0.5 * std::max(1.0 / min_depth_m - rho0, rho0);
-}
+double InverseDepthSigma(double rho0, double min_depth_m) { return 0.5 * std::max(1.0 / min_depth_m - rho0, rho0); }
 
-double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho,
-                      const Eigen::Vector3d& p_W_C) {
+double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho, const Eigen::Vector3d& p_W_C) {
   const double rho = y[5];
   const Eigen::Vector3d m = InverseDepthRay<double>(y[3], y[4]);
   const Eigen::Vector3d X = y.head<3>() + m / rho;
@@ -82,8 +77,7 @@ double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho,
   return 4.0 * sigma_rho * std::abs(cos_alpha) / (rho * rho * d1);
 }
 
-Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
-                                        Eigen::Matrix<double, 3, 6>* d_X_d_y) {
+Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y, Eigen::Matrix<double, 3, 6>* d_X_d_y) {
   Eigen::Matrix<double, 3, 2> d_m;
   const Eigen::Vector3d m = InverseDepthRay<double>(y[3], y[4], &d_m);
   const double rho = y[5];
@@ -96,9 +90,9 @@ Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
 }
 
 Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, const Eigen::Vector3d& x0_W,
-                                                     Eigen::Matrix<double, 6, 3>* d_y_d_X,
-                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0,
-                                                     const Eigen::Matrix<double, 6, 1>* branch_of) {
+                                                    Eigen::Matrix<double, 6, 3>* d_y_d_X,
+                                                    Eigen::Matrix<double, 6, 3>* d_y_d_x0,
+                                                    const Eigen::Matrix<double, 6, 1>* branch_of) {
   const Eigen::Vector3d d = X_W - x0_W;
   const double h2 = d.x() * d.x() + d.z() * d.z();
   const double h = std::sqrt(h2);

@@ -5,13 +5,11 @@
 
 namespace vif {
 
-std::vector<size_t> SpreadNewFeatures(const std::vector<FeatureObservation>& obs,
-                                      const std::vector<bool>& tracked,
+std::vector<size_t> SpreadNewFeatures(const std::vector<FeatureObservation>& obs, const std::vector<bool>& tracked,
                                       const std::vector<bool>& candidate) {
   std::vector<double> d2(obs.size(), std::numeric_limits<double>::infinity());
   const auto take = [&](size_t j) {
-    for (size_t k = 0; k < obs.size(); ++k)
-      d2[k] = std::min(d2[k], (obs[k].uv - obs[j].uv).squaredNorm());
+    for (size_t k = 0; k < obs.size(); ++k) d2[k] = std::min(d2[k], (obs[k].uv - obs[j].uv).squaredNorm());
   };
   for (size_t i = 0; i < obs.size(); ++i)
     if (tracked[i]) take(i);

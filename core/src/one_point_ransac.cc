@@ -6,8 +6,9 @@ namespace vif {
 
 bool PredictFeaturePixel(const State& x, const CameraExtrinsics& extrinsics, const CameraIntrinsics& camera, int dim,
                          const Eigen::Matrix<double, 6, 1>& param, Eigen::Vector2d* uv_px) {
-  const Eigen::Vector3d h_C = dim == 6 ? InverseDepthPointInCamera<double>(x, extrinsics, param)
-                                       : EuclideanPointInCamera<double>(x, extrinsics, Eigen::Vector3d(param.head<3>()));
+  const Eigen::Vector3d h_C = dim == 6
+                                  ? InverseDepthPointInCamera<double>(x, extrinsics, param)
+                                  : EuclideanPointInCamera<double>(x, extrinsics, Eigen::Vector3d(param.head<3>()));
   return Project<double>(camera, h_C, uv_px) && uv_px->allFinite();
 }
 

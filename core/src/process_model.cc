@@ -46,8 +46,7 @@ Eigen::Matrix<double, 18, 1> ProcessNoiseVariances(const ProcessModelParams& m, 
   return s;
 }
 
-ProcessJacobian ProcessNoiseCovariance(const ProcessModelParams& m, double dt,
-                                       const ProcessJacobian& G) {
+ProcessJacobian ProcessNoiseCovariance(const ProcessModelParams& m, double dt, const ProcessJacobian& G) {
   const Eigen::Matrix<double, 18, 1> var = ProcessNoiseVariances(m, dt);
   ProcessJacobian Q = G * var.asDiagonal() * G.transpose();
   return 0.5 * (Q + Q.transpose());

@@ -21,8 +21,7 @@ Eigen::Matrix<double, Tangent::kDim, Ambient::kDim> MinusJacobian(const State& x
   J.block<3, 3>(Tangent::kP, Ambient::kP).setIdentity();
   J.block<3, 3>(Tangent::kV, Ambient::kV).setIdentity();
   // Log(q_x⁻¹ ⊗ q_y) ≈ 2 vec(L(q_x)ᵀ q_y) near q_y = q_x.
-  J.block<3, 4>(Tangent::kTheta, Ambient::kQ) =
-      2.0 * QuatLeftMatrix(x.q_W_B).transpose().bottomRows<3>();
+  J.block<3, 4>(Tangent::kTheta, Ambient::kQ) = 2.0 * QuatLeftMatrix(x.q_W_B).transpose().bottomRows<3>();
   J.block<3, 3>(Tangent::kW, Ambient::kW).setIdentity();
   J.block<3, 3>(Tangent::kBg, Ambient::kBg).setIdentity();
   J.block<3, 3>(Tangent::kBa, Ambient::kBa).setIdentity();

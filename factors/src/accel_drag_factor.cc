@@ -14,8 +14,7 @@ AccelDragFactor::AccelDragFactor(const Eigen::Vector2d& a_xy_meas_B, double k1, 
   }
 }
 
-bool AccelDragFactor::Evaluate(double const* const* parameters, double* residuals,
-                               double** jacobians) const {
+bool AccelDragFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const State x = State::FromAmbient(parameters[0]);
   const bool want = jacobians && jacobians[0];
   Eigen::Matrix<double, 2, Tangent::kDim> d_h_d_x;

@@ -14,8 +14,7 @@ GyroFactor::GyroFactor(const Eigen::Vector3d& w_meas_B, double sigma_rad_s)
   }
 }
 
-bool GyroFactor::Evaluate(double const* const* parameters, double* residuals,
-                          double** jacobians) const {
+bool GyroFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const State x = State::FromAmbient(parameters[0]);
   const bool want = jacobians && jacobians[0];
   Eigen::Matrix<double, 3, Tangent::kDim> d_h_d_x;

@@ -15,7 +15,7 @@
 namespace vif {
 namespace {
 
-constexpr int kReadingRows = 5;  // gyro (3) + accel x/y (2)
+constexpr int kReadingRows = 5;         // gyro (3) + accel x/y (2)
 constexpr int kBiasRow = Tangent::kBg;  // b_g then b_a: the last six tangent rows
 
 /// \f$ \partial [h_g; h_a] / \partial\delta x \f$ (5x18) and \f$ [h_g; h_a] \f$ at x.
@@ -39,8 +39,8 @@ Eigen::Matrix<double, kReadingRows, 1> ReadingVector(const IntervalReading& r) {
 }  // namespace
 
 InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params, std::vector<ImuStep> steps,
-                                               std::vector<IntervalReading> readings,
-                                               const IntervalReadingNoise& noise, const State& x_lin)
+                                               std::vector<IntervalReading> readings, const IntervalReadingNoise& noise,
+                                               const State& x_lin)
     : params_(params), steps_(std::move(steps)), readings_(std::move(readings)), x_lin_(x_lin), k1_(noise.k1) {
   constexpr int n = Tangent::kDim;
   const int k = static_cast<int>(steps_.size());
@@ -50,9 +50,8 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
   for (size_t m = 0; m < readings_.size(); ++m) {
     const int s = readings_[m].after_step;
     if (s < 0 || s >= k - 1 || (m > 0 && s <= readings_[m - 1].after_step))
-      throw EstimatorError("InertialIntervalFactor: reading " + std::to_string(m) + " at step " +
-                           std::to_string(s) + " is not strictly inside the " + std::to_string(k) +
-                           "-step interval, in increasing order");
+      throw EstimatorError("InertialIntervalFactor: reading " + std::to_string(m) + " at step " + std::to_string(s) +
+                           " is not strictly inside the " + std::to_string(k) + "-step interval, in increasing order");
   }
   // The covariance recursion along x_lin: gains, innovation covariances and P_j.
   Eigen::Matrix<double, kReadingRows, kReadingRows> R = Eigen::Matrix<double, kReadingRows, kReadingRows>::Zero();
@@ -65,8 +64,8 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
   for (int s = 0; s < k; ++s) {
     const double dt = steps_[s].dt;
     if (!(dt > 0) || !std::isfinite(dt)) {
-      throw EstimatorError("InertialIntervalFactor: IMU step " + std::to_string(s) +
-                           " has dt = " + std::to_string(dt) + " s (must be > 0)");
+      throw EstimatorError("InertialIntervalFactor: IMU step " + std::to_string(s) + " has dt = " + std::to_string(dt) +
+                           " s (must be > 0)");
     }
     ProcessJacobian F, G;
     x = PropagateState<double>(params_, x, steps_[s].u, dt, &F, &G);
@@ -79,8 +78,7 @@ InertialIntervalFactor::InertialIntervalFactor(const ProcessModelParams& params,
       const Eigen::LLT<Eigen::Matrix<double, kReadingRows, kReadingRows>> llt(H * PHt + R);
       if (llt.info() != Eigen::Success) throw EstimatorError(not_pd);
       gains_.push_back(UpdateVehicleState<kReadingRows>(&x, &P, nu, PHt, llt).K);
-      sqrt_information_z_.push_back(
-          llt.matrixL().solve(Eigen::Matrix<double, kReadingRows, kReadingRows>::Identity()));
+      sqrt_information_z_.push_back(llt.matrixL().solve(Eigen::Matrix<double, kReadingRows, kReadingRows>::Identity()));
       ++m;
     }
   }
@@ -133,8 +131,8 @@ State InertialIntervalFactor::Run(const State& x_i, Eigen::VectorXd* r_z, Tangen
         // identity but for their rotation blocks Exp(a_θ)ᵀ and J_r(a_θ).
         const TangentMatrix KHD = gains_[m] * HD;
         const Eigen::Vector3d a_theta = a.segment<3>(t);
-        const Eigen::Matrix<double, 3, n> D_theta =
-            ExpMat<double>(a_theta).transpose() * D->middleRows<3>(t) - RightJacobian<double>(a_theta) * KHD.middleRows<3>(t);
+        const Eigen::Matrix<double, 3, n> D_theta = ExpMat<double>(a_theta).transpose() * D->middleRows<3>(t) -
+                                                    RightJacobian<double>(a_theta) * KHD.middleRows<3>(t);
         *D -= KHD;
         D->middleRows<3>(t) = D_theta;
       }
@@ -147,8 +145,7 @@ State InertialIntervalFactor::Run(const State& x_i, Eigen::VectorXd* r_z, Tangen
 
 State InertialIntervalFactor::Predict(const State& x_i) const { return Run(x_i, nullptr, nullptr, nullptr); }
 
-bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* residuals,
-                                      double** jacobians) const {
+bool InertialIntervalFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   constexpr int n = Tangent::kDim;
   using AmbientJacobian = Eigen::Matrix<double, Eigen::Dynamic, Ambient::kDim, Eigen::RowMajor>;
   const int rows = num_residuals();

@@ -6,18 +6,13 @@
 
 namespace vif {
 
-InverseDepthAnchorFactor::InverseDepthAnchorFactor(const CameraExtrinsics& extrinsics, double rho0,
-                                                   double sigma_rho, double sigma_anchor_m)
-    : extrinsics_(extrinsics),
-      rho0_(rho0),
-      inv_sigma_rho_(1.0 / sigma_rho),
-      inv_sigma_anchor_(1.0 / sigma_anchor_m) {
-  if (!(sigma_rho > 0) || !(sigma_anchor_m > 0))
-    throw EstimatorError("InverseDepthAnchorFactor: sigmas must be > 0");
+InverseDepthAnchorFactor::InverseDepthAnchorFactor(const CameraExtrinsics& extrinsics, double rho0, double sigma_rho,
+                                                   double sigma_anchor_m)
+    : extrinsics_(extrinsics), rho0_(rho0), inv_sigma_rho_(1.0 / sigma_rho), inv_sigma_anchor_(1.0 / sigma_anchor_m) {
+  if (!(sigma_rho > 0) || !(sigma_anchor_m > 0)) throw EstimatorError("InverseDepthAnchorFactor: sigmas must be > 0");
 }
 
-bool InverseDepthAnchorFactor::Evaluate(double const* const* parameters, double* residuals,
-                                        double** jacobians) const {
+bool InverseDepthAnchorFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const State x = State::FromAmbient(parameters[0]);
   const Eigen::Map<const Eigen::Matrix<double, 6, 1>> y(parameters[1]);
   const Eigen::Vector3d p_W_C = CameraCentre(x, extrinsics_);

@@ -15,12 +15,11 @@ using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eig
 
 void CheckRank(const LinearPrior& p, const LinearPriorOptions& options, const std::string& what) {
   if (p.rank == 0) {
-    throw EstimatorError(what + ": the marginalisation prior is empty (rank 0 of " +
-                         std::to_string(p.dimension) + ")");
+    throw EstimatorError(what + ": the marginalisation prior is empty (rank 0 of " + std::to_string(p.dimension) + ")");
   }
   if (options.require_full_rank && !p.FullRank()) {
-    throw EstimatorError(what + ": the marginalisation prior is rank-deficient (rank " +
-                         std::to_string(p.rank) + " of " + std::to_string(p.dimension) + ")");
+    throw EstimatorError(what + ": the marginalisation prior is rank-deficient (rank " + std::to_string(p.rank) +
+                         " of " + std::to_string(p.dimension) + ")");
   }
 }
 
@@ -41,8 +40,7 @@ void ReportRank(const Eigen::VectorXd& lambda, double relative_threshold, Linear
 
 PriorBlock PriorBlock::StateBlock(const Eigen::VectorXd& x0_ambient) {
   if (x0_ambient.size() != Ambient::kDim) {
-    throw EstimatorError("PriorBlock: a state block has 19 numbers, got " +
-                         std::to_string(x0_ambient.size()));
+    throw EstimatorError("PriorBlock: a state block has 19 numbers, got " + std::to_string(x0_ambient.size()));
   }
   return PriorBlock{Kind::kState, x0_ambient};
 }
@@ -54,20 +52,16 @@ PriorBlock PriorBlock::VectorBlock(const Eigen::VectorXd& x0) {
 
 int PriorBlock::AmbientSize() const { return static_cast<int>(x0.size()); }
 
-int PriorBlock::TangentSize() const {
-  return kind == Kind::kState ? Tangent::kDim : static_cast<int>(x0.size());
-}
+int PriorBlock::TangentSize() const { return kind == Kind::kState ? Tangent::kDim : static_cast<int>(x0.size()); }
 
-LinearPrior MarginalizationPriorFactor::LinearPriorFromHessian(const Eigen::MatrixXd& H,
-                                                               const Eigen::VectorXd& b,
+LinearPrior MarginalizationPriorFactor::LinearPriorFromHessian(const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
                                                                const LinearPriorOptions& options) {
   const std::string what = "marginalisation prior from (H, b)";
   const Eigen::Index n = H.rows();
   if (n == 0) throw EstimatorError(what + ": the marginalisation prior is empty (no variables)");
   if (H.cols() != n || b.size() != n) {
-    throw EstimatorError(what + ": H is " + std::to_string(H.rows()) + "x" +
-                         std::to_string(H.cols()) + " and b has " + std::to_string(b.size()) +
-                         " entries");
+    throw EstimatorError(what + ": H is " + std::to_string(H.rows()) + "x" + std::to_string(H.cols()) + " and b has " +
+                         std::to_string(b.size()) + " entries");
   }
   if (!H.allFinite() || !b.allFinite()) throw EstimatorError(what + ": H or b is not finite");
   const double scale = H.cwiseAbs().maxCoeff();
@@ -81,8 +75,8 @@ LinearPrior MarginalizationPriorFactor::LinearPriorFromHessian(const Eigen::Matr
   p.dimension = static_cast<int>(n);
   const double t = options.relative_eigenvalue_threshold;
   if (lambda[0] < -std::sqrt(t) * std::max(lambda[n - 1], 0.0)) {
-    throw EstimatorError(what + ": H is not positive semi-definite (smallest eigenvalue " +
-                         std::to_string(lambda[0]) + ", largest " + std::to_string(lambda[n - 1]) + ")");
+    throw EstimatorError(what + ": H is not positive semi-definite (smallest eigenvalue " + std::to_string(lambda[0]) +
+                         ", largest " + std::to_string(lambda[n - 1]) + ")");
   }
   ReportRank(lambda, t, &p);
   CheckRank(p, options, what);
@@ -95,27 +89,24 @@ LinearPrior MarginalizationPriorFactor::LinearPriorFromHessian(const Eigen::Matr
   return p;
 }
 
-std::unique_ptr<MarginalizationPriorFactor> MarginalizationPriorFactor::FromHessian(
-    std::vector<PriorBlock> blocks, const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
-    const LinearPriorOptions& options) {
+std::unique_ptr<MarginalizationPriorFactor> MarginalizationPriorFactor::FromHessian(std::vector<PriorBlock> blocks,
+                                                                                    const Eigen::MatrixXd& H,
+                                                                                    const Eigen::VectorXd& b,
+                                                                                    const LinearPriorOptions& options) {
   const LinearPrior p = LinearPriorFromHessian(H, b, options);
   auto factor = std::make_unique<MarginalizationPriorFactor>(std::move(blocks), p.J, p.r0, options);
   factor->prior_ = p;  // the eigenvalue report of H (its rank counts the dropped directions)
   return factor;
 }
 
-MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> blocks,
-                                                       const Eigen::MatrixXd& J,
-                                                       const Eigen::VectorXd& r0,
-                                                       const LinearPriorOptions& options)
+MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> blocks, const Eigen::MatrixXd& J,
+                                                       const Eigen::VectorXd& r0, const LinearPriorOptions& options)
     : blocks_(std::move(blocks)) {
   const std::string what = "MarginalizationPriorFactor";
-  if (blocks_.empty())
-    throw EstimatorError(what + ": the marginalisation prior is empty (no blocks)");
+  if (blocks_.empty()) throw EstimatorError(what + ": the marginalisation prior is empty (no blocks)");
   int dim = 0;
   for (const PriorBlock& blk : blocks_) {
-    const bool ok =
-        blk.kind == PriorBlock::Kind::kState ? blk.x0.size() == Ambient::kDim : blk.x0.size() >= 1;
+    const bool ok = blk.kind == PriorBlock::Kind::kState ? blk.x0.size() == Ambient::kDim : blk.x0.size() >= 1;
     if (!ok || !blk.x0.allFinite()) {
       throw EstimatorError(what + ": block " + std::to_string(tangent_offsets_.size()) +
                            " has a bad linearisation point");
@@ -125,9 +116,8 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
   }
   if (J.rows() == 0) throw EstimatorError(what + ": the marginalisation prior is empty (no rows)");
   if (J.cols() != dim || r0.size() != J.rows()) {
-    throw EstimatorError(what + ": J is " + std::to_string(J.rows()) + "x" +
-                         std::to_string(J.cols()) + " and r0 has " + std::to_string(r0.size()) +
-                         " entries for blocks of tangent dimension " + std::to_string(dim));
+    throw EstimatorError(what + ": J is " + std::to_string(J.rows()) + "x" + std::to_string(J.cols()) + " and r0 has " +
+                         std::to_string(r0.size()) + " entries for blocks of tangent dimension " + std::to_string(dim));
   }
   if (!J.allFinite() || !r0.allFinite()) throw EstimatorError(what + ": J or r0 is not finite");
 
@@ -144,8 +134,7 @@ MarginalizationPriorFactor::MarginalizationPriorFactor(std::vector<PriorBlock> b
   CheckRank(prior_, options, what);
 
   set_num_residuals(static_cast<int>(J.rows()));
-  for (const PriorBlock& blk : blocks_)
-    mutable_parameter_block_sizes()->push_back(blk.AmbientSize());
+  for (const PriorBlock& blk : blocks_) mutable_parameter_block_sizes()->push_back(blk.AmbientSize());
 }
 
 bool MarginalizationPriorFactor::Evaluate(double const* const* parameters, double* residuals,
@@ -156,8 +145,7 @@ bool MarginalizationPriorFactor::Evaluate(double const* const* parameters, doubl
     const PriorBlock& blk = blocks_[i];
     const int off = tangent_offsets_[i];
     if (blk.kind == PriorBlock::Kind::kState) {
-      delta.segment<Tangent::kDim>(off) =
-          State::FromAmbient(parameters[i]).Minus(State::FromAmbient(blk.x0.data()));
+      delta.segment<Tangent::kDim>(off) = State::FromAmbient(parameters[i]).Minus(State::FromAmbient(blk.x0.data()));
     } else {
       delta.segment(off, blk.TangentSize()) =
           Eigen::Map<const Eigen::VectorXd>(parameters[i], blk.AmbientSize()) - blk.x0;

@@ -8,12 +8,10 @@
 
 namespace vif {
 
-ProcessFactor::ProcessFactor(const ProcessModelParams& params, const BodyImu<double>& u, double dt,
-                             const State& x_lin)
+ProcessFactor::ProcessFactor(const ProcessModelParams& params, const BodyImu<double>& u, double dt, const State& x_lin)
     : ProcessFactor(params, std::vector<ImuStep>{ImuStep{u, dt}}, x_lin) {}
 
-ProcessFactor::ProcessFactor(const ProcessModelParams& params, std::vector<ImuStep> steps,
-                             const State& x_lin)
+ProcessFactor::ProcessFactor(const ProcessModelParams& params, std::vector<ImuStep> steps, const State& x_lin)
     : params_(params), steps_(std::move(steps)) {
   if (steps_.empty()) throw EstimatorError("ProcessFactor: no IMU steps between the two states");
   covariance_.setZero();
@@ -21,8 +19,8 @@ ProcessFactor::ProcessFactor(const ProcessModelParams& params, std::vector<ImuSt
   for (size_t s = 0; s < steps_.size(); ++s) {
     const double dt = steps_[s].dt;
     if (!(dt > 0) || !std::isfinite(dt)) {
-      throw EstimatorError("ProcessFactor: IMU step " + std::to_string(s) +
-                           " has dt = " + std::to_string(dt) + " s (must be > 0)");
+      throw EstimatorError("ProcessFactor: IMU step " + std::to_string(s) + " has dt = " + std::to_string(dt) +
+                           " s (must be > 0)");
     }
     ProcessJacobian F, G;
     x = PropagateState<double>(params_, x, steps_[s].u, dt, &F, &G);
@@ -53,8 +51,7 @@ State ProcessFactor::Predict(const State& x_i, ProcessJacobian* d_pred_d_xi) con
   return x;
 }
 
-bool ProcessFactor::Evaluate(double const* const* parameters, double* residuals,
-                             double** jacobians) const {
+bool ProcessFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   using AmbientJacobian = Eigen::Matrix<double, Tangent::kDim, Ambient::kDim, Eigen::RowMajor>;
   const State x_i = State::FromAmbient(parameters[0]);
   const State x_j = State::FromAmbient(parameters[1]);

@@ -6,10 +6,8 @@
 
 namespace vif {
 
-ReprojectionEuclideanFactor::ReprojectionEuclideanFactor(const Eigen::Vector2d& uv_px,
-                                                         const CameraIntrinsics& camera,
-                                                         const CameraExtrinsics& extrinsics,
-                                                         double sigma_px)
+ReprojectionEuclideanFactor::ReprojectionEuclideanFactor(const Eigen::Vector2d& uv_px, const CameraIntrinsics& camera,
+                                                         const CameraExtrinsics& extrinsics, double sigma_px)
     : uv_px_(uv_px), camera_(camera), extrinsics_(extrinsics), inv_sigma_(1.0 / sigma_px) {
   if (!(sigma_px > 0) || !std::isfinite(sigma_px)) {
     throw EstimatorError("ReprojectionEuclideanFactor: sigma must be > 0 px");
@@ -24,13 +22,12 @@ bool ReprojectionEuclideanFactor::Evaluate(double const* const* parameters, doub
   const bool want_X = jacobians && jacobians[1];
   Eigen::Matrix<double, 3, Tangent::kDim> d_hC_d_x;
   Eigen::Matrix3d d_hC_d_X;
-  const Eigen::Vector3d h_C = EuclideanPointInCamera<double>(
-      x, extrinsics_, X_W, want_x ? &d_hC_d_x : nullptr, want_X ? &d_hC_d_X : nullptr);
+  const Eigen::Vector3d h_C =
+      EuclideanPointInCamera<double>(x, extrinsics_, X_W, want_x ? &d_hC_d_x : nullptr, want_X ? &d_hC_d_X : nullptr);
   Eigen::Vector2d uv;
   Eigen::Matrix<double, 2, Tangent::kDim> d_uv_d_x;
   Eigen::Matrix<double, 2, 3> d_uv_d_X;
-  if (!ProjectWithJacobians<double, 3>(camera_, h_C, &d_hC_d_x, &d_hC_d_X, &uv,
-                                       want_x ? &d_uv_d_x : nullptr,
+  if (!ProjectWithJacobians<double, 3>(camera_, h_C, &d_hC_d_x, &d_hC_d_X, &uv, want_x ? &d_uv_d_x : nullptr,
                                        want_X ? &d_uv_d_X : nullptr)) {
     return false;
   }

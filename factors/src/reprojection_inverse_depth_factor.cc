@@ -8,8 +8,7 @@ namespace vif {
 
 ReprojectionInverseDepthFactor::ReprojectionInverseDepthFactor(const Eigen::Vector2d& uv_px,
                                                                const CameraIntrinsics& camera,
-                                                               const CameraExtrinsics& extrinsics,
-                                                               double sigma_px)
+                                                               const CameraExtrinsics& extrinsics, double sigma_px)
     : uv_px_(uv_px), camera_(camera), extrinsics_(extrinsics), inv_sigma_(1.0 / sigma_px) {
   if (!(sigma_px > 0) || !std::isfinite(sigma_px)) {
     throw EstimatorError("ReprojectionInverseDepthFactor: sigma must be > 0 px");
@@ -24,13 +23,12 @@ bool ReprojectionInverseDepthFactor::Evaluate(double const* const* parameters, d
   const bool want_y = jacobians && jacobians[1];
   Eigen::Matrix<double, 3, Tangent::kDim> d_hC_d_x;
   Eigen::Matrix<double, 3, 6> d_hC_d_y;
-  const Eigen::Vector3d h_C = InverseDepthPointInCamera<double>(
-      x, extrinsics_, y.eval(), want_x ? &d_hC_d_x : nullptr, want_y ? &d_hC_d_y : nullptr);
+  const Eigen::Vector3d h_C = InverseDepthPointInCamera<double>(x, extrinsics_, y.eval(), want_x ? &d_hC_d_x : nullptr,
+                                                                want_y ? &d_hC_d_y : nullptr);
   Eigen::Vector2d uv;
   Eigen::Matrix<double, 2, Tangent::kDim> d_uv_d_x;
   Eigen::Matrix<double, 2, 6> d_uv_d_y;
-  if (!ProjectWithJacobians<double, 6>(camera_, h_C, &d_hC_d_x, &d_hC_d_y, &uv,
-                                       want_x ? &d_uv_d_x : nullptr,
+  if (!ProjectWithJacobians<double, 6>(camera_, h_C, &d_hC_d_x, &d_hC_d_y, &uv, want_x ? &d_uv_d_x : nullptr,
                                        want_y ? &d_uv_d_y : nullptr)) {
     return false;
   }

@@ -13,8 +13,7 @@ StatePriorFactor::StatePriorFactor(const State& x0, const TangentMatrix& sqrt_in
   }
 }
 
-std::unique_ptr<StatePriorFactor> StatePriorFactor::FromCovariance(const State& x0,
-                                                                   const TangentMatrix& P0) {
+std::unique_ptr<StatePriorFactor> StatePriorFactor::FromCovariance(const State& x0, const TangentMatrix& P0) {
   const double asym = (P0 - P0.transpose()).cwiseAbs().maxCoeff();
   if (!P0.allFinite() || asym > 1e-9 * P0.cwiseAbs().maxCoeff()) {
     throw EstimatorError("StatePriorFactor: prior covariance is not finite and symmetric");
@@ -26,8 +25,7 @@ std::unique_ptr<StatePriorFactor> StatePriorFactor::FromCovariance(const State& 
   return std::make_unique<StatePriorFactor>(x0, llt.matrixL().solve(TangentMatrix::Identity()));
 }
 
-bool StatePriorFactor::Evaluate(double const* const* parameters, double* residuals,
-                                double** jacobians) const {
+bool StatePriorFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const State x = State::FromAmbient(parameters[0]);
   const bool want = jacobians && jacobians[0];
   TangentMatrix d_e_d_x;
@@ -35,8 +33,7 @@ bool StatePriorFactor::Evaluate(double const* const* parameters, double* residua
   Eigen::Map<TangentVector<double>> r(residuals);
   r = sqrt_information_ * e;
   if (want) {
-    Eigen::Map<Eigen::Matrix<double, Tangent::kDim, Ambient::kDim, Eigen::RowMajor>> d_r_d_p0(
-        jacobians[0]);
+    Eigen::Map<Eigen::Matrix<double, Tangent::kDim, Ambient::kDim, Eigen::RowMajor>> d_r_d_p0(jacobians[0]);
     d_r_d_p0 = sqrt_information_ * d_e_d_x * MinusJacobian(x);
   }
   return true;

@@ -13,8 +13,7 @@ ZeroVelocityFactor::ZeroVelocityFactor(double sigma_m_s) : inv_sigma_(1.0 / sigm
   }
 }
 
-bool ZeroVelocityFactor::Evaluate(double const* const* parameters, double* residuals,
-                                  double** jacobians) const {
+bool ZeroVelocityFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const State x = State::FromAmbient(parameters[0]);
   const bool want = jacobians && jacobians[0];
   Eigen::Matrix<double, 3, Tangent::kDim> d_h_d_x;

@@ -302,7 +302,8 @@ AffineFit RefineAffine(const cv::Mat& image, const cv::Mat& patch, const Eigen::
         const size_t k = static_cast<size_t>((y + 1) * m + (x + 1));
         const double I = V[k];
         const Eigen::Vector2d grad =
-            A_inv_T * Eigen::Vector2d(0.5 * (V[k + 1] - V[k - 1]), 0.5 * (V[k + static_cast<size_t>(m)] - V[k - static_cast<size_t>(m)]));
+            A_inv_T * Eigen::Vector2d(0.5 * (V[k + 1] - V[k - 1]),
+                                      0.5 * (V[k + static_cast<size_t>(m)] - V[k - static_cast<size_t>(m)]));
         const double gx = grad.x(), gy = grad.y();
         const double T = patch.at<float>(y, x);
         const double r = I - alpha * T - beta;

@@ -2,6 +2,7 @@
 // model, box intersection, trilinear mip-mapped sampling, exposure, blur and noise.
 #include "vif/frontend/renderer.h"
 
+#include <yaml-cpp/yaml.h>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -12,7 +13,6 @@
 #include <random>
 #include <sstream>
 #include <thread>
-#include <yaml-cpp/yaml.h>
 
 #include "vif/core/error.h"
 #include "vif/io/csv.h"
@@ -85,9 +85,12 @@ bool IntersectBox(const sim::Box& box, const Eigen::Vector3d& p, const Eigen::Ve
   *axis = -1;
   for (int k = 0; k < 3; ++k) {
     double tk;
-    if (d[k] > 1e-12) tk = (box.max_W[k] - p[k]) / d[k];
-    else if (d[k] < -1e-12) tk = (box.min_W[k] - p[k]) / d[k];
-    else continue;
+    if (d[k] > 1e-12)
+      tk = (box.max_W[k] - p[k]) / d[k];
+    else if (d[k] < -1e-12)
+      tk = (box.min_W[k] - p[k]) / d[k];
+    else
+      continue;
     if (tk < *t) {
       *t = tk;
       *axis = k;
@@ -108,7 +111,8 @@ int FaceIndex(int axis, bool positive) {
 double ExposureGain(const RenderOptions& o, double t_s) {
   const double phi1 = kTwoPi * (static_cast<double>(Mix(o.seed ^ 0x51ull) >> 11) * 0x1.0p-53);
   const double phi2 = kTwoPi * (static_cast<double>(Mix(o.seed ^ 0x52ull) >> 11) * 0x1.0p-53);
-  return 1.0 + o.exposure_change * (0.6 * std::sin(kTwoPi * t_s / 9.7 + phi1) + 0.4 * std::sin(kTwoPi * t_s / 2.3 + phi2));
+  return 1.0 +
+         o.exposure_change * (0.6 * std::sin(kTwoPi * t_s / 9.7 + phi1) + 0.4 * std::sin(kTwoPi * t_s / 2.3 + phi2));
 }
 
 std::optional<sim::CameraPose> TrueCameraPose(const FlightLog& log, const Config& config, int64_t t_ns) {
@@ -118,12 +122,11 @@ std::optional<sim::CameraPose> TrueCameraPose(const FlightLog& log, const Config
   return sim::CameraPoseOf(config.camera, g->p_W_I, q_W_B);
 }
 
-RoomRenderer::RoomRenderer(const CameraIntrinsics& camera, const sim::Box& room,
-                           const std::vector<Landmark>& landmarks, const RenderOptions& options)
+RoomRenderer::RoomRenderer(const CameraIntrinsics& camera, const sim::Box& room, const std::vector<Landmark>& landmarks,
+                           const RenderOptions& options)
     : camera_(camera), room_(room), options_(options) {
   const Eigen::Vector3d size = room.size();
-  if (!size.allFinite() || (size.array() <= 0).any())
-    throw InputError("", 0, "cannot render: the room box is empty");
+  if (!size.allFinite() || (size.array() <= 0).any()) throw InputError("", 0, "cannot render: the room box is empty");
   if (camera.width <= 0 || camera.height <= 0) throw InputError("", 0, "cannot render: the camera has no pixels");
   Eigen::Vector2d n_centre;
   if (!Undistort(camera, Eigen::Vector2d(camera.cx, camera.cy), &n_centre))
@@ -139,7 +142,8 @@ RoomRenderer::RoomRenderer(const CameraIntrinsics& camera, const sim::Box& room,
   for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u) {
       Eigen::Vector2d n;
-      if (Undistort(camera, Eigen::Vector2d(u, v), &n)) rays[static_cast<size_t>(v * W + u)] = Eigen::Vector3d(n.x(), n.y(), 1.0).normalized();
+      if (Undistort(camera, Eigen::Vector2d(u, v), &n))
+        rays[static_cast<size_t>(v * W + u)] = Eigen::Vector3d(n.x(), n.y(), 1.0).normalized();
     }
   rays_C_.resize(rays.size());
   pixel_angle_.assign(rays.size(), static_cast<float>(1.0 / std::max(camera.fx, camera.fy)));
@@ -148,7 +152,8 @@ RoomRenderer::RoomRenderer(const CameraIntrinsics& camera, const sim::Box& room,
     for (int u = 0; u < W; ++u) {
       const size_t i = static_cast<size_t>(v * W + u);
       rays_C_[i] = rays[i].cast<float>();
-      const int ua = std::max(0, u - 1), ub = std::min(W - 1, u + 1), va = std::max(0, v - 1), vb = std::min(H - 1, v + 1);
+      const int ua = std::max(0, u - 1), ub = std::min(W - 1, u + 1), va = std::max(0, v - 1),
+                vb = std::min(H - 1, v + 1);
       if (rays[i].isZero() || ray(ua, v).isZero() || ray(ub, v).isZero() || ray(u, va).isZero() || ray(u, vb).isZero())
         continue;
       const Eigen::Vector3d du = (ray(ub, v) - ray(ua, v)) / std::max(1, ub - ua);
@@ -191,7 +196,8 @@ void RoomRenderer::BuildTextures(const std::vector<Landmark>& landmarks) {
       float* row = tex.ptr<float>(j);
       for (int i = 0; i < W; ++i) {
         double v = 128.0;
-        for (int o = 0; o < 3; ++o) v += amps[o] * ValueNoise(Mix(key + static_cast<uint64_t>(o)), i * tx / cells[o], j * tx / cells[o]);
+        for (int o = 0; o < 3; ++o)
+          v += amps[o] * ValueNoise(Mix(key + static_cast<uint64_t>(o)), i * tx / cells[o], j * tx / cells[o]);
         row[i] = static_cast<float>(v);
       }
     }
@@ -207,8 +213,10 @@ void RoomRenderer::BuildTextures(const std::vector<Landmark>& landmarks) {
       const double contrast = (unit(rng) < 0.5 ? -1.0 : 1.0) * (25.0 + 35.0 * unit(rng));
       const double c = std::cos(ang), s = std::sin(ang);
       const double reach = std::hypot(hw, hh) + tx;
-      const int i0 = std::max(0, static_cast<int>((ca - reach) / tx)), i1 = std::min(W - 1, static_cast<int>((ca + reach) / tx) + 1);
-      const int j0 = std::max(0, static_cast<int>((cb - reach) / tx)), j1 = std::min(H - 1, static_cast<int>((cb + reach) / tx) + 1);
+      const int i0 = std::max(0, static_cast<int>((ca - reach) / tx)),
+                i1 = std::min(W - 1, static_cast<int>((ca + reach) / tx) + 1);
+      const int j0 = std::max(0, static_cast<int>((cb - reach) / tx)),
+                j1 = std::min(H - 1, static_cast<int>((cb + reach) / tx) + 1);
       for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
           const double x = i * tx - ca, y = j * tx - cb;
@@ -233,8 +241,10 @@ void RoomRenderer::BuildTextures(const std::vector<Landmark>& landmarks) {
         dot_r[k] = R * (0.1 + 0.08 * unit(lr));
       }
       const double la = l->p_W[a] - lo[a], lb = l->p_W[b] - lo[b];
-      const int i0 = std::max(0, static_cast<int>((la - R) / tx) - 1), i1 = std::min(W - 1, static_cast<int>((la + R) / tx) + 1);
-      const int j0 = std::max(0, static_cast<int>((lb - R) / tx) - 1), j1 = std::min(H - 1, static_cast<int>((lb + R) / tx) + 1);
+      const int i0 = std::max(0, static_cast<int>((la - R) / tx) - 1),
+                i1 = std::min(W - 1, static_cast<int>((la + R) / tx) + 1);
+      const int j0 = std::max(0, static_cast<int>((lb - R) / tx) - 1),
+                j1 = std::min(H - 1, static_cast<int>((lb + R) / tx) + 1);
       for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
           const Eigen::Vector2d x(i * tx - la, j * tx - lb);
@@ -385,7 +395,8 @@ RenderSummary RenderFlightImages(const sim::Simulation& sim, const fs::path& log
         const ImageStamp& im = log.images[i];
         std::vector<sim::CameraPose> poses;
         for (int s = 0; s < samples; ++s) {
-          const double off = samples == 1 ? 0.0 : (static_cast<double>(s) / (samples - 1) - 0.5) * options.motion_blur_s;
+          const double off =
+              samples == 1 ? 0.0 : (static_cast<double>(s) / (samples - 1) - 0.5) * options.motion_blur_s;
           const int64_t t = std::clamp<int64_t>(im.t_ns + static_cast<int64_t>(std::llround(off * 1e9)), gt_lo, gt_hi);
           const auto pose = TrueCameraPose(log, sim.config, t);
           if (!pose) throw InputError(im.file, 0, "no ground truth at the image stamp to render it from");

@@ -42,8 +42,8 @@ constexpr double kCandidateNccMargin = 0.2;
 
 /// Indices of the chosen keypoints (see DetectInFreeCells).
 std::vector<size_t> SelectInFreeCells(const std::vector<cv::KeyPoint>& kps, cv::Size size, int cols, int rows,
-                                      const std::vector<Eigen::Vector2d>& occupied, int border,
-                                      double min_distance, int max_count) {
+                                      const std::vector<Eigen::Vector2d>& occupied, int border, double min_distance,
+                                      int max_count) {
   std::vector<size_t> out;
   if (max_count <= 0) return out;
   const double cw = static_cast<double>(size.width) / cols, ch = static_cast<double>(size.height) / rows;
@@ -105,8 +105,10 @@ cv::Mat LoadGrayImage(const std::filesystem::path& file, const CameraIntrinsics&
   if (im.empty()) throw InputError(file.string(), 0, "cannot read the image (missing or not an image file)");
   if (im.depth() != CV_8U)
     throw InputError(file.string(), 0, "expected an 8-bit image, got " + std::to_string(8 * im.elemSize1()) + "-bit");
-  if (im.channels() == 3) cv::cvtColor(im, im, cv::COLOR_BGR2GRAY);
-  else if (im.channels() == 4) cv::cvtColor(im, im, cv::COLOR_BGRA2GRAY);
+  if (im.channels() == 3)
+    cv::cvtColor(im, im, cv::COLOR_BGR2GRAY);
+  else if (im.channels() == 4)
+    cv::cvtColor(im, im, cv::COLOR_BGRA2GRAY);
   else if (im.channels() != 1)
     throw InputError(file.string(), 0, "expected a gray image, got " + std::to_string(im.channels()) + " channels");
   if (im.cols != camera.width || im.rows != camera.height)
@@ -146,9 +148,9 @@ std::vector<FeatureObservation> ImageFrontend::ObserveImage(int64_t t_ns, const 
                                                             int new_wanted) {
   const CameraIntrinsics& cam = config_.camera.intrinsics;
   if (image.type() != CV_8UC1 || image.cols != cam.width || image.rows != cam.height)
-    throw InputError("image at t = " + std::to_string(t_ns) + " ns", 0,
-                     "expected an 8-bit gray " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
-                         " image");
+    throw InputError(
+        "image at t = " + std::to_string(t_ns) + " ns", 0,
+        "expected an 8-bit gray " + std::to_string(cam.width) + "x" + std::to_string(cam.height) + " image");
   const auto t0 = std::chrono::steady_clock::now();
   FrameTrackStats s;
   s.t_ns = t_ns;
@@ -176,8 +178,7 @@ Eigen::Matrix2d PatchTracker::PredictedRotation(const std::vector<FeaturePredict
   std::vector<double> w;
   for (const auto& p : predictions) {
     const auto it = tracks_.find(p.id);
-    if (it == tracks_.end() || it->second.last_matched != frame_ - 1 || !p.uv.allFinite() || !p.S.allFinite())
-      continue;
+    if (it == tracks_.end() || it->second.last_matched != frame_ - 1 || !p.uv.allFinite() || !p.S.allFinite()) continue;
     from.push_back(it->second.last_uv);
     to.push_back(p.uv);
     w.push_back(1.0 / (1.0 + 0.5 * p.S.trace()));
@@ -206,8 +207,7 @@ Eigen::Matrix2d PatchTracker::PredictedRotation(const std::vector<FeaturePredict
 }
 
 cv::Mat PatchTracker::Template(const Track& t) const {
-  if (t.context.empty() || (t.A - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff() < kWarpMinChange)
-    return t.patch;
+  if (t.context.empty() || (t.A - Eigen::Matrix2d::Identity()).cwiseAbs().maxCoeff() < kWarpMinChange) return t.patch;
   return WarpContext(t.context, t.A, config_.frontend.patch_size);
 }
 
@@ -246,8 +246,8 @@ bool PatchTracker::Confirm(const cv::Mat& image, const SearchResult& r, bool fir
 }
 
 std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
-                                                      const std::vector<FeaturePrediction>& predictions,
-                                                      int new_wanted, FrameTrackStats* stats) {
+                                                      const std::vector<FeaturePrediction>& predictions, int new_wanted,
+                                                      FrameTrackStats* stats) {
   const FrontendConfig& fe = config_.frontend;
   const int n = fe.patch_size;
   const bool warp = fe.warp_patch;
@@ -285,8 +285,10 @@ std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
     }
     if (r.clipped) ++stats->clipped;
     if (!matched) {
-      if (r.outcome == SearchOutcome::kAmbiguous) ++stats->ambiguous;
-      else if (r.outcome == SearchOutcome::kLowScore || r.outcome == SearchOutcome::kMatched) ++stats->low_score;
+      if (r.outcome == SearchOutcome::kAmbiguous)
+        ++stats->ambiguous;
+      else if (r.outcome == SearchOutcome::kLowScore || r.outcome == SearchOutcome::kMatched)
+        ++stats->low_score;
       continue;
     }
     if (warp) {
@@ -309,8 +311,8 @@ std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
   stats->wanted = wanted;
   if (wanted > 0) {
     // Border: the patch plus one pixel for the parabola fit of later searches.
-    const std::vector<cv::KeyPoint> kps = DetectInFreeCells(image, fe.fast_threshold, fe.grid_cols, fe.grid_rows,
-                                                            occupied, n / 2 + 1, n, wanted);
+    const std::vector<cv::KeyPoint> kps =
+        DetectInFreeCells(image, fe.fast_threshold, fe.grid_cols, fe.grid_rows, occupied, n / 2 + 1, n, wanted);
     for (const cv::KeyPoint& kp : kps) {
       const Eigen::Vector2d uv(std::round(kp.pt.x), std::round(kp.pt.y));
       Track t;
@@ -332,8 +334,10 @@ std::vector<FeatureObservation> PatchTracker::Process(const cv::Mat& image,
     }
   }
   for (auto it = tracks_.begin(); it != tracks_.end();) {
-    if (frame_ - it->second.last_seen > kForgetAfterImages) it = tracks_.erase(it);
-    else ++it;
+    if (frame_ - it->second.last_seen > kForgetAfterImages)
+      it = tracks_.erase(it);
+    else
+      ++it;
   }
   return out;
 }
@@ -347,8 +351,8 @@ OrbMatcher::OrbMatcher(const Config& config, std::filesystem::path image_dir)
 }
 
 std::vector<FeatureObservation> OrbMatcher::Process(const cv::Mat& image,
-                                                    const std::vector<FeaturePrediction>& predictions,
-                                                    int new_wanted, FrameTrackStats* stats) {
+                                                    const std::vector<FeaturePrediction>& predictions, int new_wanted,
+                                                    FrameTrackStats* stats) {
   const FrontendConfig& fe = config_.frontend;
   stats->predicted = static_cast<int>(predictions.size());
   std::vector<cv::KeyPoint> kps;
@@ -381,7 +385,8 @@ std::vector<FeatureObservation> OrbMatcher::Process(const cv::Mat& image,
     if (best_j >= 0 && best <= kOrbMaxHamming && best < kOrbRatio * second) cand.push_back({i, best_j, best});
   }
   // One keypoint serves one feature: the closest descriptor wins.
-  std::stable_sort(cand.begin(), cand.end(), [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
+  std::stable_sort(cand.begin(), cand.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.distance < b.distance; });
   std::vector<bool> used(kps.size(), false);
   std::vector<int> match_of(predictions.size(), -1);
   for (const Candidate& c : cand) {
@@ -408,8 +413,8 @@ std::vector<FeatureObservation> OrbMatcher::Process(const cv::Mat& image,
         free_kps.push_back(kps[j]);
         free_index.push_back(static_cast<int>(j));
       }
-    for (size_t k : SelectInFreeCells(free_kps, image.size(), fe.grid_cols, fe.grid_rows, occupied, 0,
-                                      fe.patch_size, new_wanted)) {
+    for (size_t k : SelectInFreeCells(free_kps, image.size(), fe.grid_cols, fe.grid_rows, occupied, 0, fe.patch_size,
+                                      new_wanted)) {
       Track t;
       t.descriptor = desc.row(free_index[k]).clone();
       t.last_seen = frame_;
@@ -420,8 +425,10 @@ std::vector<FeatureObservation> OrbMatcher::Process(const cv::Mat& image,
     }
   }
   for (auto it = tracks_.begin(); it != tracks_.end();) {
-    if (frame_ - it->second.last_seen > kForgetAfterImages) it = tracks_.erase(it);
-    else ++it;
+    if (frame_ - it->second.last_seen > kForgetAfterImages)
+      it = tracks_.erase(it);
+    else
+      ++it;
   }
   return out;
 }

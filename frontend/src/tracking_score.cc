@@ -98,8 +98,8 @@ std::string ScoreSummary(const FrameScore& t, const std::string& truth_name) {
   std::snprintf(buf, sizeof buf,
                 "tracking against %s: precision %.3f (%zu of %zu bound matches), recall %.3f (of %zu findable, %zu "
                 "inside the searched region), found %.3f of %zu predictions, %zu new features (%zu bound)",
-                truth_name.c_str(), t.precision(), t.correct, t.matches, t.recall(), t.findable,
-                t.findable_in_region, t.found(), t.predicted, t.new_features, t.new_bound);
+                truth_name.c_str(), t.precision(), t.correct, t.matches, t.recall(), t.findable, t.findable_in_region,
+                t.found(), t.predicted, t.new_features, t.new_bound);
   return buf;
 }
 

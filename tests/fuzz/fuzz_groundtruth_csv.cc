@@ -7,8 +7,7 @@
 #include "vif/io/euroc.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const auto file =
-      vif::fuzz::Scratch().Write("state_groundtruth_estimate0/data.csv", vif::fuzz::AsText(data, size));
+  const auto file = vif::fuzz::Scratch().Write("state_groundtruth_estimate0/data.csv", vif::fuzz::AsText(data, size));
   std::vector<std::string> warnings;
   try {
     vif::ReadGroundTruthCsv(file, &warnings);

@@ -24,8 +24,7 @@ inline std::string AsText(const uint8_t* data, size_t size) {
 class ScratchDir {
  public:
   ScratchDir()
-      : dir_(std::filesystem::temp_directory_path() /
-             ("vif-fuzz-" + std::to_string(static_cast<long>(::getpid())))) {
+      : dir_(std::filesystem::temp_directory_path() / ("vif-fuzz-" + std::to_string(static_cast<long>(::getpid())))) {
     std::filesystem::create_directories(dir_);
   }
   ~ScratchDir() {

@@ -26,8 +26,7 @@ bool DataRequired() {
 std::string MissingDataReason(const std::string& relative) {
   const fs::path p = DataDir() / relative;
   if (fs::exists(p)) return "";
-  return "real data not found at " + p.string() +
-         " (set VIF_DATA_DIR to the folder holding euroc/ and eval/)";
+  return "real data not found at " + p.string() + " (set VIF_DATA_DIR to the folder holding euroc/ and eval/)";
 }
 
 fs::path SourceDir() {

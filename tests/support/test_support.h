@@ -14,13 +14,13 @@ std::filesystem::path DataDir();
 
 /// Skips the test (or fails it when $VIF_REQUIRE_DATA is set, as in CI) if
 /// `relative` is missing under DataDir(). Use: VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
-#define VIF_REQUIRE_DATA_PATH(relative)                                                  \
-  do {                                                                                   \
-    const std::string vif_why_ = ::vif::test::MissingDataReason(relative);               \
-    if (!vif_why_.empty()) {                                                             \
+#define VIF_REQUIRE_DATA_PATH(relative)                                                    \
+  do {                                                                                     \
+    const std::string vif_why_ = ::vif::test::MissingDataReason(relative);                 \
+    if (!vif_why_.empty()) {                                                               \
       if (::vif::test::DataRequired()) FAIL() << vif_why_ << " (VIF_REQUIRE_DATA is set)"; \
-      GTEST_SKIP() << vif_why_;                                                          \
-    }                                                                                    \
+      GTEST_SKIP() << vif_why_;                                                            \
+    }                                                                                      \
   } while (0)
 
 std::string MissingDataReason(const std::string& relative);

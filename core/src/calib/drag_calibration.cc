@@ -61,17 +61,14 @@ Eigen::Matrix3d RotationFromThrustAxis(const Eigen::Vector3d& z_in, const Eigen:
 }
 
 /// Low-passed residuals r_i = S R (a_i + k1 v_i) - b, stacked [x0, y0, x1, y1, ...].
-Eigen::VectorXd Residuals(const std::vector<Sample>& s, const Eigen::Matrix3d& R, double k1,
-                          const Eigen::Vector2d& b) {
+Eigen::VectorXd Residuals(const std::vector<Sample>& s, const Eigen::Matrix3d& R, double k1, const Eigen::Vector2d& b) {
   Eigen::VectorXd r(2 * s.size());
-  for (size_t i = 0; i < s.size(); ++i)
-    r.segment<2>(2 * i) = (R * (s[i].a + k1 * s[i].v)).head<2>() - b;
+  for (size_t i = 0; i < s.size(); ++i) r.segment<2>(2 * i) = (R * (s[i].a + k1 * s[i].v)).head<2>() - b;
   return r;
 }
 
 /// Linear least squares of (k1, b) at a fixed R; returns [k1, bx, by] and the normal matrix.
-Eigen::Vector3d SolveLinear(const std::vector<Sample>& s, const Eigen::Matrix3d& R,
-                            Eigen::Matrix3d* normal) {
+Eigen::Vector3d SolveLinear(const std::vector<Sample>& s, const Eigen::Matrix3d& R, Eigen::Matrix3d* normal) {
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   Eigen::Vector3d g = Eigen::Vector3d::Zero();
   for (const auto& x : s) {
@@ -116,8 +113,7 @@ json::Value Array(const Eigen::VectorXd& v) {
 DragFit FitDrag(const FlightLog& log, const DragFitOptions& options) {
   if (!(options.lowpass_cutoff_hz > 0) || !std::isfinite(options.lowpass_cutoff_hz))
     throw InputError("DragFitOptions: lowpass_cutoff_hz must be positive");
-  if (!(options.edge_time_constants >= 0))
-    throw InputError("DragFitOptions: edge_time_constants must be >= 0");
+  if (!(options.edge_time_constants >= 0)) throw InputError("DragFitOptions: edge_time_constants must be >= 0");
   if (options.max_iterations < 1) throw InputError("DragFitOptions: max_iterations must be >= 1");
   const std::string source = log.root.string();
   if (log.ground_truth.size() < 2)
@@ -140,9 +136,8 @@ DragFit FitDrag(const FlightLog& log, const DragFitOptions& options) {
     const int64_t t = log.imu[i].t_ns;
     while (gt_index + 1 < gt.size() && gt[gt_index + 1].t_ns < t) ++gt_index;
     const bool inside = t >= gt.front().t_ns && t <= gt.back().t_ns && in_window(t);
-    const bool bracket_ok =
-        inside && gt_index + 1 < gt.size() &&
-        (gt[gt_index + 1].t_ns - gt[gt_index].t_ns) * kNsToS <= kMaxGroundTruthGapS;
+    const bool bracket_ok = inside && gt_index + 1 < gt.size() &&
+                            (gt[gt_index + 1].t_ns - gt[gt_index].t_ns) * kNsToS <= kMaxGroundTruthGapS;
     const bool imu_ok =
         !stretches.back().empty() && (t - log.imu[stretches.back().back()].t_ns) * kNsToS <= kMaxImuGapS;
     if (!bracket_ok) {
@@ -177,8 +172,7 @@ DragFit FitDrag(const FlightLog& log, const DragFitOptions& options) {
   }
   if (samples.size() < 100) {
     std::ostringstream why;
-    why << "only " << samples.size()
-        << " IMU samples overlap the ground truth (after dropping " << Fixed(edge_s, 2)
+    why << "only " << samples.size() << " IMU samples overlap the ground truth (after dropping " << Fixed(edge_s, 2)
         << " s at each end of every stretch); the drag fit needs at least 100";
     throw InputError(source, 0, why.str());
   }
@@ -306,8 +300,7 @@ json::Value ToJson(const DragFit& fit) {
   j["k1_std"] = fit.k1_std;
   j["lowpass_residual_std_xy"] = Array(fit.lowpass_residual_std_xy);
   Eigen::Vector3d angles;
-  for (int k = 0; k < 3; ++k)
-    angles[k] = std::acos(std::clamp(fit.thrust_axis_imu[k], -1.0, 1.0)) * 180.0 / M_PI;
+  for (int k = 0; k < 3; ++k) angles[k] = std::acos(std::clamp(fit.thrust_axis_imu[k], -1.0, 1.0)) * 180.0 / M_PI;
   j["thrust_axis_angle_to_imu_xyz_deg"] = Array(angles);
   const Eigen::Matrix3d R = fit.q_B_I.toRotationMatrix();
   json::Value rows = json::Value::array();

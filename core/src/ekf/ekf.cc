@@ -13,16 +13,12 @@
 namespace vif {
 
 Ekf::Ekf(const Config& config, const EkfOptions& options)
-    : config_(config),
-      options_(options),
-      model_(ProcessModelParams::FromConfig(config)),
-      rng_(config.ekf.seed) {
+    : config_(config), options_(options), model_(ProcessModelParams::FromConfig(config)), rng_(config.ekf.seed) {
   extrinsics_.R_B_C = config.camera.q_B_C.normalized().toRotationMatrix();
   extrinsics_.p_B_C = config.camera.p_B_C;
   gyro_sigma_ = config.imu.gyro_noise_density * std::sqrt(config.imu.rate_hz);
   gate_2dof_ = Chi2Quantile(config.ekf.chi2_probability, 2);
-  gate_imu_ = Chi2Quantile(config.ekf.chi2_probability,
-                           config.model.kind == ProcessModelKind::kDrag ? 5 : 3);
+  gate_imu_ = Chi2Quantile(config.ekf.chi2_probability, config.model.kind == ProcessModelKind::kDrag ? 5 : 3);
 }
 
 void Ekf::Initialize(int64_t t_ns, const State& x0, const TangentMatrix& P0) {
@@ -53,8 +49,8 @@ std::vector<std::pair<std::string, int64_t>> Ekf::Counters() const {
 
 void Ekf::UpdateImu(const BodyImu<double>& u) {
   if (model_.kind != ProcessModelKind::kDrag) return;  // strapdown: gyro is an input; constvel: no IMU
-  const ImuReadingPrediction pred = PredictImuReading(x_, P_.topLeftCorner<18, 18>(), u.w_B, u.a_B.head<2>(),
-                                                      model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
+  const ImuReadingPrediction pred = PredictImuReading(x_, P_.topLeftCorner<18, 18>(), u.w_B, u.a_B.head<2>(), model_.k1,
+                                                      gyro_sigma_, config_.model.accel_xy_sigma);
   const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(pred.S);
   if (llt.info() != Eigen::Success || pred.nu.dot(llt.solve(pred.nu)) > gate_imu_) {  // χ² gate (5 dof)
     ++imu_readings_gated_;

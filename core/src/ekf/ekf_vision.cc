@@ -36,8 +36,7 @@ namespace {
 /// P Hᵀ for one prediction's sparse H (vehicle block and one feature block), N x 2.
 template <typename Pred>
 Eigen::Matrix<double, Eigen::Dynamic, 2> PHt(const Eigen::MatrixXd& P, const Pred& p) {
-  return P.leftCols<18>() * p.H_x.transpose() +
-         P.middleCols(p.offset, p.dim) * p.H_f.leftCols(p.dim).transpose();
+  return P.leftCols<18>() * p.H_x.transpose() + P.middleCols(p.offset, p.dim) * p.H_f.leftCols(p.dim).transpose();
 }
 
 /// H X for one prediction's sparse H and an N x k matrix X.
@@ -253,8 +252,8 @@ void Ekf::AddInverseDepthFeature(int64_t t_ns, const FeatureObservation& ob) {
   features_.push_back(f);
 }
 
-void Ekf::ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs,
-                         const std::vector<bool>& tracked, FrameReport* report) {
+void Ekf::ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs, const std::vector<bool>& tracked,
+                         FrameReport* report) {
   const FeatureConfig& fc = config_.features;
   // Delete features after too many failed association attempts, and inverse-depth
   // features whose inverse depth is no longer positive: such a point lies behind its

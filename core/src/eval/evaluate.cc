@@ -7,8 +7,8 @@
 #include <cmath>
 #include <limits>
 #include <set>
-#include <utility>
 #include <sstream>
+#include <utility>
 
 #include "vif/core/error.h"
 #include "vif/core/so3.h"
@@ -21,24 +21,19 @@ namespace {
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 /// Rotation angle of q in degrees, in [0, 180].
-double AngleDeg(const Eigen::Quaterniond& q) {
-  return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())) * kRadToDeg;
-}
+double AngleDeg(const Eigen::Quaterniond& q) { return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())) * kRadToDeg; }
 
 void CheckOptions(const EvaluationOptions& o, const Trajectory& est) {
   std::set<std::string> keys;
   for (double d : o.rpe_lengths_m) {
     if (!(d > 0) || !std::isfinite(d))
-      throw InputError("RPE lengths must be positive and finite, got " +
-                                  io::FormatDouble(d));
-    if (!keys.insert(RpeLengthKey(d)).second)
-      throw InputError("RPE length " + RpeLengthKey(d) + " is given twice");
+      throw InputError("RPE lengths must be positive and finite, got " + io::FormatDouble(d));
+    if (!keys.insert(RpeLengthKey(d)).second) throw InputError("RPE length " + RpeLengthKey(d) + " is given twice");
   }
-  if (!(o.coverage_max_gap_s > 0))
-    throw InputError("coverage_max_gap_s must be positive");
+  if (!(o.coverage_max_gap_s > 0)) throw InputError("coverage_max_gap_s must be positive");
   if (!est.covariances.empty() && est.covariances.size() != est.poses.size())
-    throw InputError("estimate has " + std::to_string(est.covariances.size()) +
-                                " covariances for " + std::to_string(est.poses.size()) + " poses");
+    throw InputError("estimate has " + std::to_string(est.covariances.size()) + " covariances for " +
+                     std::to_string(est.poses.size()) + " poses");
 }
 
 std::string Span(const Trajectory& t) {
@@ -50,8 +45,7 @@ std::string Span(const Trajectory& t) {
 
 /// Sorted, disjoint time intervals [a, b] between consecutive stamps at most
 /// `max_gap_s` apart (touching intervals merged).
-std::vector<std::pair<double, double>> CoveredIntervals(const std::vector<double>& sorted_t,
-                                                        double max_gap_s) {
+std::vector<std::pair<double, double>> CoveredIntervals(const std::vector<double>& sorted_t, double max_gap_s) {
   std::vector<std::pair<double, double>> out;
   for (size_t k = 0; k + 1 < sorted_t.size(); ++k) {
     if (sorted_t[k + 1] - sorted_t[k] > max_gap_s) continue;
@@ -64,8 +58,7 @@ std::vector<std::pair<double, double>> CoveredIntervals(const std::vector<double
   return out;
 }
 
-double Coverage(const Trajectory& gt, const Trajectory& est, const std::vector<PosePair>& pairs,
-                double max_gap_s) {
+double Coverage(const Trajectory& gt, const Trajectory& est, const std::vector<PosePair>& pairs, double max_gap_s) {
   std::vector<double> t_gt;
   t_gt.reserve(gt.poses.size());
   for (const auto& p : gt.poses) t_gt.push_back(p.t_s);
@@ -98,8 +91,7 @@ RpeStats ComputeRpe(const std::vector<TrajectoryPose>& G, const std::vector<Traj
   const size_t n = G.size();
   for (size_t i = 0; i + 1 < n; ++i) {
     const auto first = travelled.begin() + static_cast<std::ptrdiff_t>(i + 1);
-    const auto it = std::partition_point(
-        first, travelled.end(), [&](double d) { return d - travelled[i] < length_m; });
+    const auto it = std::partition_point(first, travelled.end(), [&](double d) { return d - travelled[i] < length_m; });
     if (it == travelled.end()) break;  // later starts have even less path left
     const size_t j = static_cast<size_t>(it - travelled.begin());
     const Eigen::Quaterniond dq_G = G[i].q.conjugate() * G[j].q;
@@ -116,9 +108,8 @@ RpeStats ComputeRpe(const std::vector<TrajectoryPose>& G, const std::vector<Traj
   return r;
 }
 
-NeesStats ComputeNees(const std::vector<TrajectoryPose>& G, const std::vector<TrajectoryPose>& E,
-                      const Trajectory& est, const std::vector<PosePair>& pairs,
-                      const Similarity3& T) {
+NeesStats ComputeNees(const std::vector<TrajectoryPose>& G, const std::vector<TrajectoryPose>& E, const Trajectory& est,
+                      const std::vector<PosePair>& pairs, const Similarity3& T) {
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   using Vec6 = Eigen::Matrix<double, 6, 1>;
   Mat6 J = Mat6::Identity();
@@ -176,8 +167,8 @@ void CheckEvaluable(const Trajectory& t, const std::string& name) {
     // Squares of sums of positions must stay finite, with room for thousands of terms.
     if (std::isfinite(1e6 * t.poses[k].p.squaredNorm())) continue;
     std::ostringstream os;
-    os << "pose " << k + 1 << " (t = " << t.poses[k].t_s << " s) has position ("
-       << t.poses[k].p.transpose() << ") m, too large to evaluate";
+    os << "pose " << k + 1 << " (t = " << t.poses[k].t_s << " s) has position (" << t.poses[k].p.transpose()
+       << ") m, too large to evaluate";
     throw InputError(name, 0, os.str());
   }
 }
@@ -191,8 +182,7 @@ std::string RpeLengthKey(double length_m) {
   return std::string(buf, res.ptr);
 }
 
-EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
-                          const EvaluationOptions& options) {
+EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est, const EvaluationOptions& options) {
   CheckOptions(options, est);
   if (gt.poses.empty()) throw InputError(options.gt_name, 0, "ground truth has no poses");
   if (est.poses.empty()) throw InputError(options.est_name, 0, "estimate has no poses");
@@ -206,17 +196,16 @@ EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
   r.pairs = r.pair_indices.size();
   if (r.pairs == 0) {
     std::ostringstream os;
-    os << "no estimate pose is within " << options.association.max_dt_s << " s of a pose of "
-       << options.gt_name << " (estimate spans " << Span(est) << ", ground truth spans "
-       << Span(gt) << "); are both in the same time base?";
+    os << "no estimate pose is within " << options.association.max_dt_s << " s of a pose of " << options.gt_name
+       << " (estimate spans " << Span(est) << ", ground truth spans " << Span(gt)
+       << "); are both in the same time base?";
     throw InputError(options.est_name, 0, os.str());
   }
   const size_t needed = MinimumPoints(options.alignment);
   if (r.pairs < needed)
     throw InputError(options.est_name, 0,
-                     "only " + std::to_string(r.pairs) + " pose(s) associated with " +
-                         options.gt_name + "; " + ToString(options.alignment) +
-                         " alignment needs at least " + std::to_string(needed));
+                     "only " + std::to_string(r.pairs) + " pose(s) associated with " + options.gt_name + "; " +
+                         ToString(options.alignment) + " alignment needs at least " + std::to_string(needed));
 
   const size_t n = r.pairs;
   Eigen::Matrix3Xd p_E(3, n), p_G(3, n);

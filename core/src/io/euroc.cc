@@ -45,8 +45,8 @@ std::string Quote(std::string_view s) { return io::QuoteExcerpt(s); }
 std::optional<RowProblem> ParseRow(const TableSpec& spec, std::string_view line, Record* r) {
   const std::vector<std::string_view> f = io::Split(line);
   if (f.size() != spec.kinds.size()) {
-    return RowProblem{true, "has " + std::to_string(f.size()) + " columns, expected " +
-                                std::to_string(spec.kinds.size())};
+    return RowProblem{true,
+                      "has " + std::to_string(f.size()) + " columns, expected " + std::to_string(spec.kinds.size())};
   }
   for (size_t i = 0; i < f.size(); ++i) {
     const std::string col = "column " + std::to_string(i + 1) + " (" + spec.names[i] + ")";
@@ -98,8 +98,9 @@ std::vector<Record> ReadTable(const fs::path& file, const TableSpec& spec, std::
     start = eol + 1;
   }
   if (lines.empty() || IsBlankLine(lines[0])) {
-    throw InputError(name, 1, "missing header: expected a first line starting with '#' and " +
-                                  std::to_string(spec.kinds.size()) + " columns");
+    throw InputError(name, 1,
+                     "missing header: expected a first line starting with '#' and " +
+                         std::to_string(spec.kinds.size()) + " columns");
   }
   const std::string_view header = io::Trim(lines[0]);
   if (header.front() != '#') {
@@ -107,8 +108,9 @@ std::vector<Record> ReadTable(const fs::path& file, const TableSpec& spec, std::
   }
   const size_t header_columns = io::Split(header.substr(1)).size();
   if (header_columns != spec.kinds.size()) {
-    throw InputError(name, 1, "header has " + std::to_string(header_columns) + " columns, expected " +
-                                  std::to_string(spec.kinds.size()));
+    throw InputError(
+        name, 1,
+        "header has " + std::to_string(header_columns) + " columns, expected " + std::to_string(spec.kinds.size()));
   }
   std::vector<Record> rows;
   for (size_t i = 1; i < lines.size(); ++i) {
@@ -131,17 +133,18 @@ std::vector<Record> ReadTable(const fs::path& file, const TableSpec& spec, std::
       Record probe;
       const auto later = ParseRow(spec, lines[j], &probe);
       if (!later) {
-        throw InputError(name, r.line,
-                         first_why + " (and a valid row follows on line " + std::to_string(j + 1) + ")");
+        throw InputError(name, r.line, first_why + " (and a valid row follows on line " + std::to_string(j + 1) + ")");
       }
       ++junk_lines;
     }
     if (warnings) {
-      warnings->push_back(InputError::Format(
-          name, r.line,
-          "the file ends with " + std::to_string(junk_lines) + " line(s) that are not data rows, from here to the "
-          "end (first: " + first_why + "); they were ignored, the " + std::to_string(rows.size()) +
-          " rows before line " + std::to_string(r.line) + " were read"));
+      warnings->push_back(InputError::Format(name, r.line,
+                                             "the file ends with " + std::to_string(junk_lines) +
+                                                 " line(s) that are not data rows, from here to the "
+                                                 "end (first: " +
+                                                 first_why + "); they were ignored, the " +
+                                                 std::to_string(rows.size()) + " rows before line " +
+                                                 std::to_string(r.line) + " were read"));
     }
     break;
   }
@@ -193,17 +196,17 @@ void CheckStamps(const std::string& name, const std::vector<Record>& rows, bool 
     throw InputError(name, r.line, why);
   }
   if (first_lossy && warnings) {
-    warnings->push_back(InputError::Format(
-        name, first_lossy->line,
-        "timestamps written in floating-point notation (first: " + Quote(first_lossy->stamp_text) + "), " +
-            std::to_string(lossy) + " of " + std::to_string(rows.size()) + " rows; they are only accurate to " +
-            std::to_string(worst_resolution) + " ns"));
+    warnings->push_back(
+        InputError::Format(name, first_lossy->line,
+                           "timestamps written in floating-point notation (first: " + Quote(first_lossy->stamp_text) +
+                               "), " + std::to_string(lossy) + " of " + std::to_string(rows.size()) +
+                               " rows; they are only accurate to " + std::to_string(worst_resolution) + " ns"));
   }
 }
 
 /// Refuses a vector whose norm exceeds `limit` (a plausibility limit of `key`).
-void CheckMagnitude(const std::string& name, int line, const std::string& what, const Eigen::Vector3d& v,
-                    double limit, const std::string& key) {
+void CheckMagnitude(const std::string& name, int line, const std::string& what, const Eigen::Vector3d& v, double limit,
+                    const std::string& key) {
   if (!(v.norm() > limit)) return;
   throw InputError(name, line,
                    what + " [" + io::FormatDouble(v.x()) + ", " + io::FormatDouble(v.y()) + ", " +
@@ -249,11 +252,13 @@ void WarnImuGaps(const std::string& name, const std::vector<Record>& rows, doubl
   }
 }
 
-TableSpec Spec(std::vector<Column> kinds, std::vector<std::string> names) { return {std::move(kinds), std::move(names)}; }
+TableSpec Spec(std::vector<Column> kinds, std::vector<std::string> names) {
+  return {std::move(kinds), std::move(names)};
+}
 
 const TableSpec& ImuSpec() {
-  static const TableSpec s = Spec({Column::kStamp, Column::kDouble, Column::kDouble, Column::kDouble,
-                                   Column::kDouble, Column::kDouble, Column::kDouble},
+  static const TableSpec s = Spec({Column::kStamp, Column::kDouble, Column::kDouble, Column::kDouble, Column::kDouble,
+                                   Column::kDouble, Column::kDouble},
                                   {"timestamp", "w_x", "w_y", "w_z", "a_x", "a_y", "a_z"});
   return s;
 }
@@ -274,7 +279,7 @@ const TableSpec& GroundTruthSpec() {
     TableSpec t;
     t.kinds.assign(17, Column::kDouble);
     t.kinds[0] = Column::kStamp;
-    t.names = {"timestamp", "p_x", "p_y", "p_z", "q_w", "q_x", "q_y", "q_z", "v_x",
+    t.names = {"timestamp", "p_x", "p_y",  "p_z",  "q_w",  "q_x",  "q_y",  "q_z", "v_x",
                "v_y",       "v_z", "bg_x", "bg_y", "bg_z", "ba_x", "ba_y", "ba_z"};
     return t;
   }();
@@ -329,8 +334,8 @@ std::vector<ImuSample> ReadImuCsv(const fs::path& file, double max_gap_s, std::v
     out[i].a_I << n[3], n[4], n[5];
     CheckMagnitude(file.string(), rows[i].line, "angular rate (w_x, w_y, w_z)", out[i].w_I, limits.max_gyro_rad_s,
                    "limits.max_gyro_rad_s");
-    CheckMagnitude(file.string(), rows[i].line, "specific force (a_x, a_y, a_z)", out[i].a_I,
-                   limits.max_accel_m_s2, "limits.max_accel_m_s2");
+    CheckMagnitude(file.string(), rows[i].line, "specific force (a_x, a_y, a_z)", out[i].a_I, limits.max_accel_m_s2,
+                   "limits.max_accel_m_s2");
   }
   WarnImuGaps(file.string(), rows, max_gap_s, warnings);
   return out;
@@ -443,9 +448,9 @@ std::vector<Landmark> ReadLandmarkCsv(const fs::path& file, std::vector<std::str
     const int64_t id = rows[i].ints[0];
     const auto seen = lines_by_id.find(id);
     if (seen != lines_by_id.end()) {
-      throw InputError(file.string(), rows[i].line,
-                       "duplicate landmark id " + std::to_string(id) + " (also on line " +
-                           std::to_string(seen->second) + ")");
+      throw InputError(
+          file.string(), rows[i].line,
+          "duplicate landmark id " + std::to_string(id) + " (also on line " + std::to_string(seen->second) + ")");
     }
     lines_by_id[id] = rows[i].line;
     out[i].id = id;
@@ -471,8 +476,8 @@ FlightLog ReadFlightLog(const fs::path& root, const LogReadOptions& options) {
   if (fs::exists(cam, ec)) log.images = ReadImageCsv(cam, &log.warnings, limits);
   const fs::path features = mav0 / "features0" / "data.csv";
   if (fs::exists(features, ec)) {
-    const FeatureRows rows = ReadFeatureRows(features, &log.warnings, limits, options.image_width,
-                                             options.image_height);
+    const FeatureRows rows =
+        ReadFeatureRows(features, &log.warnings, limits, options.image_width, options.image_height);
     log.features = rows.frames;
     // With cam0 present the runner takes its frames from cam0: features at other stamps
     // are never used.

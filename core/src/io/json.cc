@@ -26,9 +26,7 @@ std::string Reason(const nlohmann::json::exception& e) {
 
 Value Number(double d) { return std::isfinite(d) ? Value(d) : Value(); }
 
-std::string Dump(const Value& v) {
-  return v.dump(2, ' ', false, Value::error_handler_t::replace) + "\n";
-}
+std::string Dump(const Value& v) { return v.dump(2, ' ', false, Value::error_handler_t::replace) + "\n"; }
 
 Value Parse(const std::string& text, const std::string& source_name) {
   try {
@@ -36,7 +34,8 @@ Value Parse(const std::string& text, const std::string& source_name) {
   } catch (const nlohmann::json::parse_error& e) {
     // e.byte: 1-based index of the character the parser stopped at.
     const size_t before = std::min(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(before), '\n'));
+    const int line =
+        1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(before), '\n'));
     throw InputError(source_name, line, "invalid JSON: " + Reason(e));
   } catch (const nlohmann::json::exception& e) {
     throw InputError(source_name, 0, "invalid JSON: " + Reason(e));

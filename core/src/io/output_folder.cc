@@ -77,17 +77,16 @@ void CheckReplaceable(const fs::path& target, const std::string& kind) {
   const fs::file_status st = fs::symlink_status(target, ec);
   if (!fs::exists(st)) return;
   if (fs::is_symlink(st)) throw InputError(target.string(), 0, "is a symbolic link" + std::string(kRefusal));
-  if (!fs::is_directory(st))
-    throw InputError(target.string(), 0, "exists and is not a folder" + std::string(kRefusal));
+  if (!fs::is_directory(st)) throw InputError(target.string(), 0, "exists and is not a folder" + std::string(kRefusal));
   if (fs::is_empty(target, ec) && !ec) return;
   const std::string found = MarkerKind(target);
   if (found == kind) return;
   if (!found.empty())
     throw InputError(target.string(), 0, "is a vif " + found + " output, not a " + kind + " one" + kRefusal);
   throw InputError(target.string(), 0,
-                   "is a folder vif did not write as a " + kind + " output (it has no " +
-                       kOutputMarkerName + " marker naming '" + kind +
-                       "'; folders from vif versions before the marker have none)" + kRefusal);
+                   "is a folder vif did not write as a " + kind + " output (it has no " + kOutputMarkerName +
+                       " marker naming '" + kind + "'; folders from vif versions before the marker have none)" +
+                       kRefusal);
 }
 
 /// A fresh hidden sibling of `target`: `.<name>.<tag>-<n>`, not existing yet.

@@ -73,8 +73,9 @@ struct SensorYaml {
     const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
     const double orthonormality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
     if (orthonormality > 1e-6 || R.determinant() < 0) {
-      Fail(data, key, "rotation part is not a rotation (max |R^T R - I| = " +
-                          io::FormatDouble(orthonormality) + ", det = " + io::FormatDouble(R.determinant()) + ")");
+      Fail(data, key,
+           "rotation part is not a rotation (max |R^T R - I| = " + io::FormatDouble(orthonormality) +
+               ", det = " + io::FormatDouble(R.determinant()) + ")");
     }
     Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
     out.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();

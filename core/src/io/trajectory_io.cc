@@ -16,9 +16,8 @@ namespace {
 constexpr double kUnitNormSlack = 1e-15;
 
 constexpr const char* kTumColumns[8] = {"t", "tx", "ty", "tz", "qx", "qy", "qz", "qw"};
-constexpr const char* kAslColumns[17] = {"timestamp", "px",  "py",  "pz",  "qw",  "qx",
-                                         "qy",        "qz",  "vx",  "vy",  "vz",  "bgx",
-                                         "bgy",       "bgz", "bax", "bay", "baz"};
+constexpr const char* kAslColumns[17] = {"timestamp", "px", "py",  "pz",  "qw",  "qx",  "qy",  "qz", "vx",
+                                         "vy",        "vz", "bgx", "bgy", "bgz", "bax", "bay", "baz"};
 
 std::string_view Trim(std::string_view s) {
   const auto is_space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
@@ -97,12 +96,12 @@ class TrajectoryParser {
       }
     }
     if (traj_.poses.empty())
-      throw InputError(source_, 0, "no poses found (expected TUM 't x y z qx qy qz qw' lines "
-                                   "or ASL CSV 'timestamp[ns],px,py,pz,qw,qx,qy,qz[,...]')");
+      throw InputError(source_, 0,
+                       "no poses found (expected TUM 't x y z qx qy qz qw' lines "
+                       "or ASL CSV 'timestamp[ns],px,py,pz,qw,qx,qy,qz[,...]')");
     if (format_out) {
-      *format_out = !asl ? TrajectoryFormat::kTum
-                         : (asl_columns == 8 ? TrajectoryFormat::kAslPose
-                                             : TrajectoryFormat::kAslState);
+      *format_out =
+          !asl ? TrajectoryFormat::kTum : (asl_columns == 8 ? TrajectoryFormat::kAslPose : TrajectoryFormat::kAslState);
     }
     return std::move(traj_);
   }
@@ -113,36 +112,35 @@ class TrajectoryParser {
   double Number(std::string_view field, size_t column, const char* name) const {
     double v = 0;
     if (!ParseDouble(field, &v))
-      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not a number: " +
-           io::QuoteExcerpt(field));
+      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not a number: " + io::QuoteExcerpt(field));
     if (!std::isfinite(v))
-      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not finite: " +
-           io::QuoteExcerpt(field));
+      Fail("column " + std::to_string(column + 1) + " (" + name + ") is not finite: " + io::QuoteExcerpt(field));
     return v;
   }
 
   void ParseTumLine(std::string_view line) {
     const auto f = SplitWhitespace(line);
     if (f.size() != 8)
-      Fail("expected 8 whitespace-separated columns (t x y z qx qy qz qw), found " +
-           std::to_string(f.size()));
+      Fail("expected 8 whitespace-separated columns (t x y z qx qy qz qw), found " + std::to_string(f.size()));
     double v[8];
     for (size_t k = 0; k < 8; ++k) v[k] = Number(f[k], k, kTumColumns[k]);
-    Add(v[0], f[0], Eigen::Vector3d(v[1], v[2], v[3]),
-        Eigen::Quaterniond(v[7], v[4], v[5], v[6]));
+    Add(v[0], f[0], Eigen::Vector3d(v[1], v[2], v[3]), Eigen::Quaterniond(v[7], v[4], v[5], v[6]));
   }
 
   void ParseAslLine(std::string_view line, size_t* columns) {
     const auto f = SplitCommas(line);
     if (*columns == 0) {
       if (f.size() != 8 && f.size() != 17)
-        Fail("expected 8 (timestamp[ns],px,py,pz,qw,qx,qy,qz) or 17 (ASL state ground truth) "
-             "comma-separated columns, found " +
-             std::to_string(f.size()));
+        Fail(
+            "expected 8 (timestamp[ns],px,py,pz,qw,qx,qy,qz) or 17 (ASL state ground truth) "
+            "comma-separated columns, found " +
+            std::to_string(f.size()));
       *columns = f.size();
     } else if (f.size() != *columns) {
-      Fail("expected " + std::to_string(*columns) + " comma-separated columns like the lines "
-           "before, found " + std::to_string(f.size()));
+      Fail("expected " + std::to_string(*columns) +
+           " comma-separated columns like the lines "
+           "before, found " +
+           std::to_string(f.size()));
     }
     int64_t t_ns = 0;
     if (!ParseInt64(f[0], &t_ns)) {
@@ -161,22 +159,21 @@ class TrajectoryParser {
     const double norm = q.norm();
     if (!(std::abs(norm - 1.0) < kQuaternionNormTolerance)) {
       std::ostringstream os;
-      os << "quaternion norm " << norm << " is not 1 (tolerance " << kQuaternionNormTolerance
-         << ")";
+      os << "quaternion norm " << norm << " is not 1 (tolerance " << kQuaternionNormTolerance << ")";
       Fail(os.str());
     }
     if (std::abs(norm - 1.0) > kUnitNormSlack) q.coeffs() /= norm;
     if (!traj_.poses.empty() && t_s == traj_.poses.back().t_s) {
       if (warnings_)
-        warnings_->push_back(InputError::Format(
-            source_, line_,
-            "timestamp " + std::string(t_text) + " repeats line " + std::to_string(last_line_) +
-                "; this pose is ignored, the first one is kept"));
+        warnings_->push_back(InputError::Format(source_, line_,
+                                                "timestamp " + std::string(t_text) + " repeats line " +
+                                                    std::to_string(last_line_) +
+                                                    "; this pose is ignored, the first one is kept"));
       return;
     }
     if (!traj_.poses.empty() && !(t_s > traj_.poses.back().t_s))
-      Fail("timestamp " + std::string(t_text) + " is before the previous one (" + last_t_text_ +
-           " on line " + std::to_string(last_line_) + ")");
+      Fail("timestamp " + std::string(t_text) + " is before the previous one (" + last_t_text_ + " on line " +
+           std::to_string(last_line_) + ")");
     last_t_text_ = std::string(t_text);
     last_line_ = line_;
     TrajectoryPose pose;
@@ -198,15 +195,18 @@ class TrajectoryParser {
 
 std::string ToString(TrajectoryFormat format) {
   switch (format) {
-    case TrajectoryFormat::kTum: return "tum";
-    case TrajectoryFormat::kAslPose: return "asl-pose";
-    case TrajectoryFormat::kAslState: return "asl-state";
+    case TrajectoryFormat::kTum:
+      return "tum";
+    case TrajectoryFormat::kAslPose:
+      return "asl-pose";
+    case TrajectoryFormat::kAslState:
+      return "asl-state";
   }
   return "unknown";
 }
 
-Trajectory ParseTrajectory(const std::string& text, const std::string& source_name,
-                           TrajectoryFormat* format, std::vector<std::string>* warnings) {
+Trajectory ParseTrajectory(const std::string& text, const std::string& source_name, TrajectoryFormat* format,
+                           std::vector<std::string>* warnings) {
   return TrajectoryParser(source_name, warnings).Parse(text, format);
 }
 
@@ -222,15 +222,11 @@ std::string FormatTrajectoryTum(const Trajectory& traj) {
   std::string out = "# timestamp tx ty tz qx qy qz qw\n";
   for (size_t i = 0; i < traj.poses.size(); ++i) {
     const TrajectoryPose& pose = traj.poses[i];
-    const double v[8] = {pose.t_s,    pose.p.x(),   pose.p.y(),   pose.p.z(),
-                         pose.q.x(), pose.q.y(), pose.q.z(), pose.q.w()};
+    const double v[8] = {pose.t_s, pose.p.x(), pose.p.y(), pose.p.z(), pose.q.x(), pose.q.y(), pose.q.z(), pose.q.w()};
     for (double x : v)
-      if (!std::isfinite(x))
-        throw InputError("trajectory pose " + std::to_string(i) +
-                                    " has a non-finite value");
+      if (!std::isfinite(x)) throw InputError("trajectory pose " + std::to_string(i) + " has a non-finite value");
     if (i > 0 && !(pose.t_s > traj.poses[i - 1].t_s))
-      throw InputError("trajectory pose " + std::to_string(i) +
-                                  " is not after the previous one");
+      throw InputError("trajectory pose " + std::to_string(i) + " is not after the previous one");
     for (int k = 0; k < 8; ++k) {
       if (k > 0) out.push_back(' ');
       out += io::FormatDouble(v[k]);

@@ -106,8 +106,7 @@ StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool f
     if (log.ground_truth.empty())
       throw EstimatorError("--init-from-gt: the log has no ground truth (mav0/state_groundtruth_estimate0)");
     const int64_t gt0 = log.ground_truth.front().t_ns;
-    const auto it = std::find_if(log.imu.begin(), log.imu.end(),
-                                 [&](const ImuSample& s) { return s.t_ns >= gt0; });
+    const auto it = std::find_if(log.imu.begin(), log.imu.end(), [&](const ImuSample& s) { return s.t_ns >= gt0; });
     if (it == log.imu.end() || it->t_ns > log.ground_truth.back().t_ns)
       throw EstimatorError("--init-from-gt: ground truth and IMU do not overlap in time");
     const GroundTruthState g = *sim::InterpolateGroundTruth(log.ground_truth, it->t_ns);
@@ -143,13 +142,11 @@ StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool f
     Eigen::Vector3d w_std, a_std;
     const Eigen::Vector3d w_mean = mean_std(w, &w_std);
     const Eigen::Vector3d a_mean = mean_std(a, &a_std);
-    if (w_std.maxCoeff() > config.init.static_max_gyro_std ||
-        a_std.maxCoeff() > config.init.static_max_accel_std) {
+    if (w_std.maxCoeff() > config.init.static_max_gyro_std || a_std.maxCoeff() > config.init.static_max_accel_std) {
       std::ostringstream ss;
-      ss << "static initialisation: the first " << config.init.static_window_s
-         << " s of IMU are not static (gyro std " << w_std.maxCoeff() << " rad/s, limit "
-         << config.init.static_max_gyro_std << "; accel std " << a_std.maxCoeff() << " m/s², limit "
-         << config.init.static_max_accel_std
+      ss << "static initialisation: the first " << config.init.static_window_s << " s of IMU are not static (gyro std "
+         << w_std.maxCoeff() << " rad/s, limit " << config.init.static_max_gyro_std << "; accel std "
+         << a_std.maxCoeff() << " m/s², limit " << config.init.static_max_accel_std
          << "). Start the log at rest, raise init.static_max_*_std, or use --init-from-gt.";
       throw EstimatorError(ss.str());
     }
@@ -167,8 +164,7 @@ StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool f
   return e;
 }
 
-RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config& config,
-                       const RunOptions& options) {
+RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config& config, const RunOptions& options) {
   using Clock = std::chrono::steady_clock;
   const auto wall0 = Clock::now();
   RunResult result;
@@ -222,13 +218,14 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   const auto condition = [&](const std::string& kind, bool active, int64_t t) {
     auto it = open_condition.find(kind);
     if (active) {
-      if (it == open_condition.end()) open_condition[kind] = {t, 1};
-      else ++it->second.second;
+      if (it == open_condition.end())
+        open_condition[kind] = {t, 1};
+      else
+        ++it->second.second;
     } else if (it != open_condition.end()) {
       result.events.push_back({kind, it->second.first,
                                std::to_string(it->second.second) + " frame(s) from " +
-                                   Seconds(it->second.first - init.t_ns) + ", recovered at " +
-                                   Seconds(t - init.t_ns)});
+                                   Seconds(it->second.first - init.t_ns) + ", recovered at " + Seconds(t - init.t_ns)});
       open_condition.erase(it);
     }
   };
@@ -245,8 +242,8 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   const auto check_finite = [&](int64_t t) {
     const StateEstimate c = estimator.Current();
     if (!c.x.ToAmbient().allFinite() || !c.P.allFinite())
-      throw EstimatorError(estimator.Name() + " produced a non-finite state at " +
-                           Seconds(t - init.t_ns) + " into the log; stopping rather than emitting NaN");
+      throw EstimatorError(estimator.Name() + " produced a non-finite state at " + Seconds(t - init.t_ns) +
+                           " into the log; stopping rather than emitting NaN");
   };
   // Propagates from cur to target inside the IMU interval [t0, t1] of samples u0, u1, in
   // steps no longer than the nominal period (an IMU gap up to imu.max_bridged_gap_s is
@@ -290,8 +287,8 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
     }
     if (gap > config.imu.max_gap_s) {
       result.events.push_back({"imu_gap", log.imu[i].t_ns,
-                               "no IMU for " + std::to_string(gap) + " s from " +
-                                   Seconds(log.imu[i].t_ns - init.t_ns) + "; bridged by interpolating between the samples either side"});
+                               "no IMU for " + std::to_string(gap) + " s from " + Seconds(log.imu[i].t_ns - init.t_ns) +
+                                   "; bridged by interpolating between the samples either side"});
     }
     bool imu_updated = false;
     double frame_seconds_in_step = 0;
@@ -305,8 +302,8 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
       const auto f0 = Clock::now();
       if (last_frame_t >= 0 && (fr.t_ns - last_frame_t) * kNsToS > 1.5 * camera_period_s) {
         result.events.push_back({"dropped_image", fr.t_ns,
-                                 "no image for " + std::to_string((fr.t_ns - last_frame_t) * kNsToS) +
-                                     " s before " + Seconds(fr.t_ns - init.t_ns)});
+                                 "no image for " + std::to_string((fr.t_ns - last_frame_t) * kNsToS) + " s before " +
+                                     Seconds(fr.t_ns - init.t_ns)});
       }
       last_frame_t = fr.t_ns;
       if (fr.t_ns < rest_end) {
@@ -317,8 +314,7 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
       std::vector<FeatureObservation> tracked;
       if (options.observations && fr.image) {
         const std::vector<FeaturePrediction> predictions = estimator.PredictFeatures();
-        const int wanted =
-            std::max(0, config.features.min_tracked - static_cast<int>(predictions.size()));
+        const int wanted = std::max(0, config.features.min_tracked - static_cast<int>(predictions.size()));
         tracked = options.observations->Observe(fr.t_ns, *fr.image, predictions, wanted);
         obs = &tracked;
       }
@@ -341,8 +337,7 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
     propagate_to(u, u_next, log.imu[i].t_ns, t_b, t_b);
     if (!imu_updated) estimator.UpdateImu(u_next);
     // IMU work of this step only: the image updates inside it are timed on their own.
-    const double step_s =
-        std::chrono::duration<double>(Clock::now() - step0).count() - frame_seconds_in_step;
+    const double step_s = std::chrono::duration<double>(Clock::now() - step0).count() - frame_seconds_in_step;
     result.imu_seconds.push_back(step_s);
     cycle_seconds += step_s;
     if (options.output_imu_rate) {
@@ -361,16 +356,16 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
   }
   for (const auto& [kind, open] : open_condition)
     result.events.push_back({kind, open.first,
-                             std::to_string(open.second) + " frame(s) from " +
-                                 Seconds(open.first - init.t_ns) + " until the end of the log"});
+                             std::to_string(open.second) + " frame(s) from " + Seconds(open.first - init.t_ns) +
+                                 " until the end of the log"});
   estimator.Finish();
   const std::vector<StateEstimate> smoothed = estimator.Smoothed();
   if (!smoothed.empty()) {
     result.online = std::move(result.frames);
     result.frames = smoothed;
     if (options.output_imu_rate)
-      result.imu_rate = DeadReckonFromSmoothed(smoothed, steps_taken, result.imu_rate,
-                                               ProcessModelParams::FromConfig(config));
+      result.imu_rate =
+          DeadReckonFromSmoothed(smoothed, steps_taken, result.imu_rate, ProcessModelParams::FromConfig(config));
   }
   result.estimator_counters = estimator.Counters();
   result.log_seconds = (cur - init.t_ns) * kNsToS;
@@ -472,11 +467,9 @@ void WriteRunFolder(const RunResult& result, const FlightLog& log, const Config&
                     const std::vector<std::pair<std::string, std::string>>& extra_files) {
   io::OutputFolder out(out_dir, "run", {log.root, config.source_file});
   const std::filesystem::path& dir = out.staging();
-  const std::vector<StateEstimate>& est =
-      result.imu_rate.empty() ? result.frames : result.imu_rate;
+  const std::vector<StateEstimate>& est = result.imu_rate.empty() ? result.frames : result.imu_rate;
   WriteTrajectoryTum(ToImuTrajectory(est, config), dir / "trajectory.tum");
-  if (!result.online.empty())
-    WriteTrajectoryTum(ToImuTrajectory(result.online, config), dir / "trajectory_online.tum");
+  if (!result.online.empty()) WriteTrajectoryTum(ToImuTrajectory(result.online, config), dir / "trajectory_online.tum");
 
   std::ostringstream st;
   st << "#t_ns,p_W_B_x,p_W_B_y,p_W_B_z,v_B_x,v_B_y,v_B_z,q_W_B_w,q_W_B_x,q_W_B_y,q_W_B_z,"

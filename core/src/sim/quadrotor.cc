@@ -106,8 +106,7 @@ AttitudeReference FlatAttitude(const Reference& ref, double t_s) {
   return a;
 }
 
-GeometricController::GeometricController(const Reference& ref, double k1,
-                                         const ControllerGains& gains)
+GeometricController::GeometricController(const Reference& ref, double k1, const ControllerGains& gains)
     : ref_(ref), k1_(k1), gains_(gains) {}
 
 ControlInput GeometricController::Compute(const RigidBodyState& x, double t_s) const {
@@ -118,8 +117,7 @@ ControlInput GeometricController::Compute(const RigidBodyState& x, double t_s) c
   const double kp = gains_.position_omega * gains_.position_omega;
   const double kd = 2.0 * gains_.position_zeta * gains_.position_omega;
   const Eigen::Vector3d drag_W = R * DragB(k1_, R.transpose() * x.v_W);
-  const Eigen::Vector3d t_W =
-      f.a_W + kp * (f.p_W - x.p_W_B) + kd * (f.v_W - x.v_W) - kGravityW - drag_W;
+  const Eigen::Vector3d t_W = f.a_W + kp * (f.p_W - x.p_W_B) + kd * (f.v_W - x.v_W) - kGravityW - drag_W;
 
   ControlInput u;
   u.thrust = std::clamp(t_W.dot(R.col(2)), gains_.min_thrust, gains_.max_thrust);

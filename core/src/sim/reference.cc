@@ -10,9 +10,9 @@
 namespace vif::sim {
 namespace {
 
-constexpr int kDegree = 5;              // quintic: C^4, so snap is continuous
-constexpr int kOrder = kDegree + 1;     // control points per segment
-constexpr int kDerivatives = 5;         // value and derivatives 1..4
+constexpr int kDegree = 5;           // quintic: C^4, so snap is continuous
+constexpr int kOrder = kDegree + 1;  // control points per segment
+constexpr int kDerivatives = 5;      // value and derivatives 1..4
 // The fit solves for one control point per knot interval, so its size follows the span of
 // the poses, not their number: 20000 intervals (4000 s at the default 0.2 s spacing)
 // bound its memory and time, and keep the interval count far inside int.
@@ -110,8 +110,7 @@ double Unwrap(double angle, double previous) {
 
 }  // namespace
 
-AggressiveIndoorReference::AggressiveIndoorReference(const Box& room, double duration_s,
-                                                     double hover_s, double ramp_s,
+AggressiveIndoorReference::AggressiveIndoorReference(const Box& room, double duration_s, double hover_s, double ramp_s,
                                                      double margin_m)
     : center_W_(room.center()), duration_s_(duration_s), hover_s_(hover_s), ramp_s_(ramp_s) {
   // The front camera looks along +x: the flight keeps to the back of the room
@@ -127,10 +126,9 @@ AggressiveIndoorReference::AggressiveIndoorReference(const Box& room, double dur
   // flight does not repeat. Sum of fractions per axis = 1 keeps it inside the room.
   // Axis 3 is a yaw wobble (rad) on top of the look-at heading.
   components_ = {
-      {0, 0.75 * x_half, 3.1, 0.0},    {0, 0.25 * x_half, 4.4, 1.1},
-      {1, 0.75 * half.y(), 2.7, 0.6},  {1, 0.25 * half.y(), 3.6, 2.3},
-      {2, 0.70 * half.z(), 1.3, 0.3},  {2, 0.30 * half.z(), 2.3, 1.9},
-      {3, 0.35, 0.45, 0.0},            {3, 0.15, 1.30, 0.7},
+      {0, 0.75 * x_half, 3.1, 0.0},   {0, 0.25 * x_half, 4.4, 1.1},   {1, 0.75 * half.y(), 2.7, 0.6},
+      {1, 0.25 * half.y(), 3.6, 2.3}, {2, 0.70 * half.z(), 1.3, 0.3}, {2, 0.30 * half.z(), 2.3, 1.9},
+      {3, 0.35, 0.45, 0.0},           {3, 0.15, 1.30, 0.7},
   };
 }
 
@@ -167,21 +165,20 @@ FlatOutput AggressiveIndoorReference::Evaluate(double t_s) const {
   return f;
 }
 
-SplineReference::SplineReference(const std::vector<TrajectoryPose>& poses,
-                                 const Eigen::Quaterniond& q_B_I, const std::string& source,
-                                 double knot_spacing_s, double smoothing)
+SplineReference::SplineReference(const std::vector<TrajectoryPose>& poses, const Eigen::Quaterniond& q_B_I,
+                                 const std::string& source, double knot_spacing_s, double smoothing)
     : knot_spacing_s_(knot_spacing_s) {
-  if (poses.size() < 10) throw InputError(source, 0, "a replay needs at least 10 poses, got " +
-                                                         std::to_string(poses.size()));
+  if (poses.size() < 10)
+    throw InputError(source, 0, "a replay needs at least 10 poses, got " + std::to_string(poses.size()));
   for (size_t i = 1; i < poses.size(); ++i)
     if (!(poses[i].t_s > poses[i - 1].t_s))
       throw InputError(source, 0, "pose times must increase (pose " + std::to_string(i) + ")");
   duration_s_ = poses.back().t_s - poses.front().t_s;
   if (duration_s_ < 1.0) throw InputError(source, 0, "a replay needs at least 1 s of poses");
   if (!(duration_s_ / knot_spacing_s_ <= kMaxSegments))
-    throw InputError(source, 0, "the poses span " + std::to_string(duration_s_) +
-                                    " s; a replay spans at most " +
-                                    std::to_string(kMaxSegments * knot_spacing_s_) + " s");
+    throw InputError(source, 0,
+                     "the poses span " + std::to_string(duration_s_) + " s; a replay spans at most " +
+                         std::to_string(kMaxSegments * knot_spacing_s_) + " s");
 
   // The yaw axis: the body axis with the smallest mean |z| in W.
   std::vector<Eigen::Matrix3d> R_W_B(poses.size());
@@ -230,8 +227,8 @@ SplineReference::SplineReference(const std::vector<TrajectoryPose>& poses,
       Eigen::SparseMatrix<double>(A.transpose() * A) + lambda * Eigen::SparseMatrix<double>(D.transpose() * D);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(normal);
   if (solver.info() != Eigen::Success)
-    throw InputError(source, 0, "cannot fit a spline to the poses (gaps longer than " +
-                                    std::to_string(knot_spacing_s_) + " s?)");
+    throw InputError(source, 0,
+                     "cannot fit a spline to the poses (gaps longer than " + std::to_string(knot_spacing_s_) + " s?)");
   control_ = solver.solve(Eigen::MatrixXd(A.transpose() * targets));
   const Eigen::MatrixXd fitted = A * control_;
   fit_rms_m_ = std::sqrt((fitted.leftCols<3>() - targets.leftCols<3>()).rowwise().squaredNorm().mean());
@@ -239,8 +236,7 @@ SplineReference::SplineReference(const std::vector<TrajectoryPose>& poses,
 
 FlatOutput SplineReference::Evaluate(double t_s) const {
   const int segments = static_cast<int>(control_.rows()) - kDegree;
-  const int seg =
-      std::clamp(static_cast<int>(std::floor(t_s / knot_spacing_s_)), 0, segments - 1);
+  const int seg = std::clamp(static_cast<int>(std::floor(t_s / knot_spacing_s_)), 0, segments - 1);
   const auto w = SegmentWeights(t_s / knot_spacing_s_ - seg);
   const Eigen::Matrix<double, kDerivatives, 4> d = w * control_.middleRows<kOrder>(seg);
   FlatOutput f;

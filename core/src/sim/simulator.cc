@@ -45,15 +45,14 @@ constexpr double kReplayRoomVerticalMargin = 1.0;
 struct Timing {
   int64_t step_ns = 0;
   int64_t imu_period_ns = 0;
-  int64_t substeps = 0;      ///< integration steps per IMU period
+  int64_t substeps = 0;       ///< integration steps per IMU period
   int64_t camera_stride = 0;  ///< IMU samples per camera frame
 };
 
 /// Checks the config (its own validation plus the simulator's rate rules) and derives
 /// the timing. \throws ConfigError with every problem.
 Timing CheckAndTime(const Config& config) {
-  const std::string file =
-      config.source_file.empty() ? std::string("<config>") : config.source_file.string();
+  const std::string file = config.source_file.empty() ? std::string("<config>") : config.source_file.string();
   std::vector<ConfigIssue> issues = ValidateConfig(config, file);
   Timing t;
   if (issues.empty()) {
@@ -68,8 +67,8 @@ Timing CheckAndTime(const Config& config) {
       t.substeps = t.imu_period_ns / t.step_ns;
     t.camera_stride = std::max<int64_t>(1, std::llround(config.imu.rate_hz / config.camera.rate_hz));
     if (config.sim.trajectory != "aggressive" && config.sim.trajectory != "replay")
-      issues.push_back({file, "sim.trajectory",
-                        "unknown trajectory '" + config.sim.trajectory + "' (aggressive or replay)"});
+      issues.push_back(
+          {file, "sim.trajectory", "unknown trajectory '" + config.sim.trajectory + "' (aggressive or replay)"});
     if (config.sim.trajectory == "replay" && config.sim.replay_file.empty())
       issues.push_back({file, "sim.replay_file", "a replay needs a trajectory file"});
   }
@@ -117,8 +116,8 @@ void AddVision(const Config& config, const Box& room, const std::vector<int64_t>
 }
 
 /// The synthetic flight (aggressive or replay): dynamics, IMU, ground truth, vision.
-Simulation Fly(const Config& config, const Timing& timing, const Reference& ref, const Box& room,
-               int64_t start_ns, double duration_s) {
+Simulation Fly(const Config& config, const Timing& timing, const Reference& ref, const Box& room, int64_t start_ns,
+               double duration_s) {
   const double k1 = config.sim.k1;
   const GeometricController controller(ref, k1);
   const Eigen::Quaterniond q_I_B = config.imu.q_B_I.conjugate();
@@ -153,8 +152,7 @@ Simulation Fly(const Config& config, const Timing& timing, const Reference& ref,
       stats.max_specific_force_g = std::max(stats.max_specific_force_g, f_B.norm() / kGravity);
       stats.max_rate_deg_s = std::max(stats.max_rate_deg_s, x.w_B.norm() * 180.0 / M_PI);
       stats.max_speed_m_s = std::max(stats.max_speed_m_s, x.v_W.norm());
-      stats.max_tracking_error_m =
-          std::max(stats.max_tracking_error_m, (ref.Evaluate(t_s).p_W - x.p_W_B).norm());
+      stats.max_tracking_error_m = std::max(stats.max_tracking_error_m, (ref.Evaluate(t_s).p_W - x.p_W_B).norm());
       const CameraPose camera = CameraPoseOf(config.camera, x.p_W_B, x.q_W_B);
       stats.min_camera_margin_m = std::min(stats.min_camera_margin_m, room.Margin(camera.p_W_C));
 
@@ -230,12 +228,10 @@ Simulation SimulateFromLog(const Config& config, const Timing& timing, const fs:
     stamps.push_back(t_ns);
     poses.push_back(CameraPoseOf(config.camera, s->p_W_I, s->q_W_I * q_I_B));
   }
-  if (stamps.empty())
-    throw InputError(root.string(), 0, "the IMU and the ground truth do not overlap in time");
+  if (stamps.empty()) throw InputError(root.string(), 0, "the IMU and the ground truth do not overlap in time");
 
   SimulationStats& stats = sim.stats;
-  stats.duration_s =
-      static_cast<double>(sim.log.imu.back().t_ns - sim.log.imu.front().t_ns) * 1e-9;
+  stats.duration_s = static_cast<double>(sim.log.imu.back().t_ns - sim.log.imu.front().t_ns) * 1e-9;
   stats.imu_samples = sim.log.imu.size();
   sim.config = EffectiveConfig(config, timing, stats.duration_s);
   AddVision(sim.config, room, stamps, poses, &sim.log, &stats);
@@ -281,8 +277,7 @@ Simulation Simulate(const Config& config, const SimulationRequest& request) {
   for (const TrajectoryPose& p : recorded.poses) positions.push_back(p.p);
   const Box room = RoomAround(positions, kReplayRoomHorizontalMargin, kReplayRoomVerticalMargin);
   const int64_t start_ns = std::llround(recorded.poses.front().t_s * 1e6) * 1000;
-  Simulation sim =
-      Fly(config, timing, ref, room, start_ns, std::min(config.sim.duration_s, ref.duration()));
+  Simulation sim = Fly(config, timing, ref, room, start_ns, std::min(config.sim.duration_s, ref.duration()));
   sim.stats.replay_fit_rms_m = ref.fit_rms_m();
   return sim;
 }
@@ -310,8 +305,7 @@ void WriteSimulation(const Simulation& sim, const fs::path& out_dir, const std::
   out.Commit();
 }
 
-std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2,
-                                        std::mt19937_64& rng) {
+std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const Eigen::Vector3d lo = room.min_W, size = room.size();
   std::vector<Landmark> out;
@@ -320,8 +314,8 @@ std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2,
     int fixed;
     double value;
   };
-  const Face faces[] = {{2, lo.z()}, {2, room.max_W.z()}, {0, lo.x()},
-                        {0, room.max_W.x()}, {1, lo.y()}, {1, room.max_W.y()}};
+  const Face faces[] = {{2, lo.z()},         {2, room.max_W.z()}, {0, lo.x()},
+                        {0, room.max_W.x()}, {1, lo.y()},         {1, room.max_W.y()}};
   for (const Face& f : faces) {
     const int a = (f.fixed + 1) % 3, b = (f.fixed + 2) % 3;
     const auto count = static_cast<int64_t>(std::llround(density_per_m2 * size[a] * size[b]));
@@ -337,17 +331,15 @@ std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2,
   return out;
 }
 
-CameraPose CameraPoseOf(const CameraConfig& camera, const Eigen::Vector3d& p_W_B,
-                        const Eigen::Quaterniond& q_W_B) {
+CameraPose CameraPoseOf(const CameraConfig& camera, const Eigen::Vector3d& p_W_B, const Eigen::Quaterniond& q_W_B) {
   CameraPose c;
   c.p_W_C = p_W_B + q_W_B * camera.p_B_C;
   c.q_W_C = (q_W_B * camera.q_B_C).normalized();
   return c;
 }
 
-FeatureFrame ObserveLandmarks(const CameraConfig& camera, const SimConfig& sim,
-                              const CameraPose& pose, const std::vector<Landmark>& landmarks,
-                              int64_t t_ns, std::mt19937_64& rng) {
+FeatureFrame ObserveLandmarks(const CameraConfig& camera, const SimConfig& sim, const CameraPose& pose,
+                              const std::vector<Landmark>& landmarks, int64_t t_ns, std::mt19937_64& rng) {
   const CameraIntrinsics& cam = camera.intrinsics;
   const Eigen::Matrix3d R_C_W = pose.q_W_C.conjugate().toRotationMatrix();
   std::normal_distribution<double> gauss(0.0, 1.0);
@@ -377,11 +369,10 @@ FeatureFrame ObserveLandmarks(const CameraConfig& camera, const SimConfig& sim,
   return frame;
 }
 
-std::optional<GroundTruthState> InterpolateGroundTruth(const std::vector<GroundTruthState>& gt,
-                                                       int64_t t_ns) {
+std::optional<GroundTruthState> InterpolateGroundTruth(const std::vector<GroundTruthState>& gt, int64_t t_ns) {
   if (gt.empty() || t_ns < gt.front().t_ns || t_ns > gt.back().t_ns) return std::nullopt;
-  const auto after = std::lower_bound(gt.begin(), gt.end(), t_ns,
-                                      [](const GroundTruthState& s, int64_t t) { return s.t_ns < t; });
+  const auto after =
+      std::lower_bound(gt.begin(), gt.end(), t_ns, [](const GroundTruthState& s, int64_t t) { return s.t_ns < t; });
   if (after->t_ns == t_ns) return *after;
   const GroundTruthState& a = *(after - 1);
   const GroundTruthState& b = *after;
@@ -396,8 +387,7 @@ std::optional<GroundTruthState> InterpolateGroundTruth(const std::vector<GroundT
   return s;
 }
 
-Box RoomAround(const std::vector<Eigen::Vector3d>& positions, double horizontal_m,
-               double vertical_m) {
+Box RoomAround(const std::vector<Eigen::Vector3d>& positions, double horizontal_m, double vertical_m) {
   Box box;
   if (positions.empty()) return box;
   box.min_W = box.max_W = positions.front();
@@ -420,14 +410,10 @@ std::string ImuSensorYaml(const ImuConfig& imu) {
        "# Sensor extrinsics wrt. the body-frame (EuRoC's body frame is the IMU).\n"
     << TransformYaml(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero())
     << "rate_hz: " << io::FormatDouble(imu.rate_hz) << "\n\n"
-    << "gyroscope_noise_density: " << io::FormatDouble(imu.gyro_noise_density)
-    << "     # [ rad / s / sqrt(Hz) ]\n"
-    << "gyroscope_random_walk: " << io::FormatDouble(imu.gyro_random_walk)
-    << "       # [ rad / s^2 / sqrt(Hz) ]\n"
-    << "accelerometer_noise_density: " << io::FormatDouble(imu.accel_noise_density)
-    << "  # [ m / s^2 / sqrt(Hz) ]\n"
-    << "accelerometer_random_walk: " << io::FormatDouble(imu.accel_random_walk)
-    << "    # [ m / s^3 / sqrt(Hz) ]\n";
+    << "gyroscope_noise_density: " << io::FormatDouble(imu.gyro_noise_density) << "     # [ rad / s / sqrt(Hz) ]\n"
+    << "gyroscope_random_walk: " << io::FormatDouble(imu.gyro_random_walk) << "       # [ rad / s^2 / sqrt(Hz) ]\n"
+    << "accelerometer_noise_density: " << io::FormatDouble(imu.accel_noise_density) << "  # [ m / s^2 / sqrt(Hz) ]\n"
+    << "accelerometer_random_walk: " << io::FormatDouble(imu.accel_random_walk) << "    # [ m / s^3 / sqrt(Hz) ]\n";
   return s.str();
 }
 

@@ -44,10 +44,9 @@ double Wrap(double a) { return std::remainder(a, 2.0 * M_PI); }
 /// Ground truth at `t_ns` when its bracketing states are at most kMaxGroundTruthGapS apart.
 std::optional<GroundTruthState> GroundTruthAt(const std::vector<GroundTruthState>& gt, int64_t t_ns) {
   if (gt.empty() || t_ns < gt.front().t_ns || t_ns > gt.back().t_ns) return std::nullopt;
-  const auto it = std::lower_bound(gt.begin(), gt.end(), t_ns,
-                                   [](const GroundTruthState& g, int64_t t) { return g.t_ns < t; });
-  if (it != gt.begin() && it->t_ns != t_ns &&
-      (it->t_ns - (it - 1)->t_ns) * kNsToS > kMaxGroundTruthGapS)
+  const auto it =
+      std::lower_bound(gt.begin(), gt.end(), t_ns, [](const GroundTruthState& g, int64_t t) { return g.t_ns < t; });
+  if (it != gt.begin() && it->t_ns != t_ns && (it->t_ns - (it - 1)->t_ns) * kNsToS > kMaxGroundTruthGapS)
     return std::nullopt;
   return sim::InterpolateGroundTruth(gt, t_ns);
 }
@@ -94,9 +93,7 @@ double Mahalanobis(const Eigen::Vector3d& d, const Eigen::Matrix3d& S) {
   return d.dot(llt.solve(d));
 }
 
-Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& S) {
-  return S.diagonal().cwiseMax(0.0).cwiseSqrt();
-}
+Eigen::Vector3d SqrtDiagonal(const Eigen::Matrix3d& S) { return S.diagonal().cwiseMax(0.0).cwiseSqrt(); }
 
 std::string Fixed(double v, int digits) {
   if (!std::isfinite(v)) return "-";
@@ -143,12 +140,10 @@ void WriteSeriesData(const std::vector<SeriesRow>& rows, const std::string& titl
        " | 38 nees_p | 39 nees_v | 40 nees_theta\n";
   for (const auto& r : rows) {
     s << DataNumber(r.t_s);
-    for (const Eigen::Vector3d* v : {&r.p_gt, &r.p_est, &r.sigma_p, &r.v_gt, &r.v_est, &r.sigma_v,
-                                     &r.rpy_gt_deg, &r.rpy_est_deg, &r.sigma_rpy_deg, &r.e_p, &r.e_v,
-                                     &r.e_rpy_deg})
+    for (const Eigen::Vector3d* v : {&r.p_gt, &r.p_est, &r.sigma_p, &r.v_gt, &r.v_est, &r.sigma_v, &r.rpy_gt_deg,
+                                     &r.rpy_est_deg, &r.sigma_rpy_deg, &r.e_p, &r.e_v, &r.e_rpy_deg})
       for (int k = 0; k < 3; ++k) s << " " << DataNumber((*v)[k]);
-    s << " " << DataNumber(r.nees_p) << " " << DataNumber(r.nees_v) << " " << DataNumber(r.nees_theta)
-      << "\n";
+    s << " " << DataNumber(r.nees_p) << " " << DataNumber(r.nees_v) << " " << DataNumber(r.nees_theta) << "\n";
   }
   io::WriteFileAtomic(file, s.str());
 }
@@ -186,12 +181,12 @@ std::string QuantityScript(const std::string& variant, const std::string& colour
   const std::string dat = variant + ".dat";
   const std::string png = variant + "_" + q.key + ".png";
   std::ostringstream s;
-  s << ScriptHead(variant + ": " + q.title + " against ground truth, errors" + (has_covariance ? " with ±3σ" : ""),
-                  png, 1500, 1000)
+  s << ScriptHead(variant + ": " + q.title + " against ground truth, errors" + (has_covariance ? " with ±3σ" : ""), png,
+                  1500, 1000)
     << "set key top left horizontal\n"
     << "set offsets 0, 0, graph 0.2, 0\n"
-    << "set multiplot layout 3,2 title \"" << GnuplotText(variant) << ": " << q.title
-    << ", alignment " << alignment << "; error = estimate - truth"
+    << "set multiplot layout 3,2 title \"" << GnuplotText(variant) << ": " << q.title << ", alignment " << alignment
+    << "; error = estimate - truth"
     << (has_covariance ? ", band ±3σ from the estimate's covariance" : " (this estimator writes no covariance)")
     << "\"\n";
   for (int k = 0; k < 3; ++k) {
@@ -199,8 +194,7 @@ std::string QuantityScript(const std::string& variant, const std::string& colour
     s << "set ylabel \"" << q.axes[k] << " (" << q.unit << ")\"\n"
       << "plot \"" << dat << "\" using 1:" << q.gt_col + k
       << " with lines lw 2 lc rgb \"black\" title \"ground truth\", \\\n"
-      << "     \"\" using 1:" << q.est_col + k << " with lines lw 1.5 lc rgb \"" << colour
-      << "\" title \"estimate\"\n";
+      << "     \"\" using 1:" << q.est_col + k << " with lines lw 1.5 lc rgb \"" << colour << "\" title \"estimate\"\n";
     s << "set ylabel \"" << q.axes[k] << " error (" << q.unit << ")\"\n"
       << "plot ";
     if (has_covariance)
@@ -265,15 +259,14 @@ std::vector<std::string> WritePlotFiles(const std::vector<VariantResult>& result
   for (size_t v = 0; v < results.size(); ++v) {
     const VariantResult& r = results[v];
     if (!r.ok()) continue;
-    const std::vector<SeriesRow> rows =
-        ComparisonSeries(r.run, log, r.config, r.evaluation.transform);
+    const std::vector<SeriesRow> rows = ComparisonSeries(r.run, log, r.config, r.evaluation.transform);
     if (rows.empty()) continue;
     WriteSeriesData(rows, r.variant.name, dir / (r.variant.name + ".dat"));
     plotted.push_back(r.variant.name);
     for (const Quantity& q : quantities) {
       const std::string name = r.variant.name + "_" + q.key + ".gp";
       io::WriteFileAtomic(dir / name, QuantityScript(r.variant.name, kColours[v % std::size(kColours)], q, alignment,
-                                                         r.evaluation.nees.has_value()));
+                                                     r.evaluation.nees.has_value()));
       scripts.push_back(name);
     }
   }
@@ -287,13 +280,12 @@ std::vector<std::string> WritePlotFiles(const std::vector<VariantResult>& result
 }
 
 /// Runs gnuplot on each script inside `dir`. `shown_dir` is where the user will find them.
-PlotReport RenderPlots(const fs::path& dir, const std::vector<std::string>& scripts,
-                       const std::string& gnuplot, const fs::path& shown_dir) {
+PlotReport RenderPlots(const fs::path& dir, const std::vector<std::string>& scripts, const std::string& gnuplot,
+                       const fs::path& shown_dir) {
   PlotReport report;
   report.attempted = true;
   report.scripts = scripts;
-  const std::string how = "render them with: cd " + shown_dir.string() +
-                          " && for f in *.gp; do gnuplot \"$f\"; done";
+  const std::string how = "render them with: cd " + shown_dir.string() + " && for f in *.gp; do gnuplot \"$f\"; done";
   if (scripts.empty()) {
     report.message = "nothing to plot (no variant has estimates inside the ground truth)";
     return report;
@@ -307,8 +299,8 @@ PlotReport RenderPlots(const fs::path& dir, const std::vector<std::string>& scri
   }
   const fs::path log_file = dir / "gnuplot.log";
   for (const std::string& script : scripts) {
-    const std::string cmd = "cd " + ShellQuote(dir.string()) + " && " + ShellQuote(gnuplot) + " " +
-                            ShellQuote(script) + " > gnuplot.log 2>&1";
+    const std::string cmd = "cd " + ShellQuote(dir.string()) + " && " + ShellQuote(gnuplot) + " " + ShellQuote(script) +
+                            " > gnuplot.log 2>&1";
     const int status = std::system(cmd.c_str());
     const fs::path png = dir / fs::path(script).replace_extension(".png");
     std::error_code ec;
@@ -360,8 +352,8 @@ std::string ConsistencyTable(const std::vector<VariantResult>& results) {
   return s.str();
 }
 
-std::string Report(const std::vector<VariantResult>& results, const PlotReport& plots,
-                   const FlightLog& log, const CompareOptions& options) {
+std::string Report(const std::vector<VariantResult>& results, const PlotReport& plots, const FlightLog& log,
+                   const CompareOptions& options) {
   std::ostringstream s;
   s << "# vif comparison\n\n"
     << "Estimator variants run on the same log and evaluated against its ground truth.\n\n"
@@ -373,7 +365,8 @@ std::string Report(const std::vector<VariantResult>& results, const PlotReport& 
        "part of the ground truth's time span with estimates.\n\n";
   for (const auto& r : results)
     if (!r.ok()) s << "- **" << r.variant.name << " failed:** " << r.error << "\n";
-  s << "\n## Consistency\n\n" << ConsistencyTable(results) << "\n"
+  s << "\n## Consistency\n\n"
+    << ConsistencyTable(results) << "\n"
     << "NEES means over the frames: position and rotation 3 DoF, pose 6 DoF; a consistent "
        "filter's are close to the ideal.\n\n## Plots\n\n";
   if (!plots.attempted) {
@@ -401,12 +394,14 @@ std::string Report(const std::vector<VariantResult>& results, const PlotReport& 
     << std::max(log.images.size(), log.features.size()) << " images, " << log.ground_truth.size()
     << " ground-truth states)\n"
     << "- initialisation: "
-    << (options.run.initial ? "given" : options.run.init_from_ground_truth ? "from ground truth" : "static start")
+    << (options.run.initial                  ? "given"
+        : options.run.init_from_ground_truth ? "from ground truth"
+                                             : "static start")
     << (options.run.duration_s ? ", first " + Fixed(*options.run.duration_s, 1) + " s of the log" : "") << "\n"
     << "- alignment: " << eval::ToString(options.alignment) << "\n";
   for (const auto& r : results)
-    s << "- " << r.variant.name << ": estimator " << r.variant.estimator << ", model "
-      << ToString(r.variant.model) << ", vision " << (r.variant.vision ? "on" : "off") << "\n";
+    s << "- " << r.variant.name << ": estimator " << r.variant.estimator << ", model " << ToString(r.variant.model)
+      << ", vision " << (r.variant.vision ? "on" : "off") << "\n";
   if (!options.generated_at.empty()) s << "\nGenerated " << options.generated_at << "\n";
   return s.str();
 }
@@ -455,8 +450,7 @@ std::vector<Variant> DefaultVariants() {
 }
 
 Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& R) {
-  return {std::atan2(R(2, 1), R(2, 2)), std::asin(std::clamp(-R(2, 0), -1.0, 1.0)),
-          std::atan2(R(1, 0), R(0, 0))};
+  return {std::atan2(R(2, 1), R(2, 2)), std::asin(std::clamp(-R(2, 0), -1.0, 1.0)), std::atan2(R(1, 0), R(0, 0))};
 }
 
 Eigen::Matrix3d RollPitchYawJacobian(const Eigen::Matrix3d& R_W_B) {
@@ -557,8 +551,8 @@ CompareResult CompareInto(const Config& config, const FlightLog& log, const Comp
       eo_eval.rpe_lengths_m = kRpeLengthsM;
       eo_eval.gt_name = log.root.string() + " ground truth";
       eo_eval.est_name = v.name;
-      r.evaluation = eval::Evaluate(GroundTruthForEvaluation(log, stamps),
-                                    EstimateTrajectory(r.run.frames, r.config), eo_eval);
+      r.evaluation =
+          eval::Evaluate(GroundTruthForEvaluation(log, stamps), EstimateTrajectory(r.run.frames, r.config), eo_eval);
       json::Value m = eval::ToJson(r.evaluation);
       m["timing"] = Summary(r.run, log).at("timing");
       metrics[v.name] = m;
@@ -608,10 +602,11 @@ std::string ReportTable(const std::vector<VariantResult>& results) {
     }
     const json::Value t = Summary(r.run, FlightLog{}).at("timing");
     const auto& e = r.evaluation;
-    s << "| " << r.variant.name << " | " << Fixed(e.rms_xyz_m.x(), 3) << " | " << Fixed(e.rms_xyz_m.y(), 3)
-      << " | " << Fixed(e.rms_xyz_m.z(), 3) << " | " << Fixed(e.ate_m.rmse, 3) << " | "
-      << (e.sim3_scale ? Fixed(*e.sim3_scale, 4) : std::string("-")) << " | " << Fixed(e.rotation_deg.rmse, 2) << " | " << Fixed(t.at("per_image").at("median_ms").get<double>(), 3)
-      << " | " << Fixed(t.at("per_image").at("p99_ms").get<double>(), 3) << " | "
+    s << "| " << r.variant.name << " | " << Fixed(e.rms_xyz_m.x(), 3) << " | " << Fixed(e.rms_xyz_m.y(), 3) << " | "
+      << Fixed(e.rms_xyz_m.z(), 3) << " | " << Fixed(e.ate_m.rmse, 3) << " | "
+      << (e.sim3_scale ? Fixed(*e.sim3_scale, 4) : std::string("-")) << " | " << Fixed(e.rotation_deg.rmse, 2) << " | "
+      << Fixed(t.at("per_image").at("median_ms").get<double>(), 3) << " | "
+      << Fixed(t.at("per_image").at("p99_ms").get<double>(), 3) << " | "
       << Fixed(t.at("realtime_factor").get<double>(), 0) << " | " << Fixed(100 * e.coverage, 1) << " % |\n";
   }
   return s.str();

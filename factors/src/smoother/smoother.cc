@@ -25,8 +25,8 @@
 #include "vif/factors/state_prior_factor.h"
 #include "vif/factors/zero_velocity_factor.h"
 #include "vif/smoother/marginal_covariance.h"
-#include "window_graph.h"
 #include "vision_consistency.h"
+#include "window_graph.h"
 
 namespace vif {
 
@@ -35,17 +35,14 @@ Smoother::Smoother(const Config& config, const SmootherOptions& options)
   extrinsics_.R_B_C = config.camera.q_B_C.normalized().toRotationMatrix();
   extrinsics_.p_B_C = config.camera.p_B_C;
   gyro_sigma_ = config.imu.gyro_noise_density * std::sqrt(config.imu.rate_hz);
-  vision_gate_ = config.smoother.vision_gate_probability < 1
-                     ? Chi2Quantile(config.smoother.vision_gate_probability, 2)
-                     : std::numeric_limits<double>::infinity();
-  imu_gate_ = config.smoother.imu_gate_probability < 1
-                  ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
-                  : std::numeric_limits<double>::infinity();
+  vision_gate_ = config.smoother.vision_gate_probability < 1 ? Chi2Quantile(config.smoother.vision_gate_probability, 2)
+                                                             : std::numeric_limits<double>::infinity();
+  imu_gate_ = config.smoother.imu_gate_probability < 1 ? Chi2Quantile(config.smoother.imu_gate_probability, 5)
+                                                       : std::numeric_limits<double>::infinity();
   graph_ = std::make_unique<window::Graph>(options.batch);
   consistency_ = std::make_unique<VisionConsistency>(
       vision_gate_, static_cast<double>(config.camera.intrinsics.width) * config.camera.intrinsics.height);
 }
-
 
 Smoother::~Smoother() = default;
 
@@ -69,15 +66,14 @@ Smoother::Node& Smoother::AddNode(int64_t t_ns, bool is_frame) {
   return node;
 }
 
-
-void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost,
-                           std::unique_ptr<ceres::LossFunction> loss, std::vector<BlockRef> blocks) {
+void Smoother::AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
+                           std::vector<BlockRef> blocks) {
   joint_.valid = false;
   graph_->AddResidual(std::move(cost), std::move(loss), std::move(blocks));
 }
 
-void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
-                                 std::unique_ptr<ceres::LossFunction> loss, std::vector<BlockRef> blocks) {
+void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
+                                 std::vector<BlockRef> blocks) {
   if (!options_.filter_equivalent) {
     AddResidual(std::move(cost), std::move(loss), std::move(blocks));
     return;
@@ -98,7 +94,6 @@ void Smoother::AddVisionResidual(std::unique_ptr<ceres::CostFunction> cost,
   for (size_t k = 0, c = 0; k < J_t.size(); c += J_t[k].cols(), ++k) J.middleCols(c, J_t[k].cols()) = J_t[k];
   AddResidual(std::make_unique<MarginalizationPriorFactor>(prior_blocks, J, r), nullptr, std::move(blocks));
 }
-
 
 PriorBlock Smoother::PriorBlockAt(const BlockRef& b) {
   const double* d = graph_->BlockData(b);
@@ -125,8 +120,7 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
   const State x_prev = State::FromAmbient(prev.x.data());
   // A reading at the interval's end belongs to the new node itself.
   std::optional<IntervalReading> at_end;
-  if (!pending_readings_.empty() &&
-      pending_readings_.back().after_step == static_cast<int>(pending_.size()) - 1) {
+  if (!pending_readings_.empty() && pending_readings_.back().after_step == static_cast<int>(pending_.size()) - 1) {
     at_end = pending_readings_.back();
     pending_readings_.pop_back();
   }
@@ -145,8 +139,7 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
     prediction_ = carried;
     prediction_.steps = 0;
   }
-  AddResidual(std::move(interval), nullptr,
-              {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
+  AddResidual(std::move(interval), nullptr, {{BlockKind::kNode, prev_serial}, {BlockKind::kNode, node.serial}});
   pending_.clear();
   pending_readings_.clear();
   if (at_end) AddReadingFactors(node.serial, at_end->w_B, at_end->a_xy_B);
@@ -157,8 +150,8 @@ Smoother::Node& Smoother::AddNodeFromPending(int64_t t_ns, bool is_frame) {
 }
 
 std::unique_ptr<ceres::CostFunction> Smoother::MakeInterval(const std::vector<ImuStep>& steps,
-                                                           const std::vector<IntervalReading>& readings,
-                                                           const State& x_lin, State* x_end) const {
+                                                            const std::vector<IntervalReading>& readings,
+                                                            const State& x_lin, State* x_end) const {
   if (readings.empty()) {
     auto process = std::make_unique<ProcessFactor>(model_, steps, x_lin);
     if (x_end) *x_end = process->Predict(x_lin);
@@ -210,7 +203,8 @@ void Smoother::UpdateStandstill(double sigma_v_m_s) {
   } else if (options_.filter_equivalent) {
     RelinearizeNewestNode();  // its second update: from the updated values, as the EKF's
   }
-  AddResidual(std::make_unique<ZeroVelocityFactor>(sigma_v_m_s), nullptr, {{BlockKind::kNode, graph_->nodes.back()->serial}});
+  AddResidual(std::make_unique<ZeroVelocityFactor>(sigma_v_m_s), nullptr,
+              {{BlockKind::kNode, graph_->nodes.back()->serial}});
   ++counters_.standstill_updates;
   if (options_.filter_equivalent) {
     // The EKF applies it as its own update.
@@ -290,7 +284,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       }
       accepted.push_back({i, &f, std::move(cost), refused_by_gate});
     }
-    constexpr int kPassedOneIn = 4;     // the image is refused when under 1 in 4 pass
+    constexpr int kPassedOneIn = 4;  // the image is refused when under 1 in 4 pass
     const int judged = static_cast<int>(accepted.size()) + report.rejected_gate;
     if (distrusting) {
       // S distrusted: the gate decides an image only when it agrees with the state beyond
@@ -307,8 +301,10 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       }
       std::vector<Accepted> kept;
       for (size_t k = 0; k < accepted.size(); ++k) {
-        if (use[k]) kept.push_back(std::move(accepted[k]));
-        else ++(agrees ? report.rejected_gate : report.rejected_ransac);
+        if (use[k])
+          kept.push_back(std::move(accepted[k]));
+        else
+          ++(agrees ? report.rejected_gate : report.rejected_ransac);
       }
       accepted = std::move(kept);
       if (accepted.empty() && judged >= VisionConsistency::kMinJudged) {
@@ -402,9 +398,9 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
       f->keyframe_uv = obs[pick].uv;
       graph_->live_keys[f->id] = key;
       graph_->features[key] = std::move(f);
-      AddVisionResidual(std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho,
-                                                                   options_.sigma_anchor_m),
-                        nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, key}});
+      AddVisionResidual(
+          std::make_unique<InverseDepthAnchorFactor>(extrinsics_, rho0, sigma_rho, options_.sigma_anchor_m), nullptr,
+          {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, key}});
       AddVisionResidual(std::make_unique<ReprojectionInverseDepthFactor>(obs[pick].uv, cam, extrinsics_, sigma_px),
                         nullptr, {{BlockKind::kNode, node.serial}, {BlockKind::kFeature, key}});
       ++report.initialised;
@@ -524,11 +520,11 @@ void Smoother::UpdateCovariance() const {
   if (!covariance_stale_) return;
   covariance_stale_ = false;
   const auto P = MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), {graph_->nodes.back()->x.data()});
-  if (P) newest_covariance_ = *P;
-  else ++counters_.covariance_failures;  // keeps the last good covariance
+  if (P)
+    newest_covariance_ = *P;
+  else
+    ++counters_.covariance_failures;  // keeps the last good covariance
 }
-
-
 
 StateEstimate Smoother::Current() const {
   UpdateCovariance();
@@ -558,7 +554,8 @@ void Smoother::Finish() {
   std::move(graph_->nodes.begin(), graph_->nodes.end(), std::back_inserter(graph_->archived_nodes));
   graph_->nodes = std::move(graph_->archived_nodes);
   // Dropped frames were archived before older keyframes left: time order again.
-  std::sort(graph_->nodes.begin(), graph_->nodes.end(), [](const auto& a, const auto& b) { return a->serial < b->serial; });
+  std::sort(graph_->nodes.begin(), graph_->nodes.end(),
+            [](const auto& a, const auto& b) { return a->serial < b->serial; });
   for (auto& [key, f] : graph_->archived_features) graph_->features[key] = std::move(f);
   graph_->archived_features.clear();
   for (auto& r : graph_->residuals)
@@ -645,8 +642,8 @@ void Smoother::UpdatePrediction() {
 bool Smoother::AcceptReading(const BodyImu<double>& u) {
   if (std::isinf(imu_gate_)) return true;
   UpdatePrediction();
-  const ImuReadingPrediction pred = PredictImuReading(prediction_.x, prediction_.P, u.w_B, u.a_B.head<2>(),
-                                                      model_.k1, gyro_sigma_, config_.model.accel_xy_sigma);
+  const ImuReadingPrediction pred = PredictImuReading(prediction_.x, prediction_.P, u.w_B, u.a_B.head<2>(), model_.k1,
+                                                      gyro_sigma_, config_.model.accel_xy_sigma);
   const Eigen::LLT<Eigen::Matrix<double, 5, 5>> llt(pred.S);
   if (llt.info() != Eigen::Success || pred.nu.dot(llt.solve(pred.nu)) > imu_gate_) {
     ++counters_.imu_readings_gated;

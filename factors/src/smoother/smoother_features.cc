@@ -7,9 +7,6 @@
 #include <cmath>
 #include <set>
 
-#include "vif/smoother/smoother.h"
-#include "window_graph.h"
-#include "vision_consistency.h"
 #include "vif/core/imu_models.h"
 #include "vif/core/one_point_ransac.h"
 #include "vif/core/vehicle_cross_terms.h"
@@ -18,6 +15,9 @@
 #include "vif/factors/reprojection_euclidean_factor.h"
 #include "vif/factors/reprojection_inverse_depth_factor.h"
 #include "vif/smoother/marginal_covariance.h"
+#include "vif/smoother/smoother.h"
+#include "vision_consistency.h"
+#include "window_graph.h"
 
 namespace vif {
 
@@ -37,8 +37,8 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   }
   if (feats.empty()) return out;
   const bool reuse = joint_.valid && joint_.newest_serial == newest.serial && joint_.feature_keys == keys;
-  const auto P =
-      reuse ? std::optional<Eigen::MatrixXd>(joint_.P) : MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), targets);
+  const auto P = reuse ? std::optional<Eigen::MatrixXd>(joint_.P)
+                       : MarginalCovariance(*graph_->problem, graph_->BlocksInOrder(), targets);
   if (!P) {
     ++counters_.covariance_failures;
     return out;
@@ -54,8 +54,7 @@ std::vector<FeaturePrediction> Smoother::PredictFeatures() {
   size_t next_reading = 0;
   for (size_t i = 0; i < pending_.size(); ++i) {
     cross.Propagate(PredictStateAndCovariance(model_, &x, &P_xx, pending_[i].u, pending_[i].dt));
-    for (; next_reading < pending_readings_.size() &&
-           pending_readings_[next_reading].after_step == static_cast<int>(i);
+    for (; next_reading < pending_readings_.size() && pending_readings_[next_reading].after_step == static_cast<int>(i);
          ++next_reading) {
       const IntervalReading& z = pending_readings_[next_reading];
       const ImuReadingPrediction pred =
@@ -126,10 +125,9 @@ std::vector<size_t> Smoother::Consensus(const std::vector<std::pair<int64_t, Eig
   }
   std::vector<size_t> hypotheses(candidates.size());
   for (size_t k = 0; k < hypotheses.size(); ++k) hypotheses[k] = k;
-  std::vector<size_t> consensus =
-      OnePointRansac(predicted_.x, candidates, hypotheses, extrinsics_, config_.camera.intrinsics,
-                     VisionConsistency::kConsensusThresholdScale * config_.ekf.ransac_threshold_px,
-                     VisionConsistency::kMinSupport);
+  std::vector<size_t> consensus = OnePointRansac(
+      predicted_.x, candidates, hypotheses, extrinsics_, config_.camera.intrinsics,
+      VisionConsistency::kConsensusThresholdScale * config_.ekf.ransac_threshold_px, VisionConsistency::kMinSupport);
   for (size_t& k : consensus) k = observed_index[k];
   return consensus;
 }

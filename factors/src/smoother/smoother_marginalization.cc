@@ -7,14 +7,14 @@
 #include <cmath>
 #include <set>
 
-#include "vif/smoother/smoother.h"
-#include "window_graph.h"
 #include "vif/core/feature_models.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
 #include "vif/factors/reprojection_euclidean_factor.h"
 #include "vif/factors/reprojection_inverse_depth_factor.h"
 #include "vif/smoother/marginal_covariance.h"
+#include "vif/smoother/smoother.h"
+#include "window_graph.h"
 
 namespace vif {
 
@@ -257,8 +257,7 @@ bool Smoother::EvictOldestLostFeature() {
   return true;
 }
 
-void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
-                           const std::vector<int64_t>& feature_keys) {
+void Smoother::Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys) {
   const auto is_marg = [&](const BlockRef& b) {
     const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_keys;
     return std::find(v.begin(), v.end(), b.key) != v.end();
@@ -291,7 +290,8 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials,
   }
   for (int64_t s : node_serials) {
     for (auto& [id, f] : graph_->features) f->observed_by.erase(s);
-    const auto it = std::find_if(graph_->nodes.begin(), graph_->nodes.end(), [&](const auto& nd) { return nd->serial == s; });
+    const auto it =
+        std::find_if(graph_->nodes.begin(), graph_->nodes.end(), [&](const auto& nd) { return nd->serial == s; });
     graph_->problem->RemoveParameterBlock((*it)->x.data());
     if (options_.batch) graph_->archived_nodes.push_back(std::move(*it));
     graph_->nodes.erase(it);
@@ -318,9 +318,6 @@ void Smoother::RelinearizeNewestNode() {
   graph_->RemoveResiduals(res_idx);
   AddMarginalizationPrior(rows, blocks);
 }
-
-
-
 
 Eigen::MatrixXd Smoother::FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m) {
   const int n = static_cast<int>(A.cols());
@@ -356,7 +353,6 @@ void Smoother::AddMarginalizationPrior(const Eigen::MatrixXd& rows, const std::v
   AddResidual(std::move(prior), nullptr, blocks);
   graph_->residuals.back()->summary = true;
 }
-
 
 void Smoother::RecordLeavingFrames(const std::vector<int64_t>& serials,
                                    const std::vector<int64_t>& leaving_feature_keys) {

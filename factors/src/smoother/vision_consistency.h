@@ -52,8 +52,7 @@ class VisionConsistency {
   static constexpr size_t kMinSupport = 4;
 
   /// `gate_chi2`: the 2-dof χ² bound of the vision gate; `image_area_px2`: width x height.
-  VisionConsistency(double gate_chi2, double image_area_px2)
-      : gate_chi2_(gate_chi2), image_area_px2_(image_area_px2) {}
+  VisionConsistency(double gate_chi2, double image_area_px2) : gate_chi2_(gate_chi2), image_area_px2_(image_area_px2) {}
 
   /// Whether the window distrusts its S.
   bool distrusting() const { return distrusting_; }

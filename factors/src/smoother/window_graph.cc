@@ -26,8 +26,8 @@ double* Graph::BlockData(const BlockRef& b) {
   return const_cast<double*>(NodeBySerial(b.key).x.data());
 }
 
-bool Graph::LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks,
-                                  Eigen::VectorXd* r, std::vector<Eigen::MatrixXd>* J_t) {
+bool Graph::LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks, Eigen::VectorXd* r,
+                               std::vector<Eigen::MatrixXd>* J_t) {
   const int rows = cost.num_residuals();
   std::vector<double*> params;
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J_amb;
@@ -41,8 +41,10 @@ bool Graph::LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vecto
   if (!cost.Evaluate(params.data(), r->data(), jac.data())) return false;
   J_t->clear();
   for (size_t k = 0; k < blocks.size(); ++k) {
-    if (blocks[k].kind == BlockKind::kNode) J_t->push_back(J_amb[k] * PlusJacobian(State::FromAmbient(params[k])));
-    else J_t->push_back(J_amb[k]);
+    if (blocks[k].kind == BlockKind::kNode)
+      J_t->push_back(J_amb[k] * PlusJacobian(State::FromAmbient(params[k])));
+    else
+      J_t->push_back(J_amb[k]);
   }
   return true;
 }
@@ -70,8 +72,8 @@ int Graph::TangentSize(const BlockRef& b) const {
   return b.kind == BlockKind::kNode ? Tangent::kDim : features.at(b.key)->dim;
 }
 
-void Graph::LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order,
-                             Eigen::MatrixXd* A, Eigen::VectorXd* r) {
+void Graph::LinearizeRows(const std::vector<size_t>& res_idx, const std::vector<BlockRef>& order, Eigen::MatrixXd* A,
+                          Eigen::VectorXd* r) {
   std::vector<int> offset;
   int n = 0;
   for (const auto& b : order) {

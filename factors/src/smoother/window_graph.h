@@ -43,7 +43,7 @@ struct Node {
 struct Feature {
   int64_t key = 0;  ///< unique over the run (a track id can come back after its feature left)
   int64_t id = 0;   ///< the observations' track id
-  int dim = 6;  ///< 6 inverse depth, 3 Euclidean
+  int dim = 6;      ///< 6 inverse depth, 3 Euclidean
   Eigen::Matrix<double, 6, 1> y = Eigen::Matrix<double, 6, 1>::Zero();
   std::set<int64_t> observed_by;  ///< node serials with a residual on this feature
   /// Images without a match: filter-equivalent, consecutive ones; with
@@ -53,7 +53,7 @@ struct Feature {
   /// Its pixel in the last keyframe that matched it (smoother.keyframes: the parallax).
   int64_t keyframe_serial = -1;
   Eigen::Vector2d keyframe_uv = Eigen::Vector2d::Zero();
-  bool landmark = false;          ///< a known landmark (AddEuclideanLandmark): never leaves the window
+  bool landmark = false;  ///< a known landmark (AddEuclideanLandmark): never leaves the window
   /// Seeded while the window distrusted its S (VisionConsistency) and not used in an image
   /// since: its one pixel may be anything, so the batch does not join it to its track.
   bool unconfirmed = false;
@@ -94,8 +94,8 @@ class Graph {
 
   /// Residual and tangent Jacobians (one per block) of `cost` at the blocks' current
   /// values; false where the cost is not defined there.
-  bool LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks,
-                          Eigen::VectorXd* r, std::vector<Eigen::MatrixXd>* J_t);
+  bool LinearizeAtCurrent(const ceres::CostFunction& cost, const std::vector<BlockRef>& blocks, Eigen::VectorXd* r,
+                          std::vector<Eigen::MatrixXd>* J_t);
   /// The whitened (and, with a robust loss, IRLS-weighted) Jacobian rows A and residuals
   /// r of residuals[res_idx] at the current values, in tangent coordinates, with the
   /// columns of the blocks in `order`.
@@ -105,7 +105,7 @@ class Graph {
   std::unique_ptr<ceres::Problem> problem = MakeProblem();
   std::vector<std::unique_ptr<Node>> nodes;              ///< in time order, the window
   std::map<int64_t, std::unique_ptr<Feature>> features;  ///< by Feature::key
-  std::map<int64_t, int64_t> live_keys;  ///< track id -> key of the features in the window
+  std::map<int64_t, int64_t> live_keys;                  ///< track id -> key of the features in the window
   int64_t next_feature_key = 0;
   std::vector<std::unique_ptr<Residual>> residuals;
   // Batch: what the window folded, kept for the final solve over everything.

@@ -144,7 +144,8 @@ FactorJacobianCheck CheckFactorJacobians(const ceres::CostFunction& f, const Fac
     return c;
   }
   for (size_t i = 0; i < b.values.size(); ++i) {
-    const JacobianComparison cmp = CompareJacobians(analytic[i], NumericTangentJacobian(f, b, i, h), central_difference_tol);
+    const JacobianComparison cmp =
+        CompareJacobians(analytic[i], NumericTangentJacobian(f, b, i, h), central_difference_tol);
     c.central_difference_error = std::max(c.central_difference_error, cmp.worst);
     if (!cmp.ok) failures << "block " << i << " against central differences: " << cmp.message << "\n";
   }

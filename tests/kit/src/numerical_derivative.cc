@@ -22,8 +22,8 @@ Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen:
 
 Eigen::MatrixXd NumericJacobianThroughPlus(const std::function<Eigen::VectorXd(const State&)>& f, const State& x,
                                            double h) {
-  return NumericJacobian([&](const Eigen::VectorXd& d) { return f(x.Plus(TangentVector<double>(d))); },
-                         Tangent::kDim, h);
+  return NumericJacobian([&](const Eigen::VectorXd& d) { return f(x.Plus(TangentVector<double>(d))); }, Tangent::kDim,
+                         h);
 }
 
 TangentMatrix NumericStateMapJacobian(const std::function<State(const State&)>& g, const State& x, double h) {

@@ -55,18 +55,18 @@ struct DragFitOptions {
 
 /// The fitted drag model and its quality.
 struct DragFit {
-  double k1 = 0;                                        ///< rotor-drag coefficient (1/s)
-  Eigen::Vector2d bias_xy = Eigen::Vector2d::Zero();    ///< accelerometer bias x/y in B (m/s²)
-  Eigen::Vector2d r2_xy = Eigen::Vector2d::Zero();      ///< R² of the low-passed fit per axis
-  Eigen::Vector2d residual_std_xy = Eigen::Vector2d::Zero();  ///< raw per-sample residual σ (m/s²)
+  double k1 = 0;                                                      ///< rotor-drag coefficient (1/s)
+  Eigen::Vector2d bias_xy = Eigen::Vector2d::Zero();                  ///< accelerometer bias x/y in B (m/s²)
+  Eigen::Vector2d r2_xy = Eigen::Vector2d::Zero();                    ///< R² of the low-passed fit per axis
+  Eigen::Vector2d residual_std_xy = Eigen::Vector2d::Zero();          ///< raw per-sample residual σ (m/s²)
   Eigen::Vector2d lowpass_residual_std_xy = Eigen::Vector2d::Zero();  ///< low-passed residual σ (m/s²)
-  Eigen::Vector3d thrust_axis_imu = Eigen::Vector3d::UnitZ();  ///< z_B in I, unit
-  Eigen::Quaterniond q_B_I = Eigen::Quaterniond::Identity();   ///< fitted R_B_I (heading: see file comment)
-  double k1_std = 0;             ///< standard error of k1 from the low-passed residuals (1/s), optimistic
-  double max_speed_xy_m_s = 0;   ///< largest horizontal body speed among the samples used (m/s)
-  size_t samples = 0;            ///< IMU samples used
-  int iterations = 0;            ///< Gauss-Newton iterations
-  double cutoff_hz = 0;          ///< the low-pass cutoff used (Hz)
+  Eigen::Vector3d thrust_axis_imu = Eigen::Vector3d::UnitZ();         ///< z_B in I, unit
+  Eigen::Quaterniond q_B_I = Eigen::Quaterniond::Identity();          ///< fitted R_B_I (heading: see file comment)
+  double k1_std = 0;            ///< standard error of k1 from the low-passed residuals (1/s), optimistic
+  double max_speed_xy_m_s = 0;  ///< largest horizontal body speed among the samples used (m/s)
+  size_t samples = 0;           ///< IMU samples used
+  int iterations = 0;           ///< Gauss-Newton iterations
+  double cutoff_hz = 0;         ///< the low-pass cutoff used (Hz)
 };
 
 /// Fits the drag model to `log` (IMU + ground truth with velocity).

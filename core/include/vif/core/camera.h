@@ -79,8 +79,7 @@ Eigen::Matrix<T, 2, 1> Distort(const CameraIntrinsics& cam, const Eigen::Matrix<
       const T s = thd / r;
       if (d_d_d_n) {
         // d thd / d th, d th / d r, d s / d r.
-        const T d_thd_d_th =
-            T(1) + th2 * (T(3) * k1 + th2 * (T(5) * k2 + th2 * (T(7) * k3 + th2 * T(9) * k4)));
+        const T d_thd_d_th = T(1) + th2 * (T(3) * k1 + th2 * (T(5) * k2 + th2 * (T(7) * k3 + th2 * T(9) * k4)));
         const T d_th_d_r = T(1) / (T(1) + r2);
         const T d_s_d_r = (d_thd_d_th * d_th_d_r * r - thd) / r2;
         Eigen::Matrix<T, 1, 2> d_r_d_n(x / r, y / r);

@@ -50,7 +50,7 @@ struct CameraConfig {
   /// YAML: `R_B_C` (row-major) or `q_B_C` (wxyz).
   Eigen::Quaterniond q_B_C = DefaultFrontCamera();
   Eigen::Vector3d p_B_C{0.08, 0.0, 0.0};  ///< camera optical centre in B (m)
-  double pixel_sigma = 0.5;                ///< feature measurement σ per pixel axis (px)
+  double pixel_sigma = 0.5;               ///< feature measurement σ per pixel axis (px)
 
   /// The default intrinsics described above.
   static CameraIntrinsics DefaultIntrinsics() {
@@ -95,17 +95,17 @@ struct InitConfig {
   /// means of accel or gyro leave their starting values by these margins. For logs that
   /// start on the ground (EuRoC); off by default, as the simulator's flight starts hovering.
   bool standstill_zero_velocity = false;
-  double standstill_window_s = 0.2;          ///< averaging window (s)
+  double standstill_window_s = 0.2;           ///< averaging window (s)
   double standstill_max_accel_change = 0.25;  ///< m/s²
   double standstill_max_gyro_change = 0.03;   ///< rad/s
   double standstill_sigma_v = 0.01;           ///< σ of the zero-velocity measurement per axis (m/s)
-  double sigma_p = 0.01;              ///< position (m)
-  double sigma_v = 0.1;               ///< body velocity (m/s)
-  double sigma_roll_pitch_deg = 2.0;  ///< roll and pitch (deg)
-  double sigma_yaw_deg = 0.1;         ///< yaw (deg); E's heading is the start heading
-  double sigma_w = 0.05;              ///< angular velocity (rad/s)
-  double sigma_bg = 0.01;             ///< gyro bias (rad/s)
-  double sigma_ba = 0.1;              ///< accelerometer bias (m/s²)
+  double sigma_p = 0.01;                      ///< position (m)
+  double sigma_v = 0.1;                       ///< body velocity (m/s)
+  double sigma_roll_pitch_deg = 2.0;          ///< roll and pitch (deg)
+  double sigma_yaw_deg = 0.1;                 ///< yaw (deg); E's heading is the start heading
+  double sigma_w = 0.05;                      ///< angular velocity (rad/s)
+  double sigma_bg = 0.01;                     ///< gyro bias (rad/s)
+  double sigma_ba = 0.1;                      ///< accelerometer bias (m/s²)
 };
 
 /// EKF options.
@@ -144,14 +144,14 @@ struct SmootherConfig {
   /// and readings are joined into one interval between its neighbours (nothing of the
   /// IMU is lost). false: the window holds consecutive frames.
   bool keyframes = false;
-  int recent_frames = 3;               ///< newest frames kept whether keyframes or not (>= 1)
-  double keyframe_parallax_px = 10.0;  ///< mean pixel motion since the last keyframe that makes one
+  int recent_frames = 3;                 ///< newest frames kept whether keyframes or not (>= 1)
+  double keyframe_parallax_px = 10.0;    ///< mean pixel motion since the last keyframe that makes one
   double keyframe_max_interval_s = 1.0;  ///< a keyframe at least this often (s)
   /// The window first marginalises once it holds max(window_frames, startup_frames) image
   /// nodes, so the initial estimate's errors are corrected over that many frames before any
   /// linearisation point is frozen into a prior (>= 0).
   int startup_frames = 20;
-  int state_stride = 0;    ///< also keep every n-th IMU state between frames; 0: states at frames only
+  int state_stride = 0;  ///< also keep every n-th IMU state between frames; 0: states at frames only
   /// The window's linear solver, YAML in Ceres' spelling: `DENSE_SCHUR` | `SPARSE_NORMAL_CHOLESKY` | `SPARSE_SCHUR`.
   ceres::LinearSolverType linear_solver = ceres::DENSE_SCHUR;
   /// The full batch's linear solver, one of the same three.
@@ -172,7 +172,7 @@ struct SmootherConfig {
   int startup_max_iterations = 50;
   double startup_function_tolerance = 1e-6;
   RobustLoss loss = RobustLoss::kHuber;  ///< robust loss on the vision residuals
-  double loss_scale_px = 2.0;   ///< robust loss scale (px)
+  double loss_scale_px = 2.0;            ///< robust loss scale (px)
   /// χ² gate on each IMU reading (gyro + accel-drag, 5 dof) against its prediction,
   /// as the EKF gates it; 1 would accept every reading. In (0, 1].
   double imu_gate_probability = 0.999;
@@ -205,34 +205,34 @@ struct SmootherConfig {
 /// paper's "SbID" comparison, ORB descriptors matched without a motion prior.
 struct FrontendConfig {
   FrontendMatcher matcher = FrontendMatcher::kPatch;  ///< patch (active search) | orb (no motion prior)
-  int patch_size = 11;                ///< side of the square patch descriptor (px, odd, >= 5)
-  int fast_threshold = 20;            ///< FAST intensity threshold (gray levels)
-  int grid_cols = 8;                  ///< detection buckets across the image
-  int grid_rows = 6;                  ///< detection buckets down the image
-  double search_sigma = 3.0;          ///< search inside the search_sigma-σ ellipse of S
-  double max_search_radius_px = 40;   ///< cap on the half-size of the search region (px)
-  double min_ncc = 0.8;               ///< smallest normalised cross-correlation of a match, (0, 1)
-  bool warp_patch = true;             ///< warp the patch by the predicted image motion
-  int orb_features = 500;             ///< ORB keypoints detected per image (orb matcher)
+  int patch_size = 11;                                ///< side of the square patch descriptor (px, odd, >= 5)
+  int fast_threshold = 20;                            ///< FAST intensity threshold (gray levels)
+  int grid_cols = 8;                                  ///< detection buckets across the image
+  int grid_rows = 6;                                  ///< detection buckets down the image
+  double search_sigma = 3.0;                          ///< search inside the search_sigma-σ ellipse of S
+  double max_search_radius_px = 40;                   ///< cap on the half-size of the search region (px)
+  double min_ncc = 0.8;                               ///< smallest normalised cross-correlation of a match, (0, 1)
+  bool warp_patch = true;                             ///< warp the patch by the predicted image motion
+  int orb_features = 500;                             ///< ORB keypoints detected per image (orb matcher)
 };
 
 /// Simulator options (the truth side; model.* is what the estimators assume).
 struct SimConfig {
   double duration_s = 60.0;
   uint64_t seed = 1;
-  std::string trajectory = "aggressive";  ///< | replay
-  std::filesystem::path replay_file;      ///< ASL ground-truth csv or TUM file for `replay`
-  double integration_rate_hz = 1000.0;    ///< truth integration rate (Hz)
-  double k1 = 0.3;                        ///< true rotor-drag coefficient (1/s)
-  Eigen::Vector3d room_size_m{4.0, 4.0, 3.0};  ///< Vicon-room-sized box (m)
-  double landmark_density_per_m2 = 3.0;   ///< landmarks per m² of wall, floor and ceiling
-  double pixel_noise_px = 0.5;            ///< σ of simulated pixel noise (px)
-  double outlier_fraction = 0.0;          ///< fraction of observations replaced by outliers, [0, 1)
-  double vibration_accel_std = 0.0;       ///< extra white accel noise from rotor vibration (m/s²)
-  double vibration_gyro_std = 0.0;        ///< extra white gyro noise from rotor vibration (rad/s)
+  std::string trajectory = "aggressive";                    ///< | replay
+  std::filesystem::path replay_file;                        ///< ASL ground-truth csv or TUM file for `replay`
+  double integration_rate_hz = 1000.0;                      ///< truth integration rate (Hz)
+  double k1 = 0.3;                                          ///< true rotor-drag coefficient (1/s)
+  Eigen::Vector3d room_size_m{4.0, 4.0, 3.0};               ///< Vicon-room-sized box (m)
+  double landmark_density_per_m2 = 3.0;                     ///< landmarks per m² of wall, floor and ceiling
+  double pixel_noise_px = 0.5;                              ///< σ of simulated pixel noise (px)
+  double outlier_fraction = 0.0;                            ///< fraction of observations replaced by outliers, [0, 1)
+  double vibration_accel_std = 0.0;                         ///< extra white accel noise from rotor vibration (m/s²)
+  double vibration_gyro_std = 0.0;                          ///< extra white gyro noise from rotor vibration (rad/s)
   Eigen::Vector3d initial_gyro_bias{0.003, -0.002, 0.001};  ///< true b_g at t = 0 (rad/s)
   Eigen::Vector3d initial_accel_bias{0.05, -0.03, 0.02};    ///< true b_a at t = 0 (m/s²)
-  double max_landmark_range_m = 8.0;      ///< landmarks farther than this are not observed (m)
+  double max_landmark_range_m = 8.0;                        ///< landmarks farther than this are not observed (m)
 };
 
 /// The whole configuration of a run.
@@ -246,7 +246,7 @@ struct Config {
   SmootherConfig smoother;
   FrontendConfig frontend;
   SimConfig sim;
-  InputLimits limits;  ///< plausibility limits on the log (YAML: `limits`)
+  InputLimits limits;                 ///< plausibility limits on the log (YAML: `limits`)
   std::filesystem::path source_file;  ///< the file it was loaded from (empty for defaults)
 };
 
@@ -273,8 +273,7 @@ std::vector<ConfigIssue> ValidateConfig(const Config& config, const std::string&
 
 /// First line of every config vif writes (ConfigToYaml): how a config output is
 /// recognised as vif's own before it is replaced.
-inline constexpr const char* kConfigHeaderLine =
-    "# vif effective configuration (every key; reload with LoadConfig)";
+inline constexpr const char* kConfigHeaderLine = "# vif effective configuration (every key; reload with LoadConfig)";
 
 /// The effective config as YAML text (every key, numbers in their shortest round-trip
 /// form, no sensor_yaml indirection; `sim.replay_file` only when set);

@@ -56,8 +56,8 @@ class ConfigError : public InputError {
   const std::vector<ConfigIssue>& issues() const { return issues_; }
 
   static std::string Format(const std::vector<ConfigIssue>& issues) {
-    std::string s = "invalid configuration (" + std::to_string(issues.size()) + " problem" +
-                    (issues.size() == 1 ? "" : "s") + "):";
+    std::string s =
+        "invalid configuration (" + std::to_string(issues.size()) + " problem" + (issues.size() == 1 ? "" : "s") + "):";
     for (const auto& i : issues) s += "\n  " + i.file + ": " + i.key + ": " + i.why;
     return s;
   }

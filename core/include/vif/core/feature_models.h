@@ -49,8 +49,8 @@ Vec3<T> InverseDepthRay(const T& theta, const T& phi, Eigen::Matrix<T, 3, 2>* d_
 /// R_{BC}^\top p_{BC} \f$ (m), with \f$ \partial h_C/\partial \delta x \f$ (3x18) and
 /// \f$ \partial h_C / \partial X_W \f$ (3x3).
 template <typename T>
-Vec3<T> EuclideanPointInCamera(const VehicleState<T>& x, const CameraExtrinsics& ext,
-                               const Vec3<T>& X_W, Eigen::Matrix<T, 3, 18>* d_hC_d_x = nullptr,
+Vec3<T> EuclideanPointInCamera(const VehicleState<T>& x, const CameraExtrinsics& ext, const Vec3<T>& X_W,
+                               Eigen::Matrix<T, 3, 18>* d_hC_d_x = nullptr,
                                Eigen::Matrix<T, 3, 3>* d_hC_d_X = nullptr) {
   const Mat3<T> R_W_B = x.q_W_B.toRotationMatrix();
   const Mat3<T> R_C_B = ext.R_B_C.transpose().cast<T>();
@@ -68,8 +68,8 @@ Vec3<T> EuclideanPointInCamera(const VehicleState<T>& x, const CameraExtrinsics&
 /// \f$ h_C = R_{BC}^\top (R_{WB}^\top(\rho (x_0 - p_{WB}) + m) - \rho\, p_{BC}) \f$,
 /// with \f$ \partial h_C/\partial \delta x \f$ (3x18) and \f$ \partial h_C/\partial y \f$ (3x6).
 template <typename T>
-Vec3<T> InverseDepthPointInCamera(const VehicleState<T>& x, const CameraExtrinsics& ext,
-                                  const Vec6<T>& y, Eigen::Matrix<T, 3, 18>* d_hC_d_x = nullptr,
+Vec3<T> InverseDepthPointInCamera(const VehicleState<T>& x, const CameraExtrinsics& ext, const Vec6<T>& y,
+                                  Eigen::Matrix<T, 3, 18>* d_hC_d_x = nullptr,
                                   Eigen::Matrix<T, 3, 6>* d_hC_d_y = nullptr) {
   const Mat3<T> R_W_B = x.q_W_B.toRotationMatrix();
   const Mat3<T> R_C_B = ext.R_B_C.transpose().cast<T>();
@@ -96,8 +96,7 @@ Vec3<T> InverseDepthPointInCamera(const VehicleState<T>& x, const CameraExtrinsi
 /// Pixel of a camera-frame point with the chain rule applied to the point's Jacobians:
 /// returns false when the point is behind the camera. `d_hC_d_*` are inputs; `d_uv_d_*` outputs.
 template <typename T, int N>
-bool ProjectWithJacobians(const CameraIntrinsics& cam, const Vec3<T>& h_C,
-                          const Eigen::Matrix<T, 3, 18>* d_hC_d_x,
+bool ProjectWithJacobians(const CameraIntrinsics& cam, const Vec3<T>& h_C, const Eigen::Matrix<T, 3, 18>* d_hC_d_x,
                           const Eigen::Matrix<T, 3, N>* d_hC_d_f, Eigen::Matrix<T, 2, 1>* uv,
                           Eigen::Matrix<T, 2, 18>* d_uv_d_x, Eigen::Matrix<T, 2, N>* d_uv_d_f) {
   Eigen::Matrix<T, 2, 3> d_uv_d_hC;
@@ -121,8 +120,7 @@ struct InverseDepthInit {
 };
 /// Returns nullopt when the pixel cannot be undistorted.
 std::optional<InverseDepthInit> InitInverseDepth(const State& x, const CameraExtrinsics& ext,
-                                                 const CameraIntrinsics& cam,
-                                                 const Eigen::Vector2d& uv, double rho0);
+                                                 const CameraIntrinsics& cam, const Eigen::Vector2d& uv, double rho0);
 
 /// \f$ \sigma_\rho \f$ such that \f$ [d_{min}, \infty) \f$ lies within \f$ \rho_0 \pm 2\sigma_\rho \f$,
 /// i.e. \f$ \sigma_\rho = \max(1/d_{min} - \rho_0,\ \rho_0) / 2 \f$ (1/m).
@@ -132,8 +130,7 @@ double InverseDepthSigma(double rho0, double min_depth_m);
 /// camera centre \f$ p_{WC} \f$: \f$ L = 4\sigma_\rho |\cos\alpha| / (\rho^2 d_1) \f$ with
 /// \f$ d_1 = |X_W - p_{WC}| \f$ and α the angle between the ray m and \f$ X_W - p_{WC} \f$.
 /// Small L (< 0.1) means the Euclidean form is linear enough to switch to.
-double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho,
-                      const Eigen::Vector3d& p_W_C);
+double LinearityIndex(const Eigen::Matrix<double, 6, 1>& y, double sigma_rho, const Eigen::Vector3d& p_W_C);
 
 /// Euclidean point of an inverse-depth feature, \f$ X_W = x_0 + m(\theta, \phi)/\rho \f$,
 /// with \f$ \partial X_W / \partial y \f$ (3x6) for converting its covariance.
@@ -155,9 +152,9 @@ Eigen::Vector3d InverseDepthToEuclidean(const Eigen::Matrix<double, 6, 1>& y,
 /// negated, each angle within π of the reference. A change of variables for a state
 /// on that branch needs them.
 Eigen::Matrix<double, 6, 1> EuclideanToInverseDepth(const Eigen::Vector3d& X_W, const Eigen::Vector3d& x0_W,
-                                                     Eigen::Matrix<double, 6, 3>* d_y_d_X = nullptr,
-                                                     Eigen::Matrix<double, 6, 3>* d_y_d_x0 = nullptr,
-                                                     const Eigen::Matrix<double, 6, 1>* branch_of = nullptr);
+                                                    Eigen::Matrix<double, 6, 3>* d_y_d_X = nullptr,
+                                                    Eigen::Matrix<double, 6, 3>* d_y_d_x0 = nullptr,
+                                                    const Eigen::Matrix<double, 6, 1>* branch_of = nullptr);
 
 /// A covariance after one of its inverse-depth features becomes Euclidean: the feature's
 /// 6 rows and columns at `offset` become the 3 of \f$ X_W \f$, \f$ P_{X\cdot} = J P_{y\cdot} \f$

@@ -14,8 +14,7 @@ namespace vif {
 /// features: greedily, each next one the farthest (in pixels) from the tracked ones
 /// (`tracked[i]`) and from those already chosen, so new features spread over the image.
 /// Ties go to the lower index; deterministic.
-std::vector<size_t> SpreadNewFeatures(const std::vector<FeatureObservation>& obs,
-                                      const std::vector<bool>& tracked,
+std::vector<size_t> SpreadNewFeatures(const std::vector<FeatureObservation>& obs, const std::vector<bool>& tracked,
                                       const std::vector<bool>& candidate);
 
 }  // namespace vif

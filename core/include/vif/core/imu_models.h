@@ -44,10 +44,10 @@ Eigen::Matrix<T, 2, 1> AccelDragMeasurement(const VehicleState<T>& x, double k1,
 /// rows \f$ z = [\omega_{B,meas};\ a_{B,xy,meas}] \f$ (rad/s, m/s²) with white noise
 /// \f$ R = \mathrm{diag}(\sigma_g^2 I_3, \sigma_a^2 I_2) \f$.
 struct ImuReadingPrediction {
-  Eigen::Matrix<double, 5, 1> nu;     ///< innovation \f$ \nu = z - h(x) \f$
-  Eigen::Matrix<double, 5, 18> H;     ///< \f$ \partial h / \partial \delta x \f$
-  Eigen::Matrix<double, 18, 5> PHt;   ///< \f$ P H^\top \f$
-  Eigen::Matrix<double, 5, 5> S;      ///< \f$ H P H^\top + R \f$
+  Eigen::Matrix<double, 5, 1> nu;    ///< innovation \f$ \nu = z - h(x) \f$
+  Eigen::Matrix<double, 5, 18> H;    ///< \f$ \partial h / \partial \delta x \f$
+  Eigen::Matrix<double, 18, 5> PHt;  ///< \f$ P H^\top \f$
+  Eigen::Matrix<double, 5, 5> S;     ///< \f$ H P H^\top + R \f$
 };
 
 /// The reading's innovation and its covariance at the state x with covariance P (18x18,

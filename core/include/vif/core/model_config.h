@@ -30,11 +30,11 @@ ProcessModelKind ParseProcessModelKind(const std::string& name);
 
 /// The IMU (defaults: ADIS16448 as in the EuRoC VI-Sensor, 200 Hz).
 struct ImuConfig {
-  double rate_hz = 200.0;                ///< nominal sample rate (Hz)
-  double gyro_noise_density = 2.0e-4;    ///< gyro white noise (rad/s/√Hz)
-  double gyro_random_walk = 2.0e-5;      ///< gyro bias random walk (rad/s²/√Hz)
-  double accel_noise_density = 2.0e-3;   ///< accelerometer white noise (m/s²/√Hz)
-  double accel_random_walk = 3.0e-3;     ///< accelerometer bias random walk (m/s³/√Hz)
+  double rate_hz = 200.0;               ///< nominal sample rate (Hz)
+  double gyro_noise_density = 2.0e-4;   ///< gyro white noise (rad/s/√Hz)
+  double gyro_random_walk = 2.0e-5;     ///< gyro bias random walk (rad/s²/√Hz)
+  double accel_noise_density = 2.0e-3;  ///< accelerometer white noise (m/s²/√Hz)
+  double accel_random_walk = 3.0e-3;    ///< accelerometer bias random walk (m/s³/√Hz)
   /// Rotation from the IMU frame I to the thrust-aligned body frame B,
   /// \f$ x_B = R(q_{BI})\, x_I \f$. YAML: `R_B_I` (row-major) or `q_B_I` (wxyz).
   Eigen::Quaterniond q_B_I = Eigen::Quaterniond::Identity();
@@ -47,14 +47,14 @@ struct ImuConfig {
 /// Process and inertial measurement models (models.md, eq. 1, 5, 6).
 struct ModelConfig {
   ProcessModelKind kind = ProcessModelKind::kDrag;  ///< YAML: `drag` | `strapdown` | `constvel`
-  double k1 = 0.3;        ///< rotor-drag coefficient (1/s)
-  double gravity = 9.81;  ///< |g| (m/s²), g_E = [0, 0, -gravity]
-  double drag_accel_density = 0.0015;         ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
-  double angular_accel_density = 1.0;         ///< η_ω: random walk of ω (rad/s²/√Hz)
-  double position_integration_density = 1e-4;  ///< process noise on ṗ (m/√s)
-  double attitude_integration_density = 5e-5;  ///< process noise on q̇ (rad/√s)
-  double accel_xy_sigma = 0.028;  ///< σ of the accel-drag measurement h_a per sample (m/s²)
-  double constvel_accel_density = 2.0;  ///< acceleration noise of the const-velocity model (m/s²/√Hz)
+  double k1 = 0.3;                                  ///< rotor-drag coefficient (1/s)
+  double gravity = 9.81;                            ///< |g| (m/s²), g_E = [0, 0, -gravity]
+  double drag_accel_density = 0.0015;               ///< η_vx, η_vy: uncertainty of v̇_xy (m/s²/√Hz)
+  double angular_accel_density = 1.0;               ///< η_ω: random walk of ω (rad/s²/√Hz)
+  double position_integration_density = 1e-4;       ///< process noise on ṗ (m/√s)
+  double attitude_integration_density = 5e-5;       ///< process noise on q̇ (rad/√s)
+  double accel_xy_sigma = 0.028;                    ///< σ of the accel-drag measurement h_a per sample (m/s²)
+  double constvel_accel_density = 2.0;              ///< acceleration noise of the const-velocity model (m/s²/√Hz)
 };
 
 }  // namespace vif

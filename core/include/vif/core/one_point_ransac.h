@@ -33,11 +33,11 @@ namespace vif {
 struct RansacCandidate {
   int dim = 6;  ///< 6: inverse depth [x0, y0, z0, θ, φ, ρ]; 3: Euclidean X_W in the first three entries
   Eigen::Matrix<double, 6, 1> param = Eigen::Matrix<double, 6, 1>::Zero();  ///< ŷ_k at the prediction
-  Eigen::Index offset = 0;  ///< first row of ŷ_k in the joint state
-  Eigen::Vector2d uv_observed_px = Eigen::Vector2d::Zero();   ///< u_k
-  Eigen::Vector2d uv_predicted_px = Eigen::Vector2d::Zero();  ///< h_k(x̂, ŷ_k)
-  Eigen::Matrix2d S = Eigen::Matrix2d::Identity();           ///< H_k P H_kᵀ + R (px²)
-  Eigen::Matrix<double, Eigen::Dynamic, 2> PHt;               ///< P H_kᵀ over the joint state
+  Eigen::Index offset = 0;                                                  ///< first row of ŷ_k in the joint state
+  Eigen::Vector2d uv_observed_px = Eigen::Vector2d::Zero();                 ///< u_k
+  Eigen::Vector2d uv_predicted_px = Eigen::Vector2d::Zero();                ///< h_k(x̂, ŷ_k)
+  Eigen::Matrix2d S = Eigen::Matrix2d::Identity();                          ///< H_k P H_kᵀ + R (px²)
+  Eigen::Matrix<double, Eigen::Dynamic, 2> PHt;                             ///< P H_kᵀ over the joint state
 };
 
 /// The pixel of a feature (`dim`, `param` as in RansacCandidate) seen from `x`, without

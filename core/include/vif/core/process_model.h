@@ -110,8 +110,7 @@ struct ProcessNoiseIndex {
 /// `noise` (ProcessNoiseIndex layout) is zero when null: the estimators propagate the
 /// mean; a given n is how Monte-Carlo tests and the G check draw a noisy step.
 template <typename T>
-VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T>& x,
-                               const BodyImu<T>& u, double dt,
+VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T>& x, const BodyImu<T>& u, double dt,
                                Eigen::Matrix<T, 18, 18>* d_next_d_curr = nullptr,
                                Eigen::Matrix<T, 18, 18>* d_next_d_noise = nullptr,
                                const Eigen::Matrix<T, 18, 1>* noise = nullptr) {
@@ -196,15 +195,14 @@ VehicleState<T> PropagateState(const ProcessModelParams& m, const VehicleState<T
     // ∂v'/∂w̄ and ∂p'/∂w̄ (through φ = w̄Δt): ∂(Eᵀx)/∂φ = [Eᵀx]× J_r(φ),
     // ∂(Γ1 a)/∂φ = ½[a]× - ⅙([φ×a]× + [φ]×[a]×), ∂(Γ2 a)/∂φ = -⅙[a]×.
     const M3 A_hat = Hat<T>(a_B);
-    const M3 dGamma1a_dphi =
-        T(0.5) * A_hat - (T(1) / T(6)) * (Hat<T>(Vec3<T>(phi.cross(a_B))) + W_phi * A_hat);
+    const M3 dGamma1a_dphi = T(0.5) * A_hat - (T(1) / T(6)) * (Hat<T>(Vec3<T>(phi.cross(a_B))) + W_phi * A_hat);
     const M3 V_wbar = h * (Hat<T>(v_end) * Jr + h * dGamma1a_dphi);
     const M3 P_wbar = (-h * h * h / T(6)) * R * A_hat;
     if (d_next_d_curr) {
       auto& F = *d_next_d_curr;
       F.setZero();
-      const int P = Tangent::kP, V = Tangent::kV, Q = Tangent::kTheta, W = Tangent::kW,
-                BG = Tangent::kBg, BA = Tangent::kBa;
+      const int P = Tangent::kP, V = Tangent::kV, Q = Tangent::kTheta, W = Tangent::kW, BG = Tangent::kBg,
+                BA = Tangent::kBa;
       F.template block<3, 3>(P, P) = I;
       F.template block<3, 3>(P, V) = R * (h * I + h * h * Gamma2 * A_v);
       F.template block<3, 3>(P, Q) = -R * Hat<T>(body_step) + h * h * R * Gamma2 * A_theta;
@@ -250,8 +248,7 @@ Eigen::Matrix<double, 18, 1> ProcessNoiseVariances(const ProcessModelParams& m, 
 
 /// \f$ Q = G\,\mathrm{diag}(\sigma^2)\,G^\top \f$, the discrete process-noise covariance of
 /// \f$ x_{k+1} \boxminus f(x_k, u_k) \f$, full rank. G must come from PropagateState.
-ProcessJacobian ProcessNoiseCovariance(const ProcessModelParams& m, double dt,
-                                       const ProcessJacobian& G);
+ProcessJacobian ProcessNoiseCovariance(const ProcessModelParams& m, double dt, const ProcessJacobian& G);
 
 /// One prediction step of a state and its tangent covariance:
 /// \f$ x \leftarrow f(x, u, \Delta t) \f$, \f$ P \leftarrow F P F^\top + Q \f$ (symmetrised).

@@ -86,8 +86,7 @@ Mat3<T> RightJacobian(const Vec3<T>& phi) {
     return Mat3<T>::Identity() - T(0.5) * W + (T(1) / T(6)) * W * W;
   }
   const T theta = sqrt(theta2);
-  return Mat3<T>::Identity() - ((T(1) - cos(theta)) / theta2) * W +
-         ((theta - sin(theta)) / (theta2 * theta)) * W * W;
+  return Mat3<T>::Identity() - ((T(1) - cos(theta)) / theta2) * W + ((theta - sin(theta)) / (theta2 * theta)) * W * W;
 }
 
 /// Inverse of the right Jacobian: \f$ \mathrm{Log}(\mathrm{Exp}(\phi)\mathrm{Exp}(\delta))

@@ -68,8 +68,7 @@ struct VehicleState {
     VehicleState s;
     s.p_W_B = Eigen::Map<const Vec3<T>>(x + Ambient::kP);
     s.v_B = Eigen::Map<const Vec3<T>>(x + Ambient::kV);
-    s.q_W_B = Eigen::Quaternion<T>(x[Ambient::kQ], x[Ambient::kQ + 1], x[Ambient::kQ + 2],
-                                   x[Ambient::kQ + 3]);
+    s.q_W_B = Eigen::Quaternion<T>(x[Ambient::kQ], x[Ambient::kQ + 1], x[Ambient::kQ + 2], x[Ambient::kQ + 3]);
     s.w_B = Eigen::Map<const Vec3<T>>(x + Ambient::kW);
     s.b_g = Eigen::Map<const Vec3<T>>(x + Ambient::kBg);
     s.b_a = Eigen::Map<const Vec3<T>>(x + Ambient::kBa);
@@ -161,8 +160,8 @@ Eigen::Matrix<double, Tangent::kDim, Ambient::kDim> MinusJacobian(const State& x
 ///   \f$ -J_l^{-1}(e) = -J_r^{-1}(-e) \f$ on the rotation block, because
 ///   \f$ \mathrm{Log}(\mathrm{Exp}(-\delta)\,\mathrm{Exp}(e)) \approx e - J_l^{-1}(e)\,\delta \f$.
 /// Used by every residual of the form \f$ y \boxminus x \f$ (process, priors).
-inline TangentVector<double> MinusWithJacobians(const State& y, const State& x,
-                                                TangentMatrix* d_d_dy, TangentMatrix* d_d_dx) {
+inline TangentVector<double> MinusWithJacobians(const State& y, const State& x, TangentMatrix* d_d_dy,
+                                                TangentMatrix* d_d_dx) {
   const TangentVector<double> d = y.Minus(x);
   const Eigen::Vector3d e = d.segment<3>(Tangent::kTheta);
   if (d_d_dy) {
@@ -171,8 +170,7 @@ inline TangentVector<double> MinusWithJacobians(const State& y, const State& x,
   }
   if (d_d_dx) {
     *d_d_dx = -TangentMatrix::Identity();
-    d_d_dx->block<3, 3>(Tangent::kTheta, Tangent::kTheta) =
-        -RightJacobianInverse<double>(Eigen::Vector3d(-e));
+    d_d_dx->block<3, 3>(Tangent::kTheta, Tangent::kTheta) = -RightJacobianInverse<double>(Eigen::Vector3d(-e));
   }
   return d;
 }

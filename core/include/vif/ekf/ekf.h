@@ -50,10 +50,10 @@ struct MapFeature {
   FeatureKind kind = FeatureKind::kInverseDepth;
   /// ID: [x0, y0, z0, θ, φ, ρ]; Euclidean: X_W in the first three entries.
   Eigen::Matrix<double, 6, 1> param = Eigen::Matrix<double, 6, 1>::Zero();
-  int offset = 0;            ///< first row of this feature in the covariance
-  int failed = 0;            ///< consecutive failed association attempts
-  int updates = 0;           ///< successful updates
-  int64_t added_ns = 0;      ///< when it entered the state (FIFO order)
+  int offset = 0;        ///< first row of this feature in the covariance
+  int failed = 0;        ///< consecutive failed association attempts
+  int updates = 0;       ///< successful updates
+  int64_t added_ns = 0;  ///< when it entered the state (FIFO order)
   int dim() const { return kind == FeatureKind::kInverseDepth ? 6 : 3; }
 };
 
@@ -100,15 +100,16 @@ class Ekf : public Estimator {
   /// is not positive definite (nothing applied).
   bool VisionUpdate(const std::vector<Prediction>& preds, const std::vector<Eigen::Vector2d>& z);
   void ApplyCorrection(const Eigen::VectorXd& dx);
-  /// \f$ P \leftarrow \Gamma P \Gamma^\top \f$, \f$ \Gamma = J_r(\delta\theta) \f$ on the rotation rows (cross terms flushed).
+  /// \f$ P \leftarrow \Gamma P \Gamma^\top \f$, \f$ \Gamma = J_r(\delta\theta) \f$ on the rotation rows (cross terms
+  /// flushed).
   void ResetRotationCovariance(const Eigen::Vector3d& dtheta);
   /// Update with an M-row measurement of the vehicle state only: innovation ν, H (M x 18),
   /// P_vv Hᵀ and the Cholesky factor of S; features follow through the deferred cross terms.
   template <int M>
   void UpdateVehicle(const Eigen::Matrix<double, M, 1>& nu, const Eigen::Matrix<double, M, 18>& H,
                      const Eigen::Matrix<double, 18, M>& PHt, const Eigen::LLT<Eigen::Matrix<double, M, M>>& llt);
-  void ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs,
-                      const std::vector<bool>& tracked, FrameReport* report);
+  void ManageFeatures(int64_t t_ns, const std::vector<FeatureObservation>& obs, const std::vector<bool>& tracked,
+                      FrameReport* report);
   void AddInverseDepthFeature(int64_t t_ns, const FeatureObservation& ob);
   void RemoveFeatures(const std::vector<int>& indices);
   void ConvertToEuclidean(int index);
@@ -135,8 +136,8 @@ class Ekf : public Estimator {
   int64_t imu_readings_gated_ = 0;
   int64_t standstill_updates_ = 0;
   int64_t features_behind_anchor_ = 0;  ///< inverse-depth features deleted for ρ <= 0
-  int all_outlier_images_ = 0;           ///< consecutive images whose observations were all outliers
-  int64_t feature_resets_ = 0;           ///< times the whole map was dropped and re-initialised
+  int all_outlier_images_ = 0;          ///< consecutive images whose observations were all outliers
+  int64_t feature_resets_ = 0;          ///< times the whole map was dropped and re-initialised
 };
 
 }  // namespace vif

@@ -59,8 +59,7 @@ struct Similarity3 {
 /// \f$ t = \mu_G - s R \mu_E \f$. Columns of `p_E` and `p_G` are paired.
 /// Throws InputError on size mismatch, fewer than 3 points, or either
 /// point set spreading less than kMinAlignmentSpreadM off its main axis.
-Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G,
-                         bool with_scale);
+Similarity3 AlignUmeyama(const Eigen::Matrix3Xd& p_E, const Eigen::Matrix3Xd& p_G, bool with_scale);
 
 /// 4-DoF closed form: yaw \f$ \psi \f$ about z and translation, s = 1. With
 /// centred points a, b (a from G, b from E),

@@ -43,12 +43,10 @@ struct PosePair {
 /// Pairs stamps `t_gt_s` with `t_est_s` (both strictly increasing, seconds).
 /// Returns the pairs sorted by ground-truth index, then estimate index.
 /// Throws InputError if max_dt_s is not positive and finite.
-std::vector<PosePair> AssociateStamps(const std::vector<double>& t_gt_s,
-                                      const std::vector<double>& t_est_s,
+std::vector<PosePair> AssociateStamps(const std::vector<double>& t_gt_s, const std::vector<double>& t_est_s,
                                       const AssociationOptions& options);
 
 /// AssociateStamps on the poses' stamps.
-std::vector<PosePair> Associate(const Trajectory& gt, const Trajectory& est,
-                                const AssociationOptions& options);
+std::vector<PosePair> Associate(const Trajectory& gt, const Trajectory& est, const AssociationOptions& options);
 
 }  // namespace vif::eval

@@ -41,8 +41,8 @@ namespace vif::eval {
 struct EvaluationOptions {
   AssociationOptions association;
   AlignmentMode alignment = AlignmentMode::kPosYaw;
-  std::vector<double> rpe_lengths_m;  ///< RPE sub-trajectory lengths (m), each > 0, distinct
-  double coverage_max_gap_s = 1.0;    ///< longer gaps between stamps do not count as covered
+  std::vector<double> rpe_lengths_m;     ///< RPE sub-trajectory lengths (m), each > 0, distinct
+  double coverage_max_gap_s = 1.0;       ///< longer gaps between stamps do not count as covered
   std::string gt_name = "ground truth";  ///< used in error messages (e.g. the file path)
   std::string est_name = "estimate";     ///< used in error messages
 };
@@ -56,11 +56,11 @@ struct RpeStats {
 
 /// NEES means over the pairs whose covariance is positive definite.
 struct NeesStats {
-  size_t count = 0;         ///< pairs used
-  size_t skipped = 0;       ///< pairs whose covariance was not positive definite
-  double pose_mean = 0;     ///< 6-DoF, ideally 6
-  double position_mean = 0; ///< 3-DoF, ideally 3
-  double rotation_mean = 0; ///< 3-DoF, ideally 3
+  size_t count = 0;          ///< pairs used
+  size_t skipped = 0;        ///< pairs whose covariance was not positive definite
+  double pose_mean = 0;      ///< 6-DoF, ideally 6
+  double position_mean = 0;  ///< 3-DoF, ideally 3
+  double rotation_mean = 0;  ///< 3-DoF, ideally 3
 };
 
 /// Everything Evaluate computes.
@@ -71,27 +71,26 @@ struct EvaluationResult {
   AssociationOptions association;
   double coverage = 0;  ///< in [0, 1]
   AlignmentMode alignment = AlignmentMode::kPosYaw;
-  Similarity3 transform;     ///< T_GE applied to the estimate
-  double scale = 1;          ///< transform.scale (1 unless sim3)
+  Similarity3 transform;  ///< T_GE applied to the estimate
+  double scale = 1;       ///< transform.scale (1 unless sim3)
   /// Scale of the sim3 alignment of the same pairs, whatever `alignment` is: how much
   /// larger the estimate's trajectory is than the ground truth's. Unset when the
   /// positions do not fix a sim3 alignment (fewer than 3 pairs, or too little spread).
   std::optional<double> sim3_scale;
-  ErrorStats ate_m;          ///< ATE statistics (m)
+  ErrorStats ate_m;                                     ///< ATE statistics (m)
   Eigen::Vector3d rms_xyz_m = Eigen::Vector3d::Zero();  ///< per-axis RMS of the ATE vector
-  ErrorStats rotation_deg;   ///< absolute rotation error statistics (deg)
-  std::vector<RpeStats> rpe; ///< one per requested length, in the requested order
-  std::optional<NeesStats> nees;  ///< set when the estimate carries covariances
-  std::vector<PosePair> pair_indices;  ///< the associated pairs
-  std::vector<double> ate_errors_m;    ///< ATE per pair, in pair order
+  ErrorStats rotation_deg;                              ///< absolute rotation error statistics (deg)
+  std::vector<RpeStats> rpe;                            ///< one per requested length, in the requested order
+  std::optional<NeesStats> nees;                        ///< set when the estimate carries covariances
+  std::vector<PosePair> pair_indices;                   ///< the associated pairs
+  std::vector<double> ate_errors_m;                     ///< ATE per pair, in pair order
 };
 
 /// Associates, aligns and computes all metrics of `est` against `gt`.
 /// Throws vif::InputError(options.est_name, 0, why) when no pair is found or
 /// there are too few pairs for the alignment, and InputError on bad
 /// options or covariances whose count differs from the poses'.
-EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est,
-                          const EvaluationOptions& options);
+EvaluationResult Evaluate(const Trajectory& gt, const Trajectory& est, const EvaluationOptions& options);
 
 /// JSON form. Keys, in order: pairs, coverage, ate_rmse_m, ate_mean_m,
 /// ate_median_m, ate_max_m, rms_xyz_m [x,y,z], rot_rmse_deg, scale, sim3_scale,

@@ -17,7 +17,7 @@ struct ErrorStats {
   double std = 0;     ///< population standard deviation \f$ \sqrt{\frac1n\sum (e_i-\bar e)^2} \f$
   double min = 0;
   double max = 0;
-  double sse = 0;     ///< \f$ \sum e_i^2 \f$
+  double sse = 0;  ///< \f$ \sum e_i^2 \f$
 };
 
 /// Computes ErrorStats of `errors` (any order; not modified).

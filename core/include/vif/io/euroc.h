@@ -38,7 +38,7 @@ namespace vif {
 
 /// Options of ReadFlightLog.
 struct LogReadOptions {
-  bool require_imu = true;     ///< a missing mav0/imu0/data.csv is an error
+  bool require_imu = true;      ///< a missing mav0/imu0/data.csv is an error
   double max_imu_gap_s = 0.02;  ///< a larger gap between IMU samples is a warning (s)
   InputLimits limits;           ///< plausibility limits on every stream
   /// Feature pixels are checked against this image (with limits.pixel_margin_px); 0: unchecked.
@@ -70,25 +70,22 @@ std::vector<ImuSample> ReadImuCsv(const std::filesystem::path& file, double max_
 
 /// Reads one cam0/data.csv. Listed files missing from an existing data/ folder are a
 /// warning; with no data/ folder the list is stamps only (no warning). \throws InputError.
-std::vector<ImageStamp> ReadImageCsv(const std::filesystem::path& file,
-                                     std::vector<std::string>* warnings, const InputLimits& limits = {});
+std::vector<ImageStamp> ReadImageCsv(const std::filesystem::path& file, std::vector<std::string>* warnings,
+                                     const InputLimits& limits = {});
 
 /// Reads one features0/data.csv, grouping rows by stamp; stamps must not decrease and
 /// the rows of one stamp must be contiguous. With `width` and `height` > 0, a pixel more
 /// than limits.pixel_margin_px outside that image is an error. \throws InputError.
-std::vector<FeatureFrame> ReadFeatureCsv(const std::filesystem::path& file,
-                                         std::vector<std::string>* warnings, const InputLimits& limits = {},
-                                         int width = 0, int height = 0);
+std::vector<FeatureFrame> ReadFeatureCsv(const std::filesystem::path& file, std::vector<std::string>* warnings,
+                                         const InputLimits& limits = {}, int width = 0, int height = 0);
 
 /// Reads an ASL state ground-truth csv (17 columns), e.g. state_groundtruth_estimate0/data.csv.
 /// The quaternion must be unit within 1e-3 and is normalised. \throws InputError.
-std::vector<GroundTruthState> ReadGroundTruthCsv(const std::filesystem::path& file,
-                                                 std::vector<std::string>* warnings,
+std::vector<GroundTruthState> ReadGroundTruthCsv(const std::filesystem::path& file, std::vector<std::string>* warnings,
                                                  const InputLimits& limits = {});
 
 /// Reads a landmarks0/data.csv; ids must be unique. \throws InputError.
-std::vector<Landmark> ReadLandmarkCsv(const std::filesystem::path& file,
-                                      std::vector<std::string>* warnings);
+std::vector<Landmark> ReadLandmarkCsv(const std::filesystem::path& file, std::vector<std::string>* warnings);
 
 /// An EuRoC imu0/sensor.yaml. `T_B_S` is the sensor pose in EuRoC's body frame.
 struct ImuSensorInfo {

@@ -57,13 +57,13 @@ struct Landmark {
 
 /// A whole flight log as read from (or written to) an ASL folder.
 struct FlightLog {
-  std::filesystem::path root;              ///< the folder holding mav0/
-  std::vector<ImuSample> imu;              ///< mav0/imu0/data.csv
-  std::vector<ImageStamp> images;          ///< mav0/cam0/data.csv (may be empty)
-  std::vector<FeatureFrame> features;      ///< mav0/features0/data.csv (may be empty)
+  std::filesystem::path root;                  ///< the folder holding mav0/
+  std::vector<ImuSample> imu;                  ///< mav0/imu0/data.csv
+  std::vector<ImageStamp> images;              ///< mav0/cam0/data.csv (may be empty)
+  std::vector<FeatureFrame> features;          ///< mav0/features0/data.csv (may be empty)
   std::vector<GroundTruthState> ground_truth;  ///< mav0/state_groundtruth_estimate0 (may be empty)
-  std::vector<Landmark> landmarks;         ///< mav0/landmarks0/data.csv, simulated logs only
-  std::vector<std::string> warnings;       ///< what the reader noticed but accepted
+  std::vector<Landmark> landmarks;             ///< mav0/landmarks0/data.csv, simulated logs only
+  std::vector<std::string> warnings;           ///< what the reader noticed but accepted
 };
 
 /// One pose of a trajectory (TUM or ASL): time in seconds, pose of the tracked frame in W.

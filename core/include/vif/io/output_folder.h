@@ -58,8 +58,7 @@ void CheckOutputFolder(const std::filesystem::path& out, const std::string& kind
 class OutputFolder {
  public:
   /// \throws InputError when the rule refuses `out` or the staging folder cannot be made.
-  OutputFolder(const std::filesystem::path& out, std::string kind,
-               std::vector<std::filesystem::path> inputs);
+  OutputFolder(const std::filesystem::path& out, std::string kind, std::vector<std::filesystem::path> inputs);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;

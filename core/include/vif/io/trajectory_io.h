@@ -52,8 +52,7 @@ Trajectory ReadTrajectory(const std::filesystem::path& path, TrajectoryFormat* f
                           std::vector<std::string>* warnings = nullptr);
 
 /// ReadTrajectory on text already in memory; `source_name` is used in messages.
-Trajectory ParseTrajectory(const std::string& text, const std::string& source_name,
-                           TrajectoryFormat* format = nullptr,
+Trajectory ParseTrajectory(const std::string& text, const std::string& source_name, TrajectoryFormat* format = nullptr,
                            std::vector<std::string>* warnings = nullptr);
 
 /// The TUM text of `traj`: a '#' header line, then one line per pose with every

@@ -24,16 +24,16 @@ namespace vif {
 
 /// What one camera frame's update did (for summary.json and the degraded-run reports).
 struct FrameReport {
-  int matched = 0;          ///< observations of features already in the state
-  int inliers = 0;          ///< used in the update
-  int rejected_gate = 0;    ///< rejected by the χ² gate
-  int rejected_ransac = 0;  ///< rejected by 1-point RANSAC
-  int behind_camera = 0;    ///< predicted behind the camera / not projectable
-  int initialised = 0;      ///< new features added to the state
-  int deleted = 0;          ///< features deleted (failed associations)
-  int evicted = 0;          ///< features evicted by the cap
-  int converted = 0;        ///< inverse-depth features converted to Euclidean
-  int in_state = 0;         ///< features in the state after the frame
+  int matched = 0;             ///< observations of features already in the state
+  int inliers = 0;             ///< used in the update
+  int rejected_gate = 0;       ///< rejected by the χ² gate
+  int rejected_ransac = 0;     ///< rejected by 1-point RANSAC
+  int behind_camera = 0;       ///< predicted behind the camera / not projectable
+  int initialised = 0;         ///< new features added to the state
+  int deleted = 0;             ///< features deleted (failed associations)
+  int evicted = 0;             ///< features evicted by the cap
+  int converted = 0;           ///< inverse-depth features converted to Euclidean
+  int in_state = 0;            ///< features in the state after the frame
   bool vision_update = false;  ///< whether a vision update was applied
   bool all_outliers = false;   ///< observations present, but none consistent
 };

@@ -81,11 +81,10 @@ inline BodyImu<double> ToBody(const ImuSample& s, const Eigen::Matrix3d& R_B_I) 
 /// mean of the two samples. Holding \f$ u_0 \f$ instead lags the input by half an IMU
 /// period, and in the drag model the thrust input then biases the velocity by
 /// \f$ \tfrac12\Delta t\,\Delta a_z \f$, which the process noise does not cover.
-inline BodyImu<double> InterpolateInput(const BodyImu<double>& u0, const BodyImu<double>& u1, int64_t t0,
-                                        int64_t t1, double a, double b) {
-  const double s = t1 > t0 ? std::clamp((0.5 * (a + b) - static_cast<double>(t0)) /
-                                            static_cast<double>(t1 - t0), 0.0, 1.0)
-                           : 0.0;
+inline BodyImu<double> InterpolateInput(const BodyImu<double>& u0, const BodyImu<double>& u1, int64_t t0, int64_t t1,
+                                        double a, double b) {
+  const double s =
+      t1 > t0 ? std::clamp((0.5 * (a + b) - static_cast<double>(t0)) / static_cast<double>(t1 - t0), 0.0, 1.0) : 0.0;
   BodyImu<double> u;
   u.w_B = u0.w_B + s * (u1.w_B - u0.w_B);
   u.a_B = u0.a_B + s * (u1.a_B - u0.a_B);
@@ -105,23 +104,22 @@ StateEstimate InitialEstimate(const FlightLog& log, const Config& config, bool f
 
 struct RunResult {
   std::string estimator;
-  std::vector<StateEstimate> frames;    ///< estimate at every image (smoothed, when the estimator smooths)
-  std::vector<StateEstimate> online;    ///< the online (newest-state) estimates, when frames are smoothed
+  std::vector<StateEstimate> frames;  ///< estimate at every image (smoothed, when the estimator smooths)
+  std::vector<StateEstimate> online;  ///< the online (newest-state) estimates, when frames are smoothed
   std::vector<std::pair<std::string, int64_t>> estimator_counters;  ///< Estimator::Counters()
-  std::vector<StateEstimate> imu_rate;  ///< at every IMU stamp (only with output_imu_rate)
-  std::vector<FrameReport> reports;     ///< one per image
-  std::vector<double> frame_seconds;    ///< wall time per image cycle (IMU steps + update)
-  std::vector<double> imu_seconds;      ///< wall time per IMU step
+  std::vector<StateEstimate> imu_rate;                              ///< at every IMU stamp (only with output_imu_rate)
+  std::vector<FrameReport> reports;                                 ///< one per image
+  std::vector<double> frame_seconds;                                ///< wall time per image cycle (IMU steps + update)
+  std::vector<double> imu_seconds;                                  ///< wall time per IMU step
   std::vector<RunEvent> events;
-  std::vector<std::string> warnings;    ///< from the log reader and the run
-  double log_seconds = 0;               ///< log time covered
+  std::vector<std::string> warnings;  ///< from the log reader and the run
+  double log_seconds = 0;             ///< log time covered
   double wall_seconds = 0;
 };
 
 /// Runs `estimator` over `log`. Never emits NaN: a non-finite state stops the run
 /// with an EstimatorError naming the time.
-RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config& config,
-                       const RunOptions& options);
+RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config& config, const RunOptions& options);
 
 /// IMU-frame trajectory of the estimates: \f$ T_{WI} = T_{WB} T_{BI} \f$ (poses only).
 Trajectory ToImuTrajectory(const std::vector<StateEstimate>& estimates, const Config& config);

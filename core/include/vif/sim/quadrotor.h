@@ -28,16 +28,16 @@ inline constexpr double kGravity = 9.81;
 
 /// Rigid-body state of the simulated vehicle.
 struct RigidBodyState {
-  Eigen::Vector3d p_W_B = Eigen::Vector3d::Zero();  ///< body origin in W (m)
-  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();    ///< body-origin velocity in W (m/s)
+  Eigen::Vector3d p_W_B = Eigen::Vector3d::Zero();            ///< body origin in W (m)
+  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();              ///< body-origin velocity in W (m/s)
   Eigen::Quaterniond q_W_B = Eigen::Quaterniond::Identity();  ///< B to W
-  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();    ///< angular velocity of B in B (rad/s)
+  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();              ///< angular velocity of B in B (rad/s)
 };
 
 /// Inputs held constant over one integration step.
 struct ControlInput {
-  double thrust = kGravity;                              ///< c, thrust / mass (m/s²)
-  Eigen::Vector3d alpha_B = Eigen::Vector3d::Zero();     ///< angular acceleration (rad/s²)
+  double thrust = kGravity;                           ///< c, thrust / mass (m/s²)
+  Eigen::Vector3d alpha_B = Eigen::Vector3d::Zero();  ///< angular acceleration (rad/s²)
 };
 
 /// Rotor drag per unit mass in B: \f$ f_B = -k_1 [v_{B,x}, v_{B,y}, 0] \f$ (m/s²).

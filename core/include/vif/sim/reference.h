@@ -66,8 +66,8 @@ struct Box {
 /// stays inside the room shrunk by `margin_m` on every side; W heading = start heading.
 class AggressiveIndoorReference : public Reference {
  public:
-  AggressiveIndoorReference(const Box& room, double duration_s, double hover_s = 1.5,
-                            double ramp_s = 3.0, double margin_m = 0.6);
+  AggressiveIndoorReference(const Box& room, double duration_s, double hover_s = 1.5, double ramp_s = 3.0,
+                            double margin_m = 0.6);
   FlatOutput Evaluate(double t_s) const override;
   double duration() const override { return duration_s_; }
 
@@ -80,8 +80,8 @@ class AggressiveIndoorReference : public Reference {
     double phase;
   };
   Eigen::Vector3d center_W_;
-  double offset_x_ = 0;         ///< centre of the motion in x relative to the room centre (m)
-  Eigen::Vector2d look_at_W_;   ///< the heading target, beyond the front wall (m)
+  double offset_x_ = 0;        ///< centre of the motion in x relative to the room centre (m)
+  Eigen::Vector2d look_at_W_;  ///< the heading target, beyond the front wall (m)
   double duration_s_;
   double hover_s_;
   double ramp_s_;
@@ -99,9 +99,8 @@ class SplineReference : public Reference {
   /// `knot_spacing_s` sets the smoothness; `smoothing` weighs the squared third
   /// differences of the control points against the data. Throws InputError (naming
   /// `source`) when there are too few poses or the times do not increase.
-  SplineReference(const std::vector<TrajectoryPose>& poses, const Eigen::Quaterniond& q_B_I,
-                  const std::string& source, double knot_spacing_s = 0.2,
-                  double smoothing = 1e-2);
+  SplineReference(const std::vector<TrajectoryPose>& poses, const Eigen::Quaterniond& q_B_I, const std::string& source,
+                  double knot_spacing_s = 0.2, double smoothing = 1e-2);
   FlatOutput Evaluate(double t_s) const override;
   double duration() const override { return duration_s_; }
   /// RMS distance of the fit from the recorded positions (m).

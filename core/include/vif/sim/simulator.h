@@ -103,8 +103,7 @@ void WriteSimulation(const Simulation& sim, const std::filesystem::path& out_dir
 
 /// Landmarks uniformly at random on the six faces of `room`, round(density · area)
 /// per face, ids from 0 in order floor, ceiling, x-min, x-max, y-min, y-max walls.
-std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2,
-                                        std::mt19937_64& rng);
+std::vector<Landmark> GenerateLandmarks(const Box& room, double density_per_m2, std::mt19937_64& rng);
 
 /// A camera pose in W: optical centre `p_W_C` (m) and rotation `q_W_C` (C to W).
 struct CameraPose {
@@ -114,23 +113,19 @@ struct CameraPose {
 
 /// The camera pose of body pose (p_W_B, q_W_B): \f$ p_{WC} = p_{WB} + R_{WB} p_{BC} \f$,
 /// \f$ R_{WC} = R_{WB} R_{BC} \f$.
-CameraPose CameraPoseOf(const CameraConfig& camera, const Eigen::Vector3d& p_W_B,
-                        const Eigen::Quaterniond& q_W_B);
+CameraPose CameraPoseOf(const CameraConfig& camera, const Eigen::Vector3d& p_W_B, const Eigen::Quaterniond& q_W_B);
 
 /// The observations of one image taken at `pose` (see the file comment); ordered by id.
-FeatureFrame ObserveLandmarks(const CameraConfig& camera, const SimConfig& sim,
-                              const CameraPose& pose, const std::vector<Landmark>& landmarks,
-                              int64_t t_ns, std::mt19937_64& rng);
+FeatureFrame ObserveLandmarks(const CameraConfig& camera, const SimConfig& sim, const CameraPose& pose,
+                              const std::vector<Landmark>& landmarks, int64_t t_ns, std::mt19937_64& rng);
 
 /// Ground truth at `t_ns` by linear interpolation of position, velocity and biases and
 /// slerp of the orientation between the bracketing states; std::nullopt outside them.
 /// `gt` must be sorted by time.
-std::optional<GroundTruthState> InterpolateGroundTruth(const std::vector<GroundTruthState>& gt,
-                                                       int64_t t_ns);
+std::optional<GroundTruthState> InterpolateGroundTruth(const std::vector<GroundTruthState>& gt, int64_t t_ns);
 
 /// The box around `positions` grown by `horizontal_m` in x and y and `vertical_m` in z.
-Box RoomAround(const std::vector<Eigen::Vector3d>& positions, double horizontal_m,
-               double vertical_m);
+Box RoomAround(const std::vector<Eigen::Vector3d>& positions, double horizontal_m, double vertical_m);
 
 /// EuRoC-style imu0/sensor.yaml text for `imu` (T_BS = identity: EuRoC's body is the IMU).
 std::string ImuSensorYaml(const ImuConfig& imu);

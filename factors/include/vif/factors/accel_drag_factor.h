@@ -22,8 +22,7 @@ class AccelDragFactor : public ceres::SizedCostFunction<2, Ambient::kDim> {
   /// Throws EstimatorError when sigma_m_s2 is not > 0.
   AccelDragFactor(const Eigen::Vector2d& a_xy_meas_B, double k1, double sigma_m_s2);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   Eigen::Vector2d a_xy_meas_B_;

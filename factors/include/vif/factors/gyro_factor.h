@@ -21,8 +21,7 @@ class GyroFactor : public ceres::SizedCostFunction<3, Ambient::kDim> {
   /// Throws EstimatorError when sigma_rad_s is not > 0.
   GyroFactor(const Eigen::Vector3d& w_meas_B, double sigma_rad_s);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   Eigen::Vector3d w_meas_B_;

@@ -23,7 +23,7 @@ namespace vif {
 /// `after_step` (0-based) of an interval.
 struct IntervalReading {
   int after_step = 0;
-  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();    ///< rad/s
+  Eigen::Vector3d w_B = Eigen::Vector3d::Zero();     ///< rad/s
   Eigen::Vector2d a_xy_B = Eigen::Vector2d::Zero();  ///< m/s²
 };
 
@@ -77,8 +77,7 @@ class InertialIntervalFactor : public ceres::CostFunction {
   /// inside the interval (0 <= after_step < k-1, increasing), a σ is not > 0, or Σ is
   /// not positive definite.
   InertialIntervalFactor(const ProcessModelParams& params, std::vector<ImuStep> steps,
-                         std::vector<IntervalReading> readings, const IntervalReadingNoise& noise,
-                         const State& x_lin);
+                         std::vector<IntervalReading> readings, const IntervalReadingNoise& noise, const State& x_lin);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
@@ -95,9 +94,9 @@ class InertialIntervalFactor : public ceres::CostFunction {
   std::vector<IntervalReading> readings_;
   State x_lin_;
   double k1_ = 0;
-  TangentMatrix sqrt_information_x_;  ///< \f$ L_j^{-1} \f$, lower triangular
-  std::vector<Eigen::Matrix<double, Tangent::kDim, 5>> gains_;  ///< \f$ K_m \f$
-  std::vector<Eigen::Matrix<double, 5, 5>> sqrt_information_z_;   ///< \f$ L_m^{-1} \f$, lower triangular
+  TangentMatrix sqrt_information_x_;                             ///< \f$ L_j^{-1} \f$, lower triangular
+  std::vector<Eigen::Matrix<double, Tangent::kDim, 5>> gains_;   ///< \f$ K_m \f$
+  std::vector<Eigen::Matrix<double, 5, 5>> sqrt_information_z_;  ///< \f$ L_m^{-1} \f$, lower triangular
   /// \f$ A \f$ (min(5M, 18) x 18, upper triangular after compression) and \f$ c \f$.
   Eigen::Matrix<double, Eigen::Dynamic, Tangent::kDim> reading_jacobian_;
   Eigen::VectorXd reading_offset_;

@@ -22,11 +22,9 @@ namespace vif {
 /// formulation difference between the two estimators on inverse-depth features.
 class InverseDepthAnchorFactor : public ceres::SizedCostFunction<4, Ambient::kDim, 6> {
  public:
-  InverseDepthAnchorFactor(const CameraExtrinsics& extrinsics, double rho0, double sigma_rho,
-                           double sigma_anchor_m);
+  InverseDepthAnchorFactor(const CameraExtrinsics& extrinsics, double rho0, double sigma_rho, double sigma_anchor_m);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   CameraExtrinsics extrinsics_;

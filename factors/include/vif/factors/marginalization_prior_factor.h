@@ -68,15 +68,15 @@ class MarginalizationPriorFactor : public ceres::CostFunction {
  public:
   /// Directly from J (rows x Σ tangent sizes) and r0; the rank is that of J's
   /// singular values against the threshold.
-  MarginalizationPriorFactor(std::vector<PriorBlock> blocks, const Eigen::MatrixXd& J,
-                             const Eigen::VectorXd& r0, const LinearPriorOptions& options = {});
+  MarginalizationPriorFactor(std::vector<PriorBlock> blocks, const Eigen::MatrixXd& J, const Eigen::VectorXd& r0,
+                             const LinearPriorOptions& options = {});
 
   /// From the Hessian H and gradient b of the marginal cost
   /// \f$ \tfrac12\delta^\top H\delta + b^\top\delta \f$ (after the Schur complement), via
   /// LinearPriorFromHessian.
-  static std::unique_ptr<MarginalizationPriorFactor> FromHessian(
-      std::vector<PriorBlock> blocks, const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
-      const LinearPriorOptions& options = {});
+  static std::unique_ptr<MarginalizationPriorFactor> FromHessian(std::vector<PriorBlock> blocks,
+                                                                 const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
+                                                                 const LinearPriorOptions& options = {});
 
   /// Eigen-decomposition \f$ H = V\Lambda V^\top \f$; keeps \f$ \lambda_k >
   /// t\,\lambda_{max} \f$ and returns \f$ J = \Lambda_k^{1/2} V_k^\top \f$,
@@ -90,8 +90,7 @@ class MarginalizationPriorFactor : public ceres::CostFunction {
   static LinearPrior LinearPriorFromHessian(const Eigen::MatrixXd& H, const Eigen::VectorXd& b,
                                             const LinearPriorOptions& options = {});
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
   /// J, r0 and the rank report (from H's eigenvalues when made by FromHessian).
   const LinearPrior& prior() const { return prior_; }

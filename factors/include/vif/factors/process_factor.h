@@ -43,14 +43,12 @@ struct ImuStep {
 class ProcessFactor : public ceres::SizedCostFunction<Tangent::kDim, Ambient::kDim, Ambient::kDim> {
  public:
   /// One IMU step. Throws EstimatorError when dt <= 0 or Q is not positive definite.
-  ProcessFactor(const ProcessModelParams& params, const BodyImu<double>& u, double dt,
-                const State& x_lin);
+  ProcessFactor(const ProcessModelParams& params, const BodyImu<double>& u, double dt, const State& x_lin);
   /// Several IMU steps between two kept states (lower state rates). Throws EstimatorError
   /// when `steps` is empty, a dt <= 0, or the accumulated Q is not positive definite.
   ProcessFactor(const ProcessModelParams& params, std::vector<ImuStep> steps, const State& x_lin);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
   /// \f$ \hat x_j = f_k\circ\dots\circ f_1(x_i) \f$, optionally with \f$ F = F_k\cdots F_1 \f$.
   State Predict(const State& x_i, ProcessJacobian* d_pred_d_xi = nullptr) const;

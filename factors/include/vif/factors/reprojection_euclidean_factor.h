@@ -26,8 +26,7 @@ class ReprojectionEuclideanFactor : public ceres::SizedCostFunction<2, Ambient::
   ReprojectionEuclideanFactor(const Eigen::Vector2d& uv_px, const CameraIntrinsics& camera,
                               const CameraExtrinsics& extrinsics, double sigma_px);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   Eigen::Vector2d uv_px_;

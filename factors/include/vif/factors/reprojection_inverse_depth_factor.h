@@ -33,8 +33,7 @@ class ReprojectionInverseDepthFactor : public ceres::SizedCostFunction<2, Ambien
   ReprojectionInverseDepthFactor(const Eigen::Vector2d& uv_px, const CameraIntrinsics& camera,
                                  const CameraExtrinsics& extrinsics, double sigma_px);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
   /// The measured pixel (px).
   const Eigen::Vector2d& uv_px() const { return uv_px_; }
 

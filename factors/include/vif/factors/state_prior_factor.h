@@ -25,8 +25,7 @@ class StatePriorFactor : public ceres::SizedCostFunction<Tangent::kDim, Ambient:
   /// when \f$ P_0 \f$ is not symmetric positive definite.
   static std::unique_ptr<StatePriorFactor> FromCovariance(const State& x0, const TangentMatrix& P0);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
   /// The prior mean \f$ x_0 \f$.
   const State& mean() const { return x0_; }

@@ -19,8 +19,7 @@ class ZeroVelocityFactor : public ceres::SizedCostFunction<3, Ambient::kDim> {
   /// Throws EstimatorError when sigma_m_s is not > 0.
   explicit ZeroVelocityFactor(double sigma_m_s);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   double inv_sigma_;

@@ -59,8 +59,8 @@ struct Variant {
 
 /// How the plots are rendered.
 struct PlotOptions {
-  bool enabled = true;               ///< false: no plots/ folder at all
-  std::string gnuplot = "gnuplot";   ///< program run as `<gnuplot> script.gp` inside plots/
+  bool enabled = true;              ///< false: no plots/ folder at all
+  std::string gnuplot = "gnuplot";  ///< program run as `<gnuplot> script.gp` inside plots/
 };
 
 /// What Compare does beyond the config and log.
@@ -87,9 +87,9 @@ struct VariantResult {
 
 /// What rendering the plots did.
 struct PlotReport {
-  bool attempted = false;  ///< plots were enabled
-  bool rendered = false;   ///< every script ran and every PNG exists
-  std::string message;     ///< why not (gnuplot missing, a script failed), else empty
+  bool attempted = false;            ///< plots were enabled
+  bool rendered = false;             ///< every script ran and every PNG exists
+  std::string message;               ///< why not (gnuplot missing, a script failed), else empty
   std::vector<std::string> pngs;     ///< file names inside plots/ that were rendered
   std::vector<std::string> scripts;  ///< gnuplot scripts written inside plots/
 };
@@ -143,9 +143,9 @@ std::string ReportTable(const std::vector<VariantResult>& results);
 /// \f$ s^2 R_{GE}(\cdot)R_{GE}^\top \f$; Euler angles \f$ E^{-1} P_{\theta\theta} E^{-\top} \f$ with
 /// RollPitchYawJacobian (exact to first order away from pitch ±90°).
 struct SeriesRow {
-  double t_s = 0;  ///< since the log's first IMU sample (s)
-  Eigen::Vector3d p_gt, p_est, sigma_p;              ///< m
-  Eigen::Vector3d v_gt, v_est, sigma_v;              ///< world velocity, m/s
+  double t_s = 0;                        ///< since the log's first IMU sample (s)
+  Eigen::Vector3d p_gt, p_est, sigma_p;  ///< m
+  Eigen::Vector3d v_gt, v_est, sigma_v;  ///< world velocity, m/s
   /// Roll, pitch, yaw, continuous in time: the truth unwrapped, the estimate = truth + error.
   Eigen::Vector3d rpy_gt_deg, rpy_est_deg, sigma_rpy_deg;
   /// Estimate − truth; the angle errors start within ±180° and are then unwrapped in time
@@ -158,8 +158,8 @@ struct SeriesRow {
 
 /// The plot rows of one run: every frame estimate whose stamp lies inside the ground
 /// truth (bracketing states at most 0.25 s apart), in time order.
-std::vector<SeriesRow> ComparisonSeries(const RunResult& run, const FlightLog& log,
-                                        const Config& config, const eval::Similarity3& T_G_E);
+std::vector<SeriesRow> ComparisonSeries(const RunResult& run, const FlightLog& log, const Config& config,
+                                        const eval::Similarity3& T_G_E);
 
 /// \f$ E^{-1} \f$: maps a body-side rotation perturbation δθ (R → R Exp(δθ)) to the change
 /// of the ZYX Euler angles [roll, pitch, yaw] of R (rad per rad).

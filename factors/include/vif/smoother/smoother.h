@@ -107,7 +107,8 @@ struct SmootherOptions {
   bool batch = false;              ///< full batch over the whole log
   bool filter_equivalent = false;  ///< the EKF-equivalent configuration (see file comment)
   bool vision = true;
-  double sigma_anchor_m = 1e-4;    ///< anchor residual σ of inverse-depth features (m); smaller is stiffer and slower to converge
+  double sigma_anchor_m =
+      1e-4;  ///< anchor residual σ of inverse-depth features (m); smaller is stiffer and slower to converge
 };
 
 /// What the smoother folded, dropped or noticed (summary.json).
@@ -119,21 +120,21 @@ struct SmootherCounters {
   int64_t solves_at_iteration_cap = 0;
   int64_t nodes_marginalized = 0;
   int64_t features_marginalized = 0;
-  int64_t features_converted = 0;  ///< inverse-depth features turned Euclidean (depth settled)
-  int64_t imu_readings_in_intervals = 0;  ///< gyro/accel readings folded into interval factors
-  int64_t observations_not_projectable = 0;        ///< behind the camera at creation: not added
-  int64_t prior_rank_deficiencies = 0;             ///< marginal priors that were rank-deficient
-  int64_t covariance_failures = 0;                 ///< marginal covariances not computable (last kept)
-  int64_t imu_readings_gated = 0;                  ///< readings refused by the χ² gate (not added)
-  int64_t standstill_updates = 0;                  ///< zero-velocity factors added
-  int64_t lost_features_rematched = 0;  ///< kept lost features matched again (keep_lost_features)
-  int64_t features_joined = 0;  ///< batch: features of a returning track joined to its earlier point
+  int64_t features_converted = 0;            ///< inverse-depth features turned Euclidean (depth settled)
+  int64_t imu_readings_in_intervals = 0;     ///< gyro/accel readings folded into interval factors
+  int64_t observations_not_projectable = 0;  ///< behind the camera at creation: not added
+  int64_t prior_rank_deficiencies = 0;       ///< marginal priors that were rank-deficient
+  int64_t covariance_failures = 0;           ///< marginal covariances not computable (last kept)
+  int64_t imu_readings_gated = 0;            ///< readings refused by the χ² gate (not added)
+  int64_t standstill_updates = 0;            ///< zero-velocity factors added
+  int64_t lost_features_rematched = 0;       ///< kept lost features matched again (keep_lost_features)
+  int64_t features_joined = 0;               ///< batch: features of a returning track joined to its earlier point
   /// Times the gate refused most of the matched features for several images in a row, so
   /// that the window distrusted its S (VisionConsistency).
   int64_t vision_distrust_episodes = 0;
   int64_t images_without_consensus = 0;  ///< images refused, while distrusting S, for want of a consensus
-  int64_t frames_dropped = 0;        ///< smoother.keyframes: frames dropped once no longer recent
-  int64_t observations_dropped = 0;  ///< ... and the vision residuals that went with them
+  int64_t frames_dropped = 0;            ///< smoother.keyframes: frames dropped once no longer recent
+  int64_t observations_dropped = 0;      ///< ... and the vision residuals that went with them
 };
 
 class VisionConsistency;
@@ -194,8 +195,8 @@ class Smoother : public Estimator {
   /// The interval factor over `steps` (InertialIntervalFactor with `readings` inside it,
   /// ProcessFactor without), linearised at x_lin; `x_end`: its prediction from x_lin.
   std::unique_ptr<ceres::CostFunction> MakeInterval(const std::vector<ImuStep>& steps,
-                                                    const std::vector<IntervalReading>& readings,
-                                                    const State& x_lin, State* x_end = nullptr) const;
+                                                    const std::vector<IntervalReading>& readings, const State& x_lin,
+                                                    State* x_end = nullptr) const;
   /// GyroFactor and AccelDragFactor on one node (drag model).
   void AddReadingFactors(int64_t serial, const Eigen::Vector3d& w_B, const Eigen::Vector2d& a_xy_B);
   /// A block's current value as a PriorBlock (its linearisation point).
@@ -282,7 +283,7 @@ class Smoother : public Estimator {
   StateManifold manifold_;
   /// The window's graph and its bookkeeping (nodes, features, residuals, the problem).
   std::unique_ptr<window::Graph> graph_;
-  std::vector<ImuStep> pending_;  ///< IMU steps since the newest node
+  std::vector<ImuStep> pending_;                   ///< IMU steps since the newest node
   std::vector<IntervalReading> pending_readings_;  ///< readings at the stamps inside pending_
   std::vector<int64_t> leaving_features_;
   int imu_since_node_ = 0;
@@ -297,7 +298,7 @@ class Smoother : public Estimator {
   int64_t last_keyframe_ns_ = 0;
   int64_t t_ns_ = 0;
   int64_t next_serial_ = 0;
-  double imu_gate_ = 0;  ///< χ² (5 dof) bound of smoother.imu_gate_probability
+  double imu_gate_ = 0;     ///< χ² (5 dof) bound of smoother.imu_gate_probability
   double vision_gate_ = 0;  ///< χ² (2 dof) bound of smoother.vision_gate_probability
   /// One predicted feature: its pixel and S, and its linearisation in the joint state of
   /// Predicted::P.
@@ -331,9 +332,9 @@ class Smoother : public Estimator {
     Eigen::MatrixXd P;
   } joint_;
   mutable TangentMatrix newest_covariance_ = TangentMatrix::Zero();
-  mutable bool covariance_stale_ = false;  ///< computed on demand in Current()
-  std::vector<StateEstimate> history_;  ///< smoothed image nodes (see Outputs above)
-  mutable SmootherCounters counters_;  ///< mutable: covariance failures are counted in Current()
+  mutable bool covariance_stale_ = false;           ///< computed on demand in Current()
+  std::vector<StateEstimate> history_;              ///< smoothed image nodes (see Outputs above)
+  mutable SmootherCounters counters_;               ///< mutable: covariance failures are counted in Current()
   std::unique_ptr<VisionConsistency> consistency_;  ///< whether S still explains the images
 };
 

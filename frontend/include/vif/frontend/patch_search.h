@@ -33,10 +33,10 @@ double ParabolaPeak(double a, double b, double c);
 
 /// How the search region is built and a match accepted.
 struct SearchOptions {
-  double sigma = 3.0;           ///< search the positions x with (x−û)ᵀ S⁻¹ (x−û) ≤ sigma²
-  double max_radius_px = 40;    ///< the region is clipped to the disc |x − û| ≤ this (px)
-  double min_radius_px = 1.5;   ///< positions this close to û are always searched (px)
-  double min_ncc = 0.8;         ///< smallest accepted score
+  double sigma = 3.0;          ///< search the positions x with (x−û)ᵀ S⁻¹ (x−û) ≤ sigma²
+  double max_radius_px = 40;   ///< the region is clipped to the disc |x − û| ≤ this (px)
+  double min_radius_px = 1.5;  ///< positions this close to û are always searched (px)
+  double min_ncc = 0.8;        ///< smallest accepted score
   /// A second peak (local maximum farther than 2 px from the best) scoring within this
   /// margin of the best makes the match ambiguous (rejected).
   double ambiguity_margin = 0.02;
@@ -55,9 +55,9 @@ enum class SearchOutcome {
 struct SearchResult {
   SearchOutcome outcome = SearchOutcome::kOutOfImage;
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();  ///< sub-pixel match (px), when matched
-  double score = -1;       ///< NCC at the best integer position
-  int positions = 0;       ///< integer positions evaluated inside the region
-  bool clipped = false;    ///< the σ ellipse was larger than max_radius_px
+  double score = -1;                             ///< NCC at the best integer position
+  int positions = 0;                             ///< integer positions evaluated inside the region
+  bool clipped = false;                          ///< the σ ellipse was larger than max_radius_px
 };
 
 /// Searches `patch` (CV_32F, odd side) in the 8-bit gray `image` inside the region
@@ -70,7 +70,7 @@ struct AffineFit {
   bool converged = false;
   Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  ///< template offset -> image offset
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();     ///< image position of the template centre (px)
-  double rms = 0;  ///< RMS photometric residual after the fit (gray levels)
+  double rms = 0;                                   ///< RMS photometric residual after the fit (gray levels)
   /// NCC of the template with the image warped by the fitted (A, uv), \f$ I(u + A x) \f$
   /// against \f$ T(x) \f$ (see the file comment); −1 when not converged.
   double ncc = -1;

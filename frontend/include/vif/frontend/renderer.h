@@ -31,8 +31,8 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
-#include <optional>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <vector>
 
 #include "vif/core/camera.h"
@@ -54,8 +54,8 @@ struct RenderOptions {
 };
 
 /// Exposure gain of the image at `t_s` (s since the first image):
-/// \f$ g = 1 + a\,(0.6 \sin(2\pi t / 9.7\,\mathrm{s} + \varphi_1) + 0.4 \sin(2\pi t / 2.3\,\mathrm{s} + \varphi_2)) \f$,
-/// a = exposure_change, phases from the seed.
+/// \f$ g = 1 + a\,(0.6 \sin(2\pi t / 9.7\,\mathrm{s} + \varphi_1) + 0.4 \sin(2\pi t / 2.3\,\mathrm{s} + \varphi_2))
+/// \f$, a = exposure_change, phases from the seed.
 double ExposureGain(const RenderOptions& options, double t_s);
 
 /// The true camera pose at `t_ns`: the log's ground truth (IMU poses, interpolated),
@@ -99,8 +99,8 @@ class RoomRenderer {
 
  private:
   struct Face {
-    int axis = 0;        ///< fixed axis (0 x, 1 y, 2 z)
-    double value = 0;    ///< its coordinate (m)
+    int axis = 0;                 ///< fixed axis (0 x, 1 y, 2 z)
+    double value = 0;             ///< its coordinate (m)
     std::vector<cv::Mat> levels;  ///< mip-map, CV_32F, level 0 finest
   };
   void BuildTextures(const std::vector<Landmark>& landmarks);

@@ -38,15 +38,15 @@ namespace vif::frontend {
 /// What a front end did with one image.
 struct FrameTrackStats {
   int64_t t_ns = 0;
-  int predicted = 0;  ///< predictions received
-  int known = 0;      ///< predictions of features this front end holds a descriptor of
-  int matched = 0;    ///< predictions found in the image
-  int clipped = 0;    ///< searches whose σ ellipse exceeded frontend.max_search_radius_px
-  int low_score = 0;  ///< searches without a confirmed match: best score too low, off the region, or not confirmed
-  int ambiguous = 0;  ///< searches with two peaks of nearly equal score
-  int fallback = 0;   ///< matches found with the patch of the last match (warping only)
-  int wanted = 0;     ///< new features asked for
-  int detected = 0;   ///< new features returned
+  int predicted = 0;   ///< predictions received
+  int known = 0;       ///< predictions of features this front end holds a descriptor of
+  int matched = 0;     ///< predictions found in the image
+  int clipped = 0;     ///< searches whose σ ellipse exceeded frontend.max_search_radius_px
+  int low_score = 0;   ///< searches without a confirmed match: best score too low, off the region, or not confirmed
+  int ambiguous = 0;   ///< searches with two peaks of nearly equal score
+  int fallback = 0;    ///< matches found with the patch of the last match (warping only)
+  int wanted = 0;      ///< new features asked for
+  int detected = 0;    ///< new features returned
   double seconds = 0;  ///< processing time, without reading the image (s)
 };
 
@@ -71,13 +71,11 @@ class ImageFrontend : public ObservationSource {
 
   /// Reads the image (LoadGrayImage) and calls ObserveImage.
   std::vector<FeatureObservation> Observe(int64_t t_ns, const ImageStamp& image,
-                                          const std::vector<FeaturePrediction>& predictions,
-                                          int new_wanted) final;
+                                          const std::vector<FeaturePrediction>& predictions, int new_wanted) final;
 
   /// As Observe, on an image in memory (8-bit gray, the camera's size).
   std::vector<FeatureObservation> ObserveImage(int64_t t_ns, const cv::Mat& image,
-                                               const std::vector<FeaturePrediction>& predictions,
-                                               int new_wanted);
+                                               const std::vector<FeaturePrediction>& predictions, int new_wanted);
 
   /// "patch" or "orb".
   virtual std::string Name() const = 0;
@@ -87,8 +85,8 @@ class ImageFrontend : public ObservationSource {
  protected:
   /// The front end's work on one image; fills `stats` (except t_ns and seconds).
   virtual std::vector<FeatureObservation> Process(const cv::Mat& image,
-                                                  const std::vector<FeaturePrediction>& predictions,
-                                                  int new_wanted, FrameTrackStats* stats) = 0;
+                                                  const std::vector<FeaturePrediction>& predictions, int new_wanted,
+                                                  FrameTrackStats* stats) = 0;
   /// A fresh feature id; ids are never reused.
   int64_t NewId() { return next_id_++; }
 
@@ -136,20 +134,19 @@ class PatchTracker : public ImageFrontend {
   size_t tracks() const { return tracks_.size(); }
 
  protected:
-  std::vector<FeatureObservation> Process(const cv::Mat& image,
-                                          const std::vector<FeaturePrediction>& predictions,
+  std::vector<FeatureObservation> Process(const cv::Mat& image, const std::vector<FeaturePrediction>& predictions,
                                           int new_wanted, FrameTrackStats* stats) override;
 
  private:
   struct Track {
-    cv::Mat patch;    ///< CV_32F, patch_size², at first sight: the descriptor
-    cv::Mat context;  ///< CV_32F, (2 patch_size + 1)², at first sight (for warping)
+    cv::Mat patch;                                    ///< CV_32F, patch_size², at first sight: the descriptor
+    cv::Mat context;                                  ///< CV_32F, (2 patch_size + 1)², at first sight (for warping)
     Eigen::Matrix2d A = Eigen::Matrix2d::Identity();  ///< shape: first-sight -> current offsets
     cv::Mat last_context;  ///< CV_32F, (2 patch_size + 1)², around the last match (fallback)
     Eigen::Matrix2d R_since_match = Eigen::Matrix2d::Identity();  ///< predicted rotation since
-    Eigen::Vector2d last_uv = Eigen::Vector2d::Zero();  ///< last match (px)
-    int64_t last_matched = -1;  ///< image index of the last match
-    int64_t last_seen = 0;      ///< image index it was last predicted or matched
+    Eigen::Vector2d last_uv = Eigen::Vector2d::Zero();            ///< last match (px)
+    int64_t last_matched = -1;                                    ///< image index of the last match
+    int64_t last_seen = 0;                                        ///< image index it was last predicted or matched
   };
   /// The first-sight patch resampled by the shape t.A (the patch itself when A ≈ I).
   cv::Mat Template(const Track& t) const;
@@ -170,8 +167,7 @@ class OrbMatcher : public ImageFrontend {
   std::string Name() const override { return "orb"; }
 
  protected:
-  std::vector<FeatureObservation> Process(const cv::Mat& image,
-                                          const std::vector<FeaturePrediction>& predictions,
+  std::vector<FeatureObservation> Process(const cv::Mat& image, const std::vector<FeaturePrediction>& predictions,
                                           int new_wanted, FrameTrackStats* stats) override;
 
  private:

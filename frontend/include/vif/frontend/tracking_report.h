@@ -34,7 +34,6 @@ std::vector<RunEvent> TrackingLossEvents(const RunResult& result, const std::vec
 
 /// "front end <name>: N images, predicted P, matched M (x%), new F, t ms per image" and, when
 /// there are lost-track spans, how much of the log they cover.
-std::string TrackingSummary(const ImageFrontend& frontend, const std::vector<RunEvent>& losses,
-                            double log_seconds);
+std::string TrackingSummary(const ImageFrontend& frontend, const std::vector<RunEvent>& losses, double log_seconds);
 
 }  // namespace vif::frontend

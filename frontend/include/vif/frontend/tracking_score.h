@@ -60,11 +60,11 @@ struct FrameScore {
   size_t returned = 0;
   size_t matches = 0;
   size_t correct = 0;
-  size_t correct_findable = 0;    ///< correct matches of findable predictions
+  size_t correct_findable = 0;  ///< correct matches of findable predictions
   size_t findable = 0;
   size_t findable_in_region = 0;  ///< findable and inside the searched σ ellipse of S
   size_t new_features = 0;
-  size_t new_bound = 0;           ///< new features the truth could bind (on the room's surface)
+  size_t new_bound = 0;  ///< new features the truth could bind (on the room's surface)
   double precision() const { return matches ? static_cast<double>(correct) / matches : 0.0; }
   double recall() const { return findable ? static_cast<double>(correct_findable) / findable : 0.0; }
   double found() const { return predicted ? static_cast<double>(returned) / predicted : 0.0; }
@@ -73,9 +73,9 @@ struct FrameScore {
 
 /// A scored run (see the file comment).
 struct TrackingScore {
-  FrameScore total;               ///< the sum of `frames`
-  std::vector<FrameScore> frames;  ///< one per image
-  std::vector<double> errors_px;  ///< |uv − truth| of every correct match (px)
+  FrameScore total;                     ///< the sum of `frames`
+  std::vector<FrameScore> frames;       ///< one per image
+  std::vector<double> errors_px;        ///< |uv − truth| of every correct match (px)
   std::vector<double> match_errors_px;  ///< |uv − truth| of every match whose truth is in the image (px)
   double precision() const { return total.precision(); }
   double recall() const { return total.recall(); }
@@ -103,8 +103,7 @@ class ScoredSource : public ObservationSource {
  public:
   ScoredSource(ObservationSource& inner, SurfaceTruth& truth, const Config& config, double tolerance_px = 2.0);
   std::vector<FeatureObservation> Observe(int64_t t_ns, const ImageStamp& image,
-                                          const std::vector<FeaturePrediction>& predictions,
-                                          int new_wanted) override;
+                                          const std::vector<FeaturePrediction>& predictions, int new_wanted) override;
   const TrackingScore& score() const { return score_; }
 
  private:

@@ -44,8 +44,7 @@ Eigen::VectorXd EvaluateResidual(const ceres::CostFunction& f, const FactorBlock
 std::vector<Eigen::MatrixXd> TangentJacobians(const ceres::CostFunction& f, const FactorBlocks& b);
 
 /// Central differences of the residual through ⊞ of block i (step h).
-Eigen::MatrixXd NumericTangentJacobian(const ceres::CostFunction& f, const FactorBlocks& b, size_t i,
-                                       double h = 1e-6);
+Eigen::MatrixXd NumericTangentJacobian(const ceres::CostFunction& f, const FactorBlocks& b, size_t i, double h = 1e-6);
 
 /// What CheckFactorJacobians measured, and whether it passed.
 struct FactorJacobianCheck {
@@ -74,17 +73,16 @@ struct FactorJacobianCheck {
 ///    (\f$ r \to U r \f$, \f$ J \to U J \f$, which keeps the cost and the column errors
 ///    but gives every structural zero a non-zero reference), it must pass outright.
 FactorJacobianCheck CheckFactorJacobians(const ceres::CostFunction& f, const FactorBlocks& b,
-                                         double central_difference_tol, double checker_precision,
-                                         double h = 1e-6);
+                                         double central_difference_tol, double checker_precision, double h = 1e-6);
 
 }  // namespace vif::testing
 
 /// EXPECTs that `cost`'s Jacobians pass CheckFactorJacobians at `blocks`, and prints the
 /// measured errors; `name` (a string) names the factor in both.
-#define EXPECT_FACTOR_JACOBIANS(name, cost, blocks, central_difference_tol, checker_precision)          \
-  do {                                                                                                 \
-    const ::vif::testing::FactorJacobianCheck vif_check_ = ::vif::testing::CheckFactorJacobians(         \
-        (cost), (blocks), (central_difference_tol), (checker_precision));                              \
-    EXPECT_TRUE(vif_check_.ok) << (name) << ": " << vif_check_.failures;                               \
-    std::cout << "[measured] " << (name) << ": " << vif_check_.Summary() << "\n";                      \
+#define EXPECT_FACTOR_JACOBIANS(name, cost, blocks, central_difference_tol, checker_precision)                 \
+  do {                                                                                                         \
+    const ::vif::testing::FactorJacobianCheck vif_check_ =                                                     \
+        ::vif::testing::CheckFactorJacobians((cost), (blocks), (central_difference_tol), (checker_precision)); \
+    EXPECT_TRUE(vif_check_.ok) << (name) << ": " << vif_check_.failures;                                       \
+    std::cout << "[measured] " << (name) << ": " << vif_check_.Summary() << "\n";                              \
   } while (0)

@@ -40,9 +40,9 @@ JacobianComparison CompareJacobians(const Eigen::MatrixXd& analytic, const Eigen
 
 /// Fails (EXPECT) when analytic and numeric Jacobians differ by more than
 /// tol · max(1, |numeric|) in any entry; `what` names them in the message.
-#define EXPECT_JACOBIAN_NEAR(analytic, numeric, tol, what)                                        \
-  do {                                                                                           \
-    const ::vif::testing::JacobianComparison vif_cmp_ =                                          \
-        ::vif::testing::CompareJacobians((analytic), (numeric), (tol));                          \
-    EXPECT_TRUE(vif_cmp_.ok) << (what) << ": " << vif_cmp_.message;                              \
+#define EXPECT_JACOBIAN_NEAR(analytic, numeric, tol, what)              \
+  do {                                                                  \
+    const ::vif::testing::JacobianComparison vif_cmp_ =                 \
+        ::vif::testing::CompareJacobians((analytic), (numeric), (tol)); \
+    EXPECT_TRUE(vif_cmp_.ok) << (what) << ": " << vif_cmp_.message;     \
   } while (0)
