@@ -108,6 +108,14 @@ if(DOXYGEN_FOUND)
   set_tests_properties(test_docs PROPERTIES LABELS unit)
 endif()
 
+# --- formatting: every C++ file as .clang-format says (tests/format) ---
+find_program(VIF_CLANG_FORMAT NAMES clang-format clang-format-14)
+if(VIF_CLANG_FORMAT)
+  add_test(NAME test_format COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DCLANG_FORMAT=${VIF_CLANG_FORMAT}
+                                    -P ${CMAKE_CURRENT_SOURCE_DIR}/format/check_format.cmake)
+  set_tests_properties(test_format PROPERTIES LABELS unit)
+endif()
+
 # --- layering at link time: each library's every object, linked with only the libraries
 # it declares; a call into a higher (undeclared) layer is an undefined symbol, and the
 # build fails ---
