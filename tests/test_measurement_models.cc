@@ -175,10 +175,7 @@ TEST(FeatureModels, FeaturePixelOfEitherKindWithItsJacobians) {
   for (int i = 0; i < 20; ++i) {
     const State x0 = testing::RandomState(rng);
     const Eigen::Vector3d X = PointInFront(x0, ext, rng);
-    const Eigen::Vector3d c0 = CameraCentre(x0, ext);
-    const Eigen::Vector3d ray = X - c0;
-    Eigen::Matrix<double, 6, 1> y_id;
-    y_id << c0, std::atan2(ray.x(), ray.z()), std::atan2(-ray.y(), std::hypot(ray.x(), ray.z())), 1.0 / ray.norm();
+    const Eigen::Matrix<double, 6, 1> y_id = EuclideanToInverseDepth(X, CameraCentre(x0, ext));
     Eigen::Matrix<double, 6, 1> y_X = Eigen::Matrix<double, 6, 1>::Zero();
     y_X.head<3>() = X;
     const State x = x0.Plus(0.05 * TangentVector<double>::Random());
