@@ -7,6 +7,7 @@
 #include <cmath>
 #include <set>
 
+#include "square_root_marginalization.h"
 #include "vif/core/imu_models.h"
 #include "vif/core/one_point_ransac.h"
 #include "vif/core/vehicle_cross_terms.h"
@@ -208,7 +209,7 @@ void Smoother::ConvertToEuclidean(int64_t key) {
   graph_->LinearizeRows(folded, prior_blocks, &A, &r);
   Eigen::MatrixXd A_z(A.rows(), A.cols());
   A_z << A.leftCols<6>() * d_y_d_x0, A.leftCols<6>() * d_y_d_X, A.rightCols(A.cols() - 6);
-  const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A_z, r, 3);
+  const Eigen::MatrixXd prior_rows = window::FoldLeadingColumns(A_z, r, 3);
 
   // Not archived: the batch's final solve re-expresses the folded ones itself (Finish).
   graph_->RemoveResiduals(touching, false);

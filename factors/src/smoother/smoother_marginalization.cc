@@ -2,11 +2,11 @@
 // covariance for the next prediction) and folded by square-root marginalisation into a
 // prior on what stays.
 
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <set>
 
+#include "square_root_marginalization.h"
 #include "vif/core/feature_models.h"
 #include "vif/factors/accel_drag_factor.h"
 #include "vif/factors/gyro_factor.h"
@@ -258,29 +258,16 @@ bool Smoother::EvictOldestLostFeature() {
 }
 
 void Smoother::Marginalize(const std::vector<int64_t>& node_serials, const std::vector<int64_t>& feature_keys) {
-  const auto is_marg = [&](const BlockRef& b) {
+  const window::Fold fold = window::CollectFold(*graph_, [&](const BlockRef& b) {
     const auto& v = b.kind == BlockKind::kNode ? node_serials : feature_keys;
     return std::find(v.begin(), v.end(), b.key) != v.end();
-  };
-  // Residuals touching a leaving block, and the blocks they touch (leaving ones first).
-  std::vector<size_t> res_idx;
-  std::vector<BlockRef> marg_blocks, keep_blocks;
-  for (size_t i = 0; i < graph_->residuals.size(); ++i) {
-    const auto& r = *graph_->residuals[i];
-    if (std::none_of(r.blocks.begin(), r.blocks.end(), is_marg)) continue;
-    res_idx.push_back(i);
-    for (const auto& b : r.blocks) window::Graph::AddUniqueBlock(is_marg(b) ? &marg_blocks : &keep_blocks, b);
-  }
-  std::vector<BlockRef> order = marg_blocks;
-  order.insert(order.end(), keep_blocks.begin(), keep_blocks.end());
-  int m = 0;
-  for (const auto& b : marg_blocks) m += graph_->TangentSize(b);
+  });
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  graph_->LinearizeRows(res_idx, order, &A, &r);
-  const Eigen::MatrixXd prior_rows = FoldLeadingColumns(A, r, m);
-  graph_->RemoveResiduals(res_idx);
-  AddMarginalizationPrior(prior_rows, keep_blocks);
+  graph_->LinearizeRows(fold.residuals, fold.Order(), &A, &r);
+  const Eigen::MatrixXd prior_rows = window::FoldLeadingColumns(A, r, fold.LeavingDim(*graph_));
+  graph_->RemoveResiduals(fold.residuals);
+  AddMarginalizationPrior(prior_rows, fold.kept);
   for (int64_t key : feature_keys) {
     graph_->problem->RemoveParameterBlock(graph_->features.at(key)->y.data());
     graph_->live_keys.erase(graph_->features.at(key)->id);
@@ -300,46 +287,16 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials, const std::
 }
 
 void Smoother::RelinearizeNewestNode() {
-  const BlockRef newest{BlockKind::kNode, graph_->nodes.back()->serial};
-  std::vector<size_t> res_idx;
-  std::vector<BlockRef> blocks = {newest};
-  for (size_t i = 0; i < graph_->residuals.size(); ++i) {
-    const auto& r = *graph_->residuals[i];
-    if (std::none_of(r.blocks.begin(), r.blocks.end(),
-                     [&](const BlockRef& b) { return b.kind == newest.kind && b.key == newest.key; }))
-      continue;
-    res_idx.push_back(i);
-    for (const auto& b : r.blocks) window::Graph::AddUniqueBlock(&blocks, b);
-  }
+  const int64_t newest = graph_->nodes.back()->serial;
+  const window::Fold fold =
+      window::CollectFold(*graph_, [&](const BlockRef& b) { return b.kind == BlockKind::kNode && b.key == newest; });
   Eigen::MatrixXd A;
   Eigen::VectorXd r;
-  graph_->LinearizeRows(res_idx, blocks, &A, &r);
-  const Eigen::MatrixXd rows = FoldLeadingColumns(A, r, 0);  // nothing leaves: only compressed
-  graph_->RemoveResiduals(res_idx);
+  const std::vector<BlockRef> blocks = fold.Order();
+  graph_->LinearizeRows(fold.residuals, blocks, &A, &r);
+  const Eigen::MatrixXd rows = window::FoldLeadingColumns(A, r, 0);  // nothing leaves: only compressed
+  graph_->RemoveResiduals(fold.residuals);
   AddMarginalizationPrior(rows, blocks);
-}
-
-Eigen::MatrixXd Smoother::FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m) {
-  const int n = static_cast<int>(A.cols());
-  const int total_rows = static_cast<int>(A.rows());
-  if (n <= m || total_rows == 0) return Eigen::MatrixXd(0, n - m + 1);
-  // Square-root marginalisation: a QR of A_m rotates the rows so that the last ones no
-  // longer see the leaving blocks; they are the prior on the kept ones. No Hessian is
-  // formed, so the condition number is not squared (tight process noise next to weak
-  // marginals would otherwise cost ~1e-7 relative per slide).
-  Eigen::MatrixXd tail(total_rows, n - m + 1);
-  tail << A.rightCols(n - m), r;
-  if (m > 0) {
-    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A.leftCols(m));
-    const int rank = static_cast<int>(qr.rank());
-    tail = (qr.householderQ().transpose() * tail).bottomRows(total_rows - rank).eval();
-  }
-  // Compress to at most n - m rows (plus a constant) with a second QR.
-  if (tail.rows() > n - m) {
-    const Eigen::HouseholderQR<Eigen::MatrixXd> qr2(tail.leftCols(n - m));
-    tail = (qr2.householderQ().transpose() * tail).topRows(n - m).eval();
-  }
-  return tail;
 }
 
 void Smoother::AddMarginalizationPrior(const Eigen::MatrixXd& rows, const std::vector<BlockRef>& blocks) {

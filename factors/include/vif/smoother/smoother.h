@@ -239,10 +239,6 @@ class Smoother : public Estimator {
   /// before the first update and its rotation Jacobian is J_r⁻¹ of both steps composed
   /// instead of Γ₂Γ₁ (second order in δθ: 1.4e-6 relative after a 1e-2 rad reading update).
   void RelinearizeNewestNode();
-  /// Square-root marginalisation of the first m columns of [A r]: the rows [J r0] of the
-  /// prior on the other columns (none when nothing is left for them), compressed by a QR
-  /// to at most their number of rows; m = 0 only compresses.
-  static Eigen::MatrixXd FoldLeadingColumns(const Eigen::MatrixXd& A, const Eigen::VectorXd& r, int m);
   /// A MarginalizationPriorFactor with rows [J r0] on `blocks`, linearised at their current
   /// values (none when J is empty or zero).
   void AddMarginalizationPrior(const Eigen::MatrixXd& rows, const std::vector<BlockRef>& blocks);
