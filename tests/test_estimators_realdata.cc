@@ -21,14 +21,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Semi-real V1_01 with euroc.yaml: the recording's IMU and ground truth, synthetic vision
+// drawn with `seed` (vif simulate --from-log --seed).
+sim::Simulation V101FromLogWithSeed(uint64_t seed) {
+  const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
+  Config rig = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
+  rig.sim.seed = seed;
+  sim::SimulationRequest request;
+  request.from_log = log_dir;
+  return sim::Simulate(rig, request);
+}
+
+// Seed 1, made once for the tests that share it.
 const sim::Simulation& V101FromLog() {
-  static const sim::Simulation s = [] {
-    const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
-    const Config rig = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
-    sim::SimulationRequest request;
-    request.from_log = log_dir;
-    return sim::Simulate(rig, request);
-  }();
+  static const sim::Simulation s = V101FromLogWithSeed(1);
   return s;
 }
 
@@ -99,14 +105,8 @@ TEST(RealDataEkf, FromLogV101RunsStartToEndWithinTheErrorBound) {
 // --align none); one seed's run takes about 3 s.
 TEST(RealDataEkf, FromLogV101UnalignedErrorOnTwentySeeds) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
-  const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
-  const Config rig = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
   for (uint64_t seed = 1; seed <= 20; ++seed) {
-    Config c = rig;
-    c.sim.seed = seed;
-    sim::SimulationRequest request;
-    request.from_log = log_dir;
-    const sim::Simulation s = sim::Simulate(c, request);
+    const sim::Simulation s = V101FromLogWithSeed(seed);
     Ekf ekf(s.config);
     RunOptions ro;
     ro.init_from_ground_truth = true;
@@ -162,12 +162,7 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
 // default cap, 50, is reached once here), it stays within 0.11 m.
 TEST(RealDataSmoother, FromLogV101TakeOffInALongerWindowConverges) {
   VIF_REQUIRE_DATA_PATH("euroc/V1_01_easy");
-  const fs::path log_dir = test::DataDir() / "euroc/V1_01_easy";
-  Config c = LoadConfig(test::SourceDir() / "config/euroc.yaml", log_dir);
-  c.sim.seed = 3;
-  sim::SimulationRequest request;
-  request.from_log = log_dir;
-  const sim::Simulation s = sim::Simulate(c, request);
+  const sim::Simulation s = V101FromLogWithSeed(3);
   Config window = s.config;
   window.smoother.window_frames = 20;
   Smoother smoother(window);
