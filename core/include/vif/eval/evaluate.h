@@ -73,9 +73,10 @@ struct EvaluationResult {
   AlignmentMode alignment = AlignmentMode::kPosYaw;
   Similarity3 transform;  ///< T_GE applied to the estimate
   double scale = 1;       ///< transform.scale (1 unless sim3)
-  /// Scale of the sim3 alignment of the same pairs, whatever `alignment` is: how much
-  /// larger the estimate's trajectory is than the ground truth's. Unset when the
-  /// positions do not fix a sim3 alignment (fewer than 3 pairs, or too little spread).
+  /// Scale s of the sim3 alignment of the same pairs, whatever `alignment` is:
+  /// \f$ p_G = s R p_E + t \f$, so s > 1 means the estimate's trajectory is smaller than
+  /// the ground truth's (by the factor 1/s). Unset when the positions do not fix a sim3
+  /// alignment (fewer than 3 pairs, or too little spread).
   std::optional<double> sim3_scale;
   ErrorStats ate_m;                                     ///< ATE statistics (m)
   Eigen::Vector3d rms_xyz_m = Eigen::Vector3d::Zero();  ///< per-axis RMS of the ATE vector
