@@ -223,9 +223,7 @@ bool Smoother::DropFrame(size_t i) {
   AddResidual(std::move(joined), nullptr, {{BlockKind::kNode, prev}, {BlockKind::kNode, next}});
   // The batch's final solve has the original intervals and readings.
   graph_->residuals.back()->summary = true;
-  graph_->problem->RemoveParameterBlock(node.x.data());
-  if (options_.batch) graph_->archived_nodes.push_back(std::move(graph_->nodes[i]));
-  graph_->nodes.erase(graph_->nodes.begin() + static_cast<std::ptrdiff_t>(i));
+  graph_->RemoveNode(node.serial);
   prediction_.valid = false;
   covariance_stale_ = true;
   if (P) KeepJointCovariance(*P, Tangent::kDim, std::move(keys));
@@ -269,19 +267,11 @@ void Smoother::Marginalize(const std::vector<int64_t>& node_serials, const std::
   graph_->RemoveResiduals(fold.residuals);
   AddMarginalizationPrior(prior_rows, fold.kept);
   for (int64_t key : feature_keys) {
-    graph_->problem->RemoveParameterBlock(graph_->features.at(key)->y.data());
-    graph_->live_keys.erase(graph_->features.at(key)->id);
-    if (options_.batch) graph_->archived_features[key] = std::move(graph_->features.at(key));
-    graph_->features.erase(key);
+    graph_->RemoveFeature(key);
     ++counters_.features_marginalized;
   }
   for (int64_t s : node_serials) {
-    for (auto& [id, f] : graph_->features) f->observed_by.erase(s);
-    const auto it =
-        std::find_if(graph_->nodes.begin(), graph_->nodes.end(), [&](const auto& nd) { return nd->serial == s; });
-    graph_->problem->RemoveParameterBlock((*it)->x.data());
-    if (options_.batch) graph_->archived_nodes.push_back(std::move(*it));
-    graph_->nodes.erase(it);
+    graph_->RemoveNode(s);
     ++counters_.nodes_marginalized;
   }
 }

@@ -56,11 +56,13 @@ std::vector<double*> Graph::BlocksInOrder() const {
   return blocks;
 }
 
-const Node& Graph::NodeBySerial(int64_t serial) const {
-  for (const auto& n : nodes)
-    if (n->serial == serial) return *n;
-  throw InternalError("smoother: node " + std::to_string(serial) + " is not in the window");
+std::vector<std::unique_ptr<Node>>::const_iterator Graph::FindNode(int64_t serial) const {
+  const auto it = std::find_if(nodes.begin(), nodes.end(), [&](const auto& n) { return n->serial == serial; });
+  if (it == nodes.end()) throw InternalError("smoother: node " + std::to_string(serial) + " is not in the window");
+  return it;
 }
+
+const Node& Graph::NodeBySerial(int64_t serial) const { return **FindNode(serial); }
 
 void Graph::AddUniqueBlock(std::vector<BlockRef>* blocks, const BlockRef& b) {
   for (const auto& x : *blocks)
@@ -141,6 +143,22 @@ void Graph::AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_p
   r->loss = std::move(loss);
   r->blocks = std::move(blocks);
   residuals.push_back(std::move(r));
+}
+
+void Graph::RemoveNode(int64_t serial) {
+  for (auto& [key, f] : features) f->observed_by.erase(serial);
+  const auto it = FindNode(serial);
+  problem->RemoveParameterBlock((*it)->x.data());
+  if (archive_folded_) archived_nodes.push_back(std::move(nodes[static_cast<size_t>(it - nodes.cbegin())]));
+  nodes.erase(it);
+}
+
+void Graph::RemoveFeature(int64_t key) {
+  Feature& f = *features.at(key);
+  problem->RemoveParameterBlock(f.y.data());
+  live_keys.erase(f.id);
+  if (archive_folded_) archived_features[key] = std::move(features.at(key));
+  features.erase(key);
 }
 
 }  // namespace vif::window

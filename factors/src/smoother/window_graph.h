@@ -88,6 +88,11 @@ class Graph {
 
   void AddResidual(std::unique_ptr<ceres::CostFunction> cost, std::unique_ptr<ceres::LossFunction> loss,
                    std::vector<BlockRef> blocks);
+  /// Takes node `serial` (no residual may hold it any more) out of the problem, the window
+  /// and every feature's observed_by; with archive_folded, keeps it for the final solve.
+  void RemoveNode(int64_t serial);
+  /// The same for feature `key`, which also leaves live_keys.
+  void RemoveFeature(int64_t key);
   /// Removes residuals[i] for the given indices from the problem and the list; with
   /// archive_folded, `archive` keeps the original factors among them (not the summaries).
   void RemoveResiduals(const std::vector<size_t>& indices, bool archive = true);
@@ -114,6 +119,9 @@ class Graph {
   std::vector<std::unique_ptr<Residual>> archived_residuals;
 
  private:
+  /// Node `serial` in `nodes`; throws InternalError when it is not in the window.
+  std::vector<std::unique_ptr<Node>>::const_iterator FindNode(int64_t serial) const;
+
   bool archive_folded_;
 };
 
