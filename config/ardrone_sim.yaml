@@ -104,6 +104,7 @@ smoother:
   loss_scale_px: 2.0
   keep_lost_features: true        # a Euclidean feature that leaves the window stays in its state (until evicted or unmatched) and is matched again
   min_tracked: 20                 # new features while fewer are matched (0: features.min_tracked, the EKF's 10)
+  max_features: 0                 # cap on the window's features, tracked and kept lost (0: features.max_in_state, the EKF's 30)
   batch_join_tracks: true         # the batch joins a track that came back after leaving the window to its first Euclidean point (off: a tracker reusing ids)
 
 frontend:                         # image front end (paper section 4)

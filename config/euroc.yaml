@@ -54,6 +54,13 @@ smoother:
   # 20 Hz: consecutive frames hold little parallax. Before the 3 newest frames the window
   # keeps keyframes only (10 px of mean feature motion since the last, a feature to start,
   # or 1 s); the others are dropped, their IMU joined into one interval. Semi-real V1_01
-  # seeds 1-5, posyaw: 0.047 / 0.054 / 0.050 / 0.046 / 0.041 m, consecutive frames
+  # seeds 1-5, posyaw, at 30 features: 0.047 / 0.054 / 0.050 / 0.046 / 0.041 m, consecutive frames
   # 0.053 / 0.058 / 0.055 / 0.054 / 0.055 m.
   keyframes: true
+  # The room's walls come back into view again and again: a feature kept while out of view
+  # is matched again and closes the loop. With 100 (the EKF's 30 before), seeds 1-5:
+  # 0.041 / 0.039 / 0.037 / 0.037 / 0.040 m, 0.75 / 0.67 / 0.73 / 0.64 / 0.71 x the EKF;
+  # 45 against 14 ms per image. (The EKF at 100 gives 0.036 / 0.042 / 0.037 / 0.042 /
+  # 0.042 m on features0, but its patch search from images then matches with a precision
+  # of 0.972 against 0.993, so it keeps 30.)
+  max_features: 100

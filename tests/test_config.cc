@@ -184,6 +184,7 @@ Config EveryKeyChanged() {
   sm.vision_gate_probability = 1.0;
   sm.keep_lost_features = false;
   sm.min_tracked = 0;
+  sm.max_features = 45;
   sm.batch_join_tracks = false;
   FrontendConfig& fe = c.frontend;
   fe.matcher = FrontendMatcher::kOrb;
@@ -459,14 +460,28 @@ TEST(Config, StandstillAndSmootherValuesAreChecked) {
       "init:\n  standstill_zero_velocity: sometimes\n  standstill_window_s: 0\n"
       "  standstill_max_accel_change: -1\n  standstill_max_gyro_change: 0\n  standstill_sigma_v: -0.01\n"
       "smoother:\n  imu_gate_probability: 0\n  vision_gate_probability: 1.5\n  startup_frames: -1\n"
-      "  min_tracked: -2\n  keep_lost_features: maybe\n  batch_join_tracks: 2\n");
-  const std::vector<std::string> keys = {
-      "init.standstill_zero_velocity",    "init.standstill_window_s",  "init.standstill_max_accel_change",
-      "init.standstill_max_gyro_change",  "init.standstill_sigma_v",   "smoother.imu_gate_probability",
-      "smoother.vision_gate_probability", "smoother.startup_frames",   "smoother.min_tracked",
-      "smoother.keep_lost_features",      "smoother.batch_join_tracks"};
+      "  min_tracked: -2\n  max_features: -1\n  keep_lost_features: maybe\n  batch_join_tracks: 2\n");
+  const std::vector<std::string> keys = {"init.standstill_zero_velocity",
+                                         "init.standstill_window_s",
+                                         "init.standstill_max_accel_change",
+                                         "init.standstill_max_gyro_change",
+                                         "init.standstill_sigma_v",
+                                         "smoother.imu_gate_probability",
+                                         "smoother.vision_gate_probability",
+                                         "smoother.startup_frames",
+                                         "smoother.min_tracked",
+                                         "smoother.max_features",
+                                         "smoother.keep_lost_features",
+                                         "smoother.batch_join_tracks"};
   EXPECT_EQ(issues.size(), keys.size()) << ConfigError::Format(issues);
   for (const auto& k : keys) EXPECT_NE(Find(issues, k), nullptr) << k << "\n" << ConfigError::Format(issues);
+  // The window's feature cap holds at least the features it tracks.
+  const auto cap = IssuesOf("smoother:\n  min_tracked: 40\n  max_features: 39\n");
+  ASSERT_EQ(cap.size(), 1u) << ConfigError::Format(cap);
+  EXPECT_TRUE(Contains(Find(cap, "smoother.max_features")->why, "min_tracked = 40")) << ConfigError::Format(cap);
+  EXPECT_EQ(
+      LoadConfigFromString("smoother:\n  min_tracked: 40\n  max_features: 40\n", "test.yaml").smoother.max_features,
+      40);
   // 1 is allowed: it turns the gate off.
   EXPECT_EQ(LoadConfigFromString("smoother:\n  imu_gate_probability: 1\n", "test.yaml").smoother.imu_gate_probability,
             1.0);

@@ -130,20 +130,21 @@ TEST(RealDataSmoother, FromLogV101RunsStartToEndWithinTheErrorBound) {
   Smoother smoother(V101FromLog().config);
   RunResult r;
   const Ate a = RunStartToEnd(smoother, &r);
-  // Measured 0.047 m ATE and 0.11 m max with keyframes (euroc.yaml), 0.053 / 0.13 with
-  // consecutive frames; 0.057 / 0.12 at the EKF's 10 tracked features
+  // Measured 0.041 m ATE and 0.11 m max with keyframes and a map of 100 features
+  // (euroc.yaml; 0.047 / 0.11 at the EKF's 30, the bound's reason), 0.053 / 0.13 with
+  // consecutive frames at 30; 0.057 / 0.12 at the EKF's 10 tracked features
   // (smoother.min_tracked 0), and 0.070 / 0.18 there when lost features were also
   // marginalised with their last frame (smoother.keep_lost_features false): the window
   // then matched 19 % fewer observations than the EKF. Before the standstill's
   // zero-velocity updates it diverged (8.6 km): on the ground the drag model's readings
   // looked like 0.1 m/s of motion and, without parallax, the smoother put every feature at
   // infinity.
-  EXPECT_LT(a.rmse, 0.06);
+  EXPECT_LT(a.rmse, 0.045);
   EXPECT_LT(a.max, 0.2);
   // A feature deleted while keyframes still see it leaves a prior that informs only their
   // poses (their velocities and biases get nothing from it, eigenvalues 1e-16 of the
-  // largest), which stays rank-deficient until they leave: measured 2 such priors in 1,458
-  // marginalisations. A prior that lost information would show in most of them.
+  // largest), which stays rank-deficient until they leave: measured none in 1,329 (2 in 1,458
+  // marginalisations at 30 features). A prior that lost information would show in most of them.
   int64_t deficient = -1, marginalized = 0;
   for (const auto& [name, count] : r.estimator_counters) {
     if (name == "prior_rank_deficiencies") deficient = count;
@@ -196,12 +197,15 @@ TEST(RealDataBatch, FromLogV101RunsStartToEndWithinTheErrorBound) {
   options.batch = true;
   Smoother batch(V101FromLog().config, options);
   const Ate a = RunStartToEnd(batch, nullptr);
-  // Measured 0.029 m ATE and 0.056 m max (EKF 0.054 / 0.13, window 0.047 / 0.11), 0.030 /
-  // 0.059 with the window on consecutive frames. At 10 tracked features: 0.031 / 0.058, and
-  // 0.038 / 0.077 with the features of returning tracks left apart
-  // (smoother.batch_join_tracks false).
-  EXPECT_LT(a.rmse, 0.035);
-  EXPECT_LT(a.max, 0.07);
+  // Measured 0.033 m ATE and 0.063 m max (EKF 0.054 / 0.13, window 0.041 / 0.11) with the
+  // window's map of 100 features: more loop closures pin the vision's scale harder against
+  // the real accelerometer's, which reads about 2 % low here (0.029 / 0.056 at the EKF's
+  // 30; with the log's accelerometer scaled by 1.02, 0.0069 m at 100 against 0.0101 m at
+  // 30). At 30 features: 0.030 / 0.059 with the window on consecutive frames; at 10
+  // tracked features 0.031 / 0.058, and 0.038 / 0.077 with the features of returning
+  // tracks left apart (smoother.batch_join_tracks false).
+  EXPECT_LT(a.rmse, 0.038);
+  EXPECT_LT(a.max, 0.075);
 }
 
 }  // namespace

@@ -245,6 +245,43 @@ TEST(Smoother, KeptLostFeaturesAreMatchedAgainWhenTheyReturn) {
   EXPECT_LT(rms_kept, 0.85 * rms_lost);
 }
 
+// The window's own feature cap (smoother.max_features) holds more lost features than the
+// EKF's features.max_in_state: fewer are evicted to make room, more come back into view
+// and are matched again. The state never holds more than the cap. On this simulated
+// flight that buys no accuracy; on semi-real V1_01 a larger map does (test_estimators_realdata). Measured
+// on this 20 s flight (seed 1, 10 tracked features):
+// cap 30 (the EKF's), RMS position 4.1 mm, 14 evicted, 37 matched again; cap 60, 4.4 mm, none
+// evicted, 52 matched again, at most 46 in the state.
+TEST(Smoother, TheWindowsFeatureCapKeepsMoreLostFeatures) {
+  const sim::Simulation s = SimulateFlight(20.0, 1);
+  const auto run = [&](int max_features) {
+    Config c = s.config;
+    c.smoother.min_tracked = 10;
+    c.smoother.max_features = max_features;
+    const auto [r, counters] = RunFromTruth(s, c);
+    const test::Errors e = test::ComputeErrors(r, s.log, s.config);
+    EXPECT_TRUE(e.finite);
+    int64_t evicted = 0;
+    int most = 0;
+    for (const FrameReport& f : r.reports) {
+      evicted += f.evicted;
+      most = std::max(most, f.in_state);
+    }
+    std::cout << "[ measured ] cap " << (max_features == 0 ? c.features.max_in_state : max_features)
+              << ": RMS position " << e.rms_p.norm() << " m, " << evicted << " evicted, "
+              << counters.lost_features_rematched << " matched again, at most " << most << " in the state\n";
+    return std::make_tuple(e.rms_p.norm(), evicted, counters.lost_features_rematched, most);
+  };
+  const auto [rms_30, evicted_30, rematched_30, most_30] = run(0);
+  const auto [rms_60, evicted_60, rematched_60, most_60] = run(60);
+  EXPECT_LE(most_30, s.config.features.max_in_state);
+  EXPECT_LE(most_60, 60);
+  EXPECT_GT(most_60, s.config.features.max_in_state);
+  EXPECT_LT(evicted_60, evicted_30);
+  EXPECT_GT(rematched_60, rematched_30);
+  EXPECT_LT(rms_60, 1.25 * rms_30);
+}
+
 // The full batch joins the features of a track that came back after its feature had left
 // the window into its first Euclidean point (smoother.batch_join_tracks), so the track's
 // later observations close the loop to it. The window wants 20 tracked features (its

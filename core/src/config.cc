@@ -730,6 +730,7 @@ std::vector<Key<SmootherConfig>> SmootherKeys() {
       {"vision_gate_probability", &C::vision_gate_probability, InRange(0, 1, "(]")},
       {"keep_lost_features", &C::keep_lost_features},
       {"min_tracked", &C::min_tracked, AtLeast(0)},
+      {"max_features", &C::max_features, AtLeast(0)},
       {"batch_join_tracks", &C::batch_join_tracks},
   };
 }
@@ -870,6 +871,11 @@ void CheckRelations(const Config& c, Validator& v) {
   v.Check(f.max_in_state >= f.min_tracked, "features.max_in_state",
           "must be >= features.min_tracked = " + std::to_string(f.min_tracked) + " (got " +
               std::to_string(f.max_in_state) + ")");
+  const SmootherConfig& sm = c.smoother;
+  const int window_min_tracked = sm.min_tracked == 0 ? f.min_tracked : sm.min_tracked;
+  v.Check(sm.max_features == 0 || sm.max_features >= window_min_tracked, "smoother.max_features",
+          "must be 0 (features.max_in_state) or >= the window's min_tracked = " + std::to_string(window_min_tracked) +
+              " (got " + std::to_string(sm.max_features) + ")");
   v.Check(!(f.min_depth_m >= f.mean_depth_m), "features.min_depth_m",
           "must be smaller than features.mean_depth_m = " + Num(f.mean_depth_m) + " (got " + Num(f.min_depth_m) + ")");
 

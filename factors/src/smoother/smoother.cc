@@ -363,9 +363,11 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     const double rho0 = 1.0 / config_.features.mean_depth_m;
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
     int n_active = static_cast<int>(graph_->features.size());
-    const int min_tracked = options_.filter_equivalent || config_.smoother.min_tracked == 0
-                                ? config_.features.min_tracked
-                                : config_.smoother.min_tracked;
+    const bool own_limits = !options_.filter_equivalent;
+    const int min_tracked =
+        own_limits && config_.smoother.min_tracked > 0 ? config_.smoother.min_tracked : config_.features.min_tracked;
+    const int max_features =
+        own_limits && config_.smoother.max_features > 0 ? config_.smoother.max_features : config_.features.max_in_state;
     node.keyframe = IsKeyframe(node, n_tracked < min_tracked && !report.all_outliers, shared_with_keyframe,
                                shared_with_keyframe > 0 ? parallax_sum_px / shared_with_keyframe : 0.0);
     if (node.keyframe) {
@@ -378,7 +380,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     }
     for (const size_t pick : SpreadNewFeatures(obs, tracked, candidate)) {
       if (n_tracked >= min_tracked || report.all_outliers) break;
-      if (n_active >= config_.features.max_in_state) {
+      if (n_active >= max_features) {
         if (!EvictOldestLostFeature()) break;
         ++report.evicted;
         --n_active;

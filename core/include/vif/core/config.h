@@ -190,8 +190,15 @@ struct SmootherConfig {
   /// image; 0 uses features.min_tracked (the EKF's), as the filter-equivalent mode always
   /// does. The window pays about linearly per feature (the Schur complement eliminates
   /// them), the EKF quadratically, so the window carries more; features.max_in_state
-  /// still caps the features in the state.
+  /// still caps the features in the state unless smoother.max_features is set.
   int min_tracked = 20;
+  /// The window's cap on features in its state, tracked and kept lost ones together (the
+  /// oldest seen lost one makes room for a new one); 0 uses features.max_in_state (the
+  /// EKF's), as the filter-equivalent mode always does. A kept feature closes a loop when
+  /// its track comes back, and costs the window prior columns and solve time (semi-real
+  /// V1_01: 14 ms per image at 30 features, 45 ms at 100), so a run that compares both
+  /// estimators can give the window a map of its own size. >= the window's min_tracked.
+  int max_features = 0;
   /// The full batch joins the features of one track id that the window kept apart (the
   /// track came back after its feature had left) into its first Euclidean point, so the
   /// track's later observations close the loop to it. Turn off for a tracker that reuses
