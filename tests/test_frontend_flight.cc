@@ -264,9 +264,10 @@ double PosYawAte(const RunResult& r, const FlightLog& log, const Config& c) {
 // the rendered room. Before the patch search's confirmed fallback its precision over 0-30 s
 // was 0.941 (tracks slid onto neighbours), and the whole flight's EKF ran 2.55 x features0.
 // Measured on this tree: features0 EKF 0.044 m, window 0.043 m (its map of 100 features;
-// 0.039 m at the EKF's 30); patch / features0 1.15 and 1.13 (precision 0.993 and 0.996,
-// recall 0.991 and 0.991); ORB / features0 1.53 and 1.38 (precision 0.987 and 0.988, recall
-// 0.69 and 0.70). The EKF at 100 features: features0 0.035 m, patch precision 0.972, ORB /
+// 0.039 m at the EKF's 30); patch / features0 1.15 and 0.97 (precision 0.993 and 0.993,
+// recall 0.991 and 0.989; the window 1.13 when its front end was asked for the EKF's 10
+// features); ORB / features0 1.53 and 1.52 (precision 0.987 and 0.987, recall 0.69 and
+// 0.69). The EKF at 100 features: features0 0.035 m, patch precision 0.972, ORB /
 // features0 1.93, which is why euroc.yaml keeps it at 30. The patch bound is the target 1.3; the
 // ORB bound is the measured ratio with a margin, above its target of 1.5.
 TEST(RealDataRenderedFlight, V101FirstMinuteFromImages) {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -35,9 +36,13 @@ class RecordingEstimator : public Estimator {
   void UpdateStandstill(double) override {}
   FrameReport UpdateFrame(int64_t, const std::vector<FeatureObservation>&) override { return {}; }
   StateEstimate Current() const override { return {static_cast<int64_t>(std::llround(t_s_ * 1e9)), x_, P_}; }
+  std::vector<FeaturePrediction> PredictFeatures() override { return predictions; }
+  std::optional<int> MinTracked() const override { return min_tracked; }
 
   std::vector<Step> steps;
-  size_t max_steps = 1000000;  ///< a run that bridges a gap step by step beyond this fails fast
+  std::vector<FeaturePrediction> predictions;  ///< what PredictFeatures returns
+  std::optional<int> min_tracked;              ///< what MinTracked returns
+  size_t max_steps = 1000000;                  ///< a run that bridges a gap step by step beyond this fails fast
 
  private:
   double t_s_ = 0;
@@ -147,6 +152,40 @@ TEST(Runner, ADurationBeyondTheNanosecondRangeRunsToTheEnd) {
   const RunResult r = RunEstimator(est, log, c, ro);
   EXPECT_EQ(r.frames.size(), 2u);
   EXPECT_EQ(est.steps.size(), 60u);
+}
+
+// An image front end is asked for the new features the estimator wants: its own minimum
+// (the window's smoother.min_tracked) less what it predicts, or features.min_tracked when
+// the estimator names none.
+TEST(Runner, TheFrontEndIsAskedForTheNewFeaturesTheEstimatorWants) {
+  class Wanted : public ObservationSource {
+   public:
+    std::vector<FeatureObservation> Observe(int64_t, const ImageStamp&, const std::vector<FeaturePrediction>&,
+                                            int new_wanted) override {
+      asked.push_back(new_wanted);
+      return {};
+    }
+    std::vector<int> asked;
+  };
+  Config c;
+  c.init.standstill_zero_velocity = false;
+  c.features.min_tracked = 10;
+  FlightLog log = ShortImuLog();
+  for (const int64_t t_ns : {100'000'000LL, 200'000'000LL}) log.images.push_back({t_ns, "unused.png"});
+  const auto asked = [&](std::optional<int> min_tracked) {
+    RecordingEstimator est;
+    est.predictions.resize(3);
+    est.min_tracked = min_tracked;
+    Wanted source;
+    RunOptions ro;
+    ro.initial = StateEstimate{0, State(), TangentMatrix::Identity()};
+    ro.observations = &source;
+    RunEstimator(est, log, c, ro);
+    return source.asked;
+  };
+  EXPECT_EQ(asked(25), (std::vector<int>{22, 22}));
+  EXPECT_EQ(asked(std::nullopt), (std::vector<int>{7, 7}));
+  EXPECT_EQ(asked(2), (std::vector<int>{0, 0}));
 }
 
 }  // namespace

@@ -314,7 +314,8 @@ RunResult RunEstimator(Estimator& estimator, const FlightLog& log, const Config&
       std::vector<FeatureObservation> tracked;
       if (options.observations && fr.image) {
         const std::vector<FeaturePrediction> predictions = estimator.PredictFeatures();
-        const int wanted = std::max(0, config.features.min_tracked - static_cast<int>(predictions.size()));
+        const int min_tracked = estimator.MinTracked().value_or(config.features.min_tracked);
+        const int wanted = std::max(0, min_tracked - static_cast<int>(predictions.size()));
         tracked = options.observations->Observe(fr.t_ns, *fr.image, predictions, wanted);
         obs = &tracked;
       }

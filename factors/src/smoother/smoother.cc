@@ -214,6 +214,11 @@ void Smoother::UpdateStandstill(double sigma_v_m_s) {
   }
 }
 
+std::optional<int> Smoother::MinTracked() const {
+  const bool own = !options_.filter_equivalent && config_.smoother.min_tracked > 0;
+  return own ? config_.smoother.min_tracked : config_.features.min_tracked;
+}
+
 FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) {
   FrameReport report;
   // The χ² gate needs each feature's predicted pixel and S at this stamp: the front end
@@ -364,8 +369,7 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
     int n_active = static_cast<int>(graph_->features.size());
     const bool own_limits = !options_.filter_equivalent;
-    const int min_tracked =
-        own_limits && config_.smoother.min_tracked > 0 ? config_.smoother.min_tracked : config_.features.min_tracked;
+    const int min_tracked = *MinTracked();
     const int max_features =
         own_limits && config_.smoother.max_features > 0 ? config_.smoother.max_features : config_.features.max_in_state;
     node.keyframe = IsKeyframe(node, n_tracked < min_tracked && !report.all_outliers, shared_with_keyframe,

@@ -12,6 +12,7 @@
 /// in the body frame B.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -73,6 +74,9 @@ class Estimator {
   /// Predicted pixels and innovation covariances of the features in the state, at the
   /// current time (the runner has propagated to the image stamp before asking).
   virtual std::vector<FeaturePrediction> PredictFeatures() { return {}; }
+  /// The features the estimator wants matched in each image: an image front end detects
+  /// new ones while fewer are predicted. Unset: features.min_tracked.
+  virtual std::optional<int> MinTracked() const { return std::nullopt; }
   /// Called once after the last input; a batch smoother solves here.
   virtual void Finish() {}
   /// Smoothed estimates at the frame stamps, when the estimator smooths (batch);

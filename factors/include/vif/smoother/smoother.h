@@ -167,6 +167,8 @@ class Smoother : public Estimator {
   void Finish() override;
   std::vector<StateEstimate> Smoothed() const override;
   std::vector<FeaturePrediction> PredictFeatures() override;
+  /// smoother.min_tracked (features.min_tracked when 0, and in the filter-equivalent mode).
+  std::optional<int> MinTracked() const override;
   std::vector<std::pair<std::string, int64_t>> Counters() const override;
   std::vector<std::string> ConfigWarnings() const override;
 
