@@ -248,10 +248,10 @@ TEST(Smoother, KeptLostFeaturesAreMatchedAgainWhenTheyReturn) {
 // The window's own feature cap (smoother.max_features) holds more lost features than the
 // EKF's features.max_in_state: fewer are evicted to make room, more come back into view
 // and are matched again. The state never holds more than the cap. On this simulated
-// flight that buys no accuracy; on semi-real V1_01 a larger map does (test_estimators_realdata). Measured
-// on this 20 s flight (seed 1, 10 tracked features):
-// cap 30 (the EKF's), RMS position 4.1 mm, 14 evicted, 37 matched again; cap 60, 4.4 mm, none
-// evicted, 52 matched again, at most 46 in the state.
+// flight that buys no accuracy; on semi-real V1_01 a larger map does
+// (test_estimators_realdata). Measured on this 20 s flight (seed 1, 10 tracked features):
+// cap 30 (the EKF's), RMS position 4.1 mm, 14 evicted, 37 matched again; cap 60, 4.4 mm,
+// none evicted, 52 matched again, at most 46 in the state.
 TEST(Smoother, TheWindowsFeatureCapKeepsMoreLostFeatures) {
   const sim::Simulation s = SimulateFlight(20.0, 1);
   const auto run = [&](int max_features) {

@@ -871,11 +871,10 @@ void CheckRelations(const Config& c, Validator& v) {
   v.Check(f.max_in_state >= f.min_tracked, "features.max_in_state",
           "must be >= features.min_tracked = " + std::to_string(f.min_tracked) + " (got " +
               std::to_string(f.max_in_state) + ")");
-  const SmootherConfig& sm = c.smoother;
-  const int window_min_tracked = sm.min_tracked == 0 ? f.min_tracked : sm.min_tracked;
-  v.Check(sm.max_features == 0 || sm.max_features >= window_min_tracked, "smoother.max_features",
-          "must be 0 (features.max_in_state) or >= the window's min_tracked = " + std::to_string(window_min_tracked) +
-              " (got " + std::to_string(sm.max_features) + ")");
+  const int max_features = c.smoother.max_features;
+  v.Check(max_features <= 0 || max_features >= WindowMinTracked(c), "smoother.max_features",
+          "must be 0 (features.max_in_state) or >= the window's min_tracked = " + std::to_string(WindowMinTracked(c)) +
+              " (got " + std::to_string(max_features) + ")");
   v.Check(!(f.min_depth_m >= f.mean_depth_m), "features.min_depth_m",
           "must be smaller than features.mean_depth_m = " + Num(f.mean_depth_m) + " (got " + Num(f.min_depth_m) + ")");
 
@@ -978,6 +977,14 @@ std::vector<ConfigIssue> ValidateConfig(const Config& c, const std::string& file
   for (const auto& k : ConfigKeys()) k.check(c, "", v);
   CheckRelations(c, v);
   return v.issues;
+}
+
+int WindowMinTracked(const Config& c) {
+  return c.smoother.min_tracked > 0 ? c.smoother.min_tracked : c.features.min_tracked;
+}
+
+int WindowMaxFeatures(const Config& c) {
+  return c.smoother.max_features > 0 ? c.smoother.max_features : c.features.max_in_state;
 }
 
 Config LoadConfig(const fs::path& file, const std::optional<fs::path>& log_dir) {

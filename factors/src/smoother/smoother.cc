@@ -215,8 +215,7 @@ void Smoother::UpdateStandstill(double sigma_v_m_s) {
 }
 
 std::optional<int> Smoother::MinTracked() const {
-  const bool own = !options_.filter_equivalent && config_.smoother.min_tracked > 0;
-  return own ? config_.smoother.min_tracked : config_.features.min_tracked;
+  return options_.filter_equivalent ? config_.features.min_tracked : WindowMinTracked(config_);
 }
 
 FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObservation>& obs) {
@@ -368,10 +367,8 @@ FrameReport Smoother::UpdateFrame(int64_t t_ns, const std::vector<FeatureObserva
     const double rho0 = 1.0 / config_.features.mean_depth_m;
     const double sigma_rho = InverseDepthSigma(rho0, config_.features.min_depth_m);
     int n_active = static_cast<int>(graph_->features.size());
-    const bool own_limits = !options_.filter_equivalent;
     const int min_tracked = *MinTracked();
-    const int max_features =
-        own_limits && config_.smoother.max_features > 0 ? config_.smoother.max_features : config_.features.max_in_state;
+    const int max_features = options_.filter_equivalent ? config_.features.max_in_state : WindowMaxFeatures(config_);
     node.keyframe = IsKeyframe(node, n_tracked < min_tracked && !report.all_outliers, shared_with_keyframe,
                                shared_with_keyframe > 0 ? parallax_sum_px / shared_with_keyframe : 0.0);
     if (node.keyframe) {

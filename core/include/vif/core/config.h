@@ -257,6 +257,13 @@ struct Config {
   std::filesystem::path source_file;  ///< the file it was loaded from (empty for defaults)
 };
 
+/// The window's features wanted matched per image: smoother.min_tracked, or
+/// features.min_tracked (the EKF's) when it is 0.
+int WindowMinTracked(const Config& c);
+/// The window's cap on its features: smoother.max_features, or features.max_in_state (the
+/// EKF's) when it is 0.
+int WindowMaxFeatures(const Config& c);
+
 /// Loads and validates a YAML config. `log_dir` is what `$LOG` expands to.
 /// \throws InputError on YAML syntax errors (file, line) or unreadable files,
 /// \throws ConfigError with every problem found (unknown keys, wrong types, bad values).

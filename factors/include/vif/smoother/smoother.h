@@ -38,9 +38,9 @@
 /// by Schur complement, with every feature that has no observation left in the window,
 /// except, with `smoother.keep_lost_features`, the Euclidean ones: a lost feature stays in
 /// the state, held by the prior, and takes new observations when it is matched again, as
-/// the EKF keeps its features out of view. It leaves (is marginalised) when it makes room
-/// for a new feature when the window holds `smoother.max_features` (the one seen longest ago; 0 uses
-/// `features.max_in_state`) or after
+/// the EKF keeps its features out of view. It leaves (is marginalised) to make room for a
+/// new feature once the window holds `smoother.max_features` (the one seen longest ago; 0
+/// uses `features.max_in_state`), or after
 /// `features.max_failed_associations` images predicted in view without a match, the EKF's
 /// rules. With `smoother.keyframes`, the image nodes before the `recent_frames` newest are
 /// keyframes only (IsKeyframe): any other frame is dropped, its vision residuals with it,
